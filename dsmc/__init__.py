@@ -1,0 +1,1 @@
+"""DSMC engine (Direct Simulation Monte Carlo with molecular chaos)."""

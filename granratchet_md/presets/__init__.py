@@ -1,0 +1,1 @@
+"""Embedded preset specs (package data)."""

@@ -1,0 +1,1 @@
+"""Kinetic theory: moment equations, exact master equation, analytic limits."""

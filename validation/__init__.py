@@ -1,0 +1,1 @@
+"""Validation layer: sweeps, comparison, regime map, report."""
