@@ -1,0 +1,486 @@
+"""The input schema shared by every engine (DESIGN.md, "Input schema (contract)").
+
+A spec is one TOML file (or the same nested dict) with the tables ``[gas]``, ``[bath]``,
+``[object]`` (optional: gas only), ``[run]``, ``[edmd]`` and ``[dsmc]``. :func:`load_spec`
+validates it completely before anything runs and resolves the exclusive alternatives to one
+canonical form:
+
+* ``gas.box = [Lx, Ly]`` or ``gas.packing_fraction`` (a square box with
+  ``phi = N pi sigma^2 / (4 A)``; the object's area is not subtracted) -> ``box``;
+* ``object.mass`` or ``object.mass_ratio`` (``eps^2 = m / M``) -> ``mass``;
+* ``bath.relaxation_time = "inf"`` (or TOML ``inf``) switches the bath off.
+
+Every rejection raises :class:`SpecError` naming the dotted field. Units are reduced
+(m = sigma = T_b = 1 by default) but every quantity is a field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import hashlib
+import json
+import math
+import numbers
+import tomllib
+from dataclasses import dataclass, field, fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+#: Hard disks stop being a fluid near this packing fraction (liquid-hexatic transition,
+#: phi ~ 0.70): the engines' initial placement and the kinetic theory both need a fluid.
+MAX_PACKING_FRACTION = 0.70
+
+SHAPES = ("triangle", "isosceles", "piston", "polygon")
+
+
+class SpecError(ValueError):
+    """Invalid input; ``field`` is the dotted name of the offending field (or the file)."""
+
+    def __init__(self, field_name: str, message: str):
+        self.field = field_name
+        self.message = message
+        super().__init__(f"{field_name}: {message}")
+
+
+# --------------------------------------------------------------------------- field checks
+def _is_number(x) -> bool:
+    return isinstance(x, numbers.Real) and not isinstance(x, bool)
+
+
+def _real(name, x, *, lo=None, lo_open=False, hi=None, allow_inf=False) -> float:
+    if isinstance(x, str) and allow_inf and x.strip().lower() in ("inf", "+inf", "infinity"):
+        return math.inf
+    if not _is_number(x):
+        raise SpecError(name, f"must be a number, got {x!r}")
+    x = float(x)
+    if math.isnan(x) or (math.isinf(x) and not (allow_inf and x > 0)):
+        raise SpecError(name, f"must be a finite number, got {x!r}")
+    if lo is not None and (x < lo or (lo_open and x == lo)):
+        what = "positive" if (lo == 0 and lo_open) else f">= {lo}" if not lo_open else f"> {lo}"
+        raise SpecError(name, f"must be {what}, got {x!r}")
+    if hi is not None and x > hi:
+        raise SpecError(name, f"must be <= {hi}, got {x!r}")
+    return x
+
+
+def positive(name, x):
+    return _real(name, x, lo=0.0, lo_open=True)
+
+
+def non_negative(name, x):
+    return _real(name, x, lo=0.0)
+
+
+def positive_or_inf(name, x):
+    return _real(name, x, lo=0.0, lo_open=True, allow_inf=True)
+
+
+def restitution(name, x):
+    """A coefficient of restitution in [0, 1]."""
+    return _real(name, x, lo=0.0, hi=1.0)
+
+
+def positive_int(name, x):
+    if isinstance(x, bool) or not isinstance(x, numbers.Integral):
+        raise SpecError(name, f"must be an integer, got {x!r}")
+    if x <= 0:
+        raise SpecError(name, f"must be a positive integer, got {x!r}")
+    return int(x)
+
+
+def seed_int(name, x):
+    if isinstance(x, bool) or not isinstance(x, numbers.Integral) or x < 0:
+        raise SpecError(name, f"must be a non-negative integer, got {x!r}")
+    return int(x)
+
+
+def boolean(name, x):
+    if not isinstance(x, bool):
+        raise SpecError(name, f"must be true or false, got {x!r}")
+    return x
+
+
+def auto_or_positive(name, x):
+    """``"auto"`` (stored as None: the engine derives it) or a positive number."""
+    if x is None or (isinstance(x, str) and x == "auto"):
+        return None
+    return positive(name, x)
+
+
+def auto_or_non_negative(name, x):
+    """``"auto"`` (stored as None) or a number >= 0."""
+    if x is None or (isinstance(x, str) and x == "auto"):
+        return None
+    return non_negative(name, x)
+
+
+def shape_name(name, x):
+    if x not in SHAPES:
+        raise SpecError(name, f"must be one of {', '.join(SHAPES)}, got {x!r}")
+    return x
+
+
+def box_pair(name, x):
+    if not isinstance(x, (list, tuple)) or len(x) != 2:
+        raise SpecError(name, f"must be a pair [Lx, Ly], got {x!r}")
+    return (positive(f"{name}[0]", x[0]), positive(f"{name}[1]", x[1]))
+
+
+def vertex_list(name, x):
+    if not isinstance(x, (list, tuple)) or not all(isinstance(p, (list, tuple)) and len(p) == 2 for p in x):
+        raise SpecError(name, f"must be a list of [x, y] pairs, got {x!r}")
+    return tuple((_real(f"{name}[{i}][0]", p[0]), _real(f"{name}[{i}][1]", p[1])) for i, p in enumerate(x))
+
+
+def apex(name, x):
+    x = _real(name, x, lo=0.0, lo_open=True)
+    if x >= 180.0:
+        raise SpecError(name, f"must be an angle in degrees in (0, 180), got {x!r}")
+    return x
+
+
+def _f(check, default=dataclasses.MISSING, doc=""):
+    """A schema field: ``check(dotted_name, value) -> value``; no default means required."""
+    return field(default=default, metadata={"check": check, "doc": doc})
+
+
+# --------------------------------------------------------------------------- sections
+@dataclass(frozen=True)
+class GasSpec:
+    """``[gas]``: N hard disks in a periodic box."""
+
+    n_disks: int = _f(positive_int, doc="N, number of disks")
+    box: tuple[float, float] = _f(box_pair, doc="periodic box [Lx, Ly] (or packing_fraction)")
+    diameter: float = _f(positive, 1.0, "sigma")
+    mass: float = _f(positive, 1.0, "m")
+    restitution: float = _f(restitution, 1.0, "alpha_dd, disk-disk restitution")
+
+    @property
+    def area(self) -> float:
+        """A = Lx Ly."""
+        return self.box[0] * self.box[1]
+
+    @property
+    def number_density(self) -> float:
+        """n = N / A (paper section 2)."""
+        return self.n_disks / self.area
+
+    @property
+    def packing_fraction(self) -> float:
+        """phi = N pi sigma^2 / (4 A)."""
+        return self.n_disks * math.pi * self.diameter ** 2 / (4.0 * self.area)
+
+
+@dataclass(frozen=True)
+class BathSpec:
+    """``[bath]``: Langevin bath of the disks (eq. "bath")."""
+
+    temperature: float = _f(positive, 1.0, "T_b")
+    relaxation_time: float = _f(positive_or_inf, math.inf, 'tau_b = 1/Gamma; "inf" = no bath')
+
+    @property
+    def enabled(self) -> bool:
+        return math.isfinite(self.relaxation_time)
+
+    @property
+    def gamma(self) -> float:
+        """Gamma = 1/tau_b (0 when the bath is off)."""
+        return 1.0 / self.relaxation_time if self.enabled else 0.0
+
+
+@dataclass(frozen=True)
+class ObjectSpec:
+    """``[object]``: the rigid convex body sliding along x."""
+
+    shape: str = _f(shape_name, doc="triangle | isosceles | piston | polygon")
+    mass: float = _f(positive, doc="M (or mass_ratio = eps^2 = m/M)")
+    side: float | None = _f(positive, None, "L: side of the triangle, base of the isosceles, piston length")
+    apex_angle: float | None = _f(apex, None, "isosceles: full apex angle 2 theta_0 in degrees")
+    vertices: tuple | None = _f(vertex_list, None, "polygon: convex vertices [[x, y], ...]")
+    vertex_radius: float = _f(non_negative, 0.0, "sigma_v / 2, rounding of the vertices")
+    restitution_left: float = _f(restitution, 1.0, "alpha_1, faces with n_x < 0")
+    restitution_right: float = _f(restitution, 1.0, "alpha_2, faces with n_x >= 0")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """``[run]``: what to measure."""
+
+    duration: float = _f(positive, 1.0e4, "measured time after equilibration")
+    equilibration: float = _f(non_negative, 1.0e3, "discarded time before measuring")
+    sample_interval: float = _f(positive, 1.0, "time between samples of the gas")
+    seed: int = _f(seed_int, 1, "seed of all random streams")
+
+
+@dataclass(frozen=True)
+class EdmdSpec:
+    """``[edmd]``: knobs of the event-driven engine (owned by granratchet_md.edmd)."""
+
+    bath_interval: float | None = _f(auto_or_positive, None, 'time between OU bath kicks ("auto")')
+    tc: float | None = _f(auto_or_non_negative, None, 'TC-model time t_c of the collapse guard ("auto")')
+    cell_size: float | None = _f(auto_or_positive, None, 'cell side ("auto": from the density)')
+    check_overlap: bool = _f(boolean, False, "exact overlap check after every chunk")
+    frame_interval: float | None = _f(auto_or_positive, None, 'time between H5MD position frames ("auto" = none)')
+
+
+@dataclass(frozen=True)
+class DsmcSpec:
+    """``[dsmc]``: knobs of the DSMC engine (owned by the dsmc package)."""
+
+    enskog: bool = _f(boolean, False, "scale collision rates by Enskog contact values")
+
+
+_SECTIONS = {"gas": GasSpec, "bath": BathSpec, "object": ObjectSpec, "run": RunSpec,
+             "edmd": EdmdSpec, "dsmc": DsmcSpec}
+#: exclusive alternatives: (section, canonical key, alternative key)
+_EXCLUSIVE = [("gas", "box", "packing_fraction"), ("object", "mass", "mass_ratio")]
+#: which optional object keys each shape takes
+_SHAPE_KEYS = {"triangle": {"side"}, "isosceles": {"side", "apex_angle"}, "piston": {"side"},
+               "polygon": {"vertices"}}
+
+
+def _suggest(key: str, valid) -> str:
+    close = difflib.get_close_matches(key, list(valid), n=1, cutoff=0.5)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _build_section(name: str, cls, raw: dict) -> Any:
+    if not isinstance(raw, dict):
+        raise SpecError(name, f"must be a table, got {raw!r}")
+    raw = dict(raw)
+    alternatives = {alt for sec, _, alt in _EXCLUSIVE if sec == name}
+    valid = {f.name for f in fields(cls)} | alternatives
+    for key in raw:
+        if key not in valid:
+            raise SpecError(f"{name}.{key}", "unknown key" + _suggest(key, valid))
+    for sec, canon, alt in _EXCLUSIVE:
+        if sec != name:
+            continue
+        if canon in raw and alt in raw:
+            raise SpecError(f"{name}.{canon}", f"give either {name}.{canon} or {name}.{alt}, not both")
+        if canon not in raw and alt not in raw:
+            raise SpecError(f"{name}.{canon}", f"missing: give {name}.{canon} or {name}.{alt}")
+    if name == "gas" and "packing_fraction" in raw:
+        phi = positive("gas.packing_fraction", raw.pop("packing_fraction"))
+        if phi >= MAX_PACKING_FRACTION:
+            raise SpecError("gas.packing_fraction",
+                            f"{phi} is not reachable by a hard-disk fluid (must be < {MAX_PACKING_FRACTION})")
+        n = positive_int("gas.n_disks", raw.get("n_disks"))
+        sigma = positive("gas.diameter", raw.get("diameter", 1.0))
+        side = math.sqrt(n * math.pi * sigma ** 2 / (4.0 * phi))
+        raw["box"] = [side, side]
+    if name == "object":
+        if "mass_ratio" in raw:
+            raw["_mass_ratio"] = positive("object.mass_ratio", raw.pop("mass_ratio"))
+            raw["mass"] = 1.0  # placeholder; resolved with the gas mass in Spec.from_dict
+        shape = shape_name("object.shape", raw.get("shape"))
+        for key in ("side", "apex_angle", "vertices"):
+            if key in raw and key not in _SHAPE_KEYS[shape]:
+                raise SpecError(f"object.{key}", f"does not apply to shape {shape!r}")
+        for key in _SHAPE_KEYS[shape]:
+            if key not in raw:
+                raise SpecError(f"object.{key}", f"required for shape {shape!r}")
+    values = {}
+    for f in fields(cls):
+        if f.name in raw:
+            values[f.name] = f.metadata["check"](f"{name}.{f.name}", raw[f.name])
+        elif f.default is dataclasses.MISSING:
+            raise SpecError(f"{name}.{f.name}", "missing required field")
+    if "_mass_ratio" in raw:
+        values["_mass_ratio"] = raw["_mass_ratio"]
+    return values
+
+
+@dataclass(frozen=True)
+class Spec:
+    """A validated, resolved spec: ``gas``, ``bath``, ``object`` (or None), ``run``, ``edmd``, ``dsmc``."""
+
+    gas: GasSpec
+    bath: BathSpec
+    object: ObjectSpec | None
+    run: RunSpec
+    edmd: EdmdSpec
+    dsmc: DsmcSpec
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_dict(cls, data: dict) -> "Spec":
+        """Validate a nested dict (the TOML tables) and resolve it to canonical form."""
+        if not isinstance(data, dict):
+            raise SpecError("spec", f"must be a table of sections, got {type(data).__name__}")
+        for key in data:
+            if key not in _SECTIONS:
+                raise SpecError(key, "unknown section" + _suggest(key, _SECTIONS))
+        if "gas" not in data:
+            raise SpecError("gas", "missing required section [gas]")
+        parts = {}
+        for name, section_cls in _SECTIONS.items():
+            if name == "object" and data.get("object") is None:
+                parts[name] = None
+                continue
+            values = _build_section(name, section_cls, data.get(name, {}))
+            if name == "object" and "_mass_ratio" in values:
+                values["mass"] = parts["gas"].mass / values.pop("_mass_ratio")
+            parts[name] = section_cls(**values)
+        spec = cls(**parts)
+        spec._check_consistency()
+        return spec
+
+    @classmethod
+    def from_toml(cls, text: str, *, source: str = "spec") -> "Spec":
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise SpecError(source, f"not valid TOML: {exc}") from None
+        return cls.from_dict(data)
+
+    def _check_consistency(self) -> None:
+        from .geometry import Body  # geometry depends on nothing here; imported lazily
+
+        gas = self.gas
+        free_area = gas.area
+        if self.object is not None:
+            try:
+                body = Body.from_object(self.object, gas.diameter)
+            except ValueError:
+                key = "vertices" if self.object.shape == "polygon" else "shape"
+                raise SpecError(f"object.{key}", "must be a convex polygon with at least 2 distinct vertices") from None
+            xmin, xmax, ymin, ymax = body.contact_extent
+            for axis, extent, length in (("x", xmax - xmin, gas.box[0]), ("y", ymax - ymin, gas.box[1])):
+                if extent >= length:
+                    raise SpecError("object", f"the object with the disk radius spans {extent:.6g} along {axis}, "
+                                    f"which does not fit in the box ({length:.6g})")
+            free_area -= body.excluded_area
+        phi_free = gas.n_disks * math.pi * gas.diameter ** 2 / 4.0 / free_area if free_area > 0 else math.inf
+        if phi_free >= MAX_PACKING_FRACTION:
+            raise SpecError("gas.n_disks", f"{gas.n_disks} disks of diameter {gas.diameter} fill "
+                            f"{phi_free:.3g} of the free area; must be < {MAX_PACKING_FRACTION}")
+        if self.run.sample_interval > self.run.duration:
+            raise SpecError("run.sample_interval", f"{self.run.sample_interval} exceeds run.duration {self.run.duration}")
+
+    # ------------------------------------------------------------------ derived quantities
+    @property
+    def mass_ratio(self) -> float | None:
+        """eps^2 = m / M (None without object)."""
+        return None if self.object is None else self.gas.mass / self.object.mass
+
+    # ------------------------------------------------------------------ canonical form
+    def to_dict(self) -> dict:
+        """Canonical nested dict (resolved alternatives, "inf"/"auto" as strings); loads back equal."""
+        out = {}
+        for name in _SECTIONS:
+            part = getattr(self, name)
+            if part is None:
+                continue
+            table = {}
+            for f in fields(part):
+                value = getattr(part, f.name)
+                if name == "object" and f.name in ("side", "apex_angle", "vertices") and value is None:
+                    continue
+                if value is None:
+                    value = "auto"
+                elif isinstance(value, float) and math.isinf(value):
+                    value = "inf"
+                elif isinstance(value, tuple):
+                    value = [list(v) if isinstance(v, tuple) else v for v in value]
+                table[f.name] = value
+            out[name] = table
+        return out
+
+    def to_toml(self) -> str:
+        """The canonical form as TOML text."""
+        lines = []
+        for name, table in self.to_dict().items():
+            lines.append(f"[{name}]")
+            lines += [f"{key} = {_toml_value(value)}" for key, value in table.items()]
+            lines.append("")
+        return "\n".join(lines)
+
+    @property
+    def spec_hash(self) -> str:
+        """sha256 of the canonical form (floats to 12 significant digits): equal for equivalent inputs."""
+        text = json.dumps(_normalise(self.to_dict()), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    def replace(self, changes: str | dict, value: Any = None) -> "Spec":
+        """New validated spec with dotted fields changed: ``spec.replace("object.restitution_right", 0.5)``
+        or ``spec.replace({"gas.n_disks": 4000, "object.mass_ratio": 0.1})``.
+
+        Works on the canonical form: setting one of two exclusive alternatives (``box`` /
+        ``packing_fraction``, ``mass`` / ``mass_ratio``) drops the other; ``"object"`` = None
+        removes the object.
+        """
+        if isinstance(changes, str):
+            changes = {changes: value}
+        data = self.to_dict()
+        for key, val in changes.items():
+            if key == "object" and val is None:
+                data.pop("object", None)
+                continue
+            section, _, name = key.partition(".")
+            if section not in _SECTIONS or not name:
+                raise SpecError(key, "must be a dotted field name like 'object.restitution_right'"
+                                + _suggest(section, _SECTIONS))
+            table = data.setdefault(section, {})
+            for sec, canon, alt in _EXCLUSIVE:
+                if sec == section and name in (canon, alt):
+                    table.pop(alt if name == canon else canon, None)
+            table[name] = val
+        return Spec.from_dict(data)
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} as TOML")
+
+
+def _normalise(obj):
+    if isinstance(obj, dict):
+        return {k: _normalise(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_normalise(v) for v in obj]
+    if isinstance(obj, float):
+        return float(f"{obj:.12g}")
+    return obj
+
+
+# --------------------------------------------------------------------------- loading
+def preset_names() -> list[str]:
+    """Names of the embedded presets (package data ``granratchet_md/presets/*.toml``)."""
+    return sorted(p.name[:-5] for p in resources.files("granratchet_md.presets").iterdir()
+                  if p.name.endswith(".toml"))
+
+
+def preset_text(name: str) -> str:
+    """TOML text of an embedded preset."""
+    if name not in preset_names():
+        raise SpecError("spec", f"no preset named {name!r}; presets: {', '.join(preset_names())}"
+                        + _suggest(name, preset_names()))
+    return resources.files("granratchet_md.presets").joinpath(f"{name}.toml").read_text()
+
+
+def load_spec(source: "str | Path | dict | Spec") -> Spec:
+    """A validated :class:`Spec` from a preset name, a TOML path, a dict, or a Spec."""
+    if isinstance(source, Spec):
+        return source
+    if isinstance(source, dict):
+        return Spec.from_dict(source)
+    path = Path(source)
+    if path.suffix == ".toml" or path.exists():
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise SpecError(str(source), f"cannot read spec file: {exc.strerror}") from None
+        return Spec.from_toml(text, source=str(source))
+    return Spec.from_toml(preset_text(str(source)), source=f"preset {source}")
