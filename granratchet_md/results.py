@@ -1,0 +1,257 @@
+"""What a run returns, and its files (DESIGN.md, "Results (contract)").
+
+Every engine returns a :class:`RunResult`: the JSON summary (``SUMMARY_KEYS``, ``None`` where
+not applicable), time series, the object's collision log, the time-weighted histogram P(V) and
+the transition rate W(V|V'). :meth:`RunResult.write_h5md` stores it as an H5MD 1.1 file:
+
+```
+/h5md                     version [1, 1]; author, creator (name, version)
+/particles/gas|object/    optional position frames (EDMD): box, position/{step, time, value}
+/observables/<series>/    {step, time, value} for every time series
+/observables/collision_log/{step, time, value}: value columns V_before, V_after, normal_x, normal_y
+/parameters/              spec (resolved TOML), spec_hash, engine, seed, package_version
+/granratchet/             summary and diagnostics (JSON), P_V/{edges, density},
+                          W/{edges_from, edges_to, rate, counts, time_at}
+```
+:meth:`RunResult.read_h5md` reads it back exactly.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+
+#: keys every summary carries (contract); ``None`` where not applicable
+SUMMARY_KEYS = (
+    "engine", "spec_hash", "mean_V", "mean_V_err", "T_r", "T_r_err", "xi", "xi_err",
+    "T_g", "T_g_err", "mean_vx", "mean_vy", "eta", "eta_err", "collision_rate",
+    "collision_rate_err", "disk_collision_rate", "duration", "events", "wall_seconds",
+    "tau_dd", "tau_b", "tau_rd0", "tau_dr0", "regime",
+)
+
+#: one row per object-disk collision
+COLLISION_LOG_DTYPE = np.dtype([("time", "f8"), ("V_before", "f8"), ("V_after", "f8"),
+                                ("normal_x", "f8"), ("normal_y", "f8")])
+
+
+@dataclass
+class Histogram:
+    """Time-weighted probability density P(V) on bins ``edges`` (density in 1/velocity)."""
+
+    edges: np.ndarray
+    density: np.ndarray
+
+    @property
+    def centers(self) -> np.ndarray:
+        return 0.5 * (self.edges[1:] + self.edges[:-1])
+
+
+@dataclass
+class TransitionRates:
+    """W(V|V'): rate density of jumps from V' (bins ``edges_from``) to V (bins ``edges_to``).
+
+    ``rate[i, j]`` is in 1/(time x velocity): jumps per unit time spent at V' in bin i, per
+    unit V in bin j (paper eq. "trate"). Simulations also give ``counts[i, j]`` and the time
+    spent in each V' bin, ``time_at[i]``; theory engines leave them ``None``.
+    """
+
+    edges_from: np.ndarray
+    edges_to: np.ndarray
+    rate: np.ndarray
+    counts: np.ndarray | None = None
+    time_at: np.ndarray | None = None
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _json_safe(value):
+    """NaN and inf become None so the output is strict JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+@dataclass
+class RunResult:
+    """The outcome of one engine run on one spec."""
+
+    engine: str
+    spec: object                         #: the resolved granratchet_md.spec.Spec
+    seed: int | None
+    summary: dict
+    series: dict = field(default_factory=dict)
+    collision_log: np.ndarray | None = None
+    p_V: Histogram | None = None
+    W: TransitionRates | None = None
+    diagnostics: dict = field(default_factory=dict)
+    frames: dict | None = None           #: optional {"time", "disks" (k, N, 2), "object" (k, 2)}
+
+    def __post_init__(self):
+        missing = [k for k in SUMMARY_KEYS if k not in self.summary]
+        if missing:
+            raise ValueError(f"summary lacks the keys {missing}")
+
+    # ------------------------------------------------------------------ JSON
+    def summary_dict(self) -> dict:
+        """Summary plus seed, package version and diagnostics, JSON-ready (NaN -> null)."""
+        out = {k: _jsonable(v) for k, v in self.summary.items()}
+        out["seed"] = self.seed
+        out["version"] = __version__
+        out["diagnostics"] = _jsonable(self.diagnostics)
+        return _json_safe(out)
+
+    def to_json(self, **kwargs) -> str:
+        """The summary as one JSON object (strict JSON)."""
+        return json.dumps(self.summary_dict(), allow_nan=False, **kwargs)
+
+    # ------------------------------------------------------------------ H5MD
+    def write_h5md(self, path, *, author: str = "granratchet user") -> Path:
+        """Write an H5MD 1.1 file atomically (temporary name, then rename)."""
+        import h5py
+
+        path = Path(path)
+        tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+        with h5py.File(tmp, "w") as f:
+            h5 = f.create_group("h5md")
+            h5.attrs["version"] = np.array([1, 1])
+            f.create_group("h5md/author").attrs["name"] = author
+            creator = f.create_group("h5md/creator")
+            creator.attrs["name"] = "granratchet"
+            creator.attrs["version"] = __version__
+            par = f.create_group("parameters")
+            par.attrs["spec"] = self.spec.to_toml()
+            par.attrs["spec_hash"] = self.spec.spec_hash
+            par.attrs["engine"] = self.engine
+            par.attrs["seed"] = -1 if self.seed is None else int(self.seed)
+            par.attrs["package_version"] = __version__
+            obs = f.create_group("observables")
+            times = self.series.get("time")
+            for name, values in self.series.items():
+                if name == "time":
+                    continue
+                _time_series(obs, name, np.asarray(values), times)
+            if self.collision_log is not None:
+                log = self.collision_log
+                value = np.column_stack([log["V_before"], log["V_after"], log["normal_x"], log["normal_y"]])
+                g = _time_series(obs, "collision_log", value, log["time"])
+                g["value"].attrs["columns"] = ["V_before", "V_after", "normal_x", "normal_y"]
+            if "time" in self.series:
+                obs.create_dataset("sample_time", data=np.asarray(times))
+            if self.frames is not None:
+                _write_frames(f, self.frames, self.spec)
+            gr = f.create_group("granratchet")
+            gr.attrs["summary"] = json.dumps(_jsonable(self.summary))
+            gr.attrs["diagnostics"] = json.dumps(_jsonable(self.diagnostics))
+            if self.p_V is not None:
+                g = gr.create_group("P_V")
+                g["edges"], g["density"] = self.p_V.edges, self.p_V.density
+            if self.W is not None:
+                g = gr.create_group("W")
+                for name in ("edges_from", "edges_to", "rate", "counts", "time_at"):
+                    if getattr(self.W, name) is not None:
+                        g[name] = getattr(self.W, name)
+        os.replace(tmp, path)
+        return path
+
+    @classmethod
+    def read_h5md(cls, path) -> "RunResult":
+        """Read a file written by :meth:`write_h5md`."""
+        import h5py
+
+        from .spec import Spec
+
+        with h5py.File(path, "r") as f:
+            par = f["parameters"].attrs
+            spec = Spec.from_toml(_str(par["spec"]), source=str(path))
+            seed = int(par["seed"])
+            obs = f["observables"]
+            series = {}
+            if "sample_time" in obs:
+                series["time"] = obs["sample_time"][()]
+            for name in obs:
+                if name in ("collision_log", "sample_time"):
+                    continue
+                series[name] = obs[name]["value"][()]
+            log = None
+            if "collision_log" in obs:
+                value = obs["collision_log/value"][()]
+                log = np.zeros(len(value), dtype=COLLISION_LOG_DTYPE)
+                log["time"] = obs["collision_log/time"][()]
+                for k, name in enumerate(("V_before", "V_after", "normal_x", "normal_y")):
+                    log[name] = value[:, k]
+            gr = f["granratchet"]
+            p_V = Histogram(gr["P_V/edges"][()], gr["P_V/density"][()]) if "P_V" in gr else None
+            W = None
+            if "W" in gr:
+                g = gr["W"]
+                W = TransitionRates(*(g[n][()] for n in ("edges_from", "edges_to", "rate")),
+                                    counts=g["counts"][()] if "counts" in g else None,
+                                    time_at=g["time_at"][()] if "time_at" in g else None)
+            frames = _read_frames(f) if "particles" in f else None
+            return cls(engine=_str(par["engine"]), spec=spec, seed=None if seed < 0 else seed,
+                       summary=json.loads(_str(gr.attrs["summary"])), series=series,
+                       collision_log=log, p_V=p_V, W=W,
+                       diagnostics=json.loads(_str(gr.attrs["diagnostics"])), frames=frames)
+
+
+def _str(x) -> str:
+    return x.decode() if isinstance(x, bytes) else str(x)
+
+
+def _time_series(parent, name, value, times):
+    g = parent.create_group(name)
+    n = len(value)
+    g["step"] = np.arange(n, dtype=np.int64)
+    g["time"] = np.asarray(times, dtype=float)[:n] if times is not None else np.arange(n, dtype=float)
+    g["value"] = value
+    return g
+
+
+def _write_frames(f, frames, spec):
+    for name, key in (("gas", "disks"), ("object", "object")):
+        if frames.get(key) is None:
+            continue
+        g = f.create_group(f"particles/{name}")
+        box = g.create_group("box")
+        box.attrs["dimension"] = 2
+        box.attrs["boundary"] = ["periodic", "periodic"]
+        box["edges"] = np.asarray(spec.gas.box, dtype=float)
+        _time_series(g, "position", np.asarray(frames[key], dtype=float), frames["time"])
+
+
+def _read_frames(f) -> dict:
+    frames = {}
+    for name, key in (("gas", "disks"), ("object", "object")):
+        if f"particles/{name}/position" in f:
+            frames[key] = f[f"particles/{name}/position/value"][()]
+            frames["time"] = f[f"particles/{name}/position/time"][()]
+    return frames
+
+
+def empty_summary(engine: str, spec) -> dict:
+    """A summary with every contract key present and ``None`` values (engines fill it)."""
+    summary = dict.fromkeys(SUMMARY_KEYS)
+    summary["engine"] = engine
+    summary["spec_hash"] = spec.spec_hash
+    return summary
