@@ -1,0 +1,81 @@
+"""Cell lists of the periodic box: grid choice, doubly linked cell lists, the object's region.
+
+A disk belongs to one cell ``(cx, cy)`` of a grid of ``ncx x ncy`` cells of side
+``(w_x, w_y) = (Lx / ncx, Ly / ncy) >= sigma``; membership is logical (kept by cell-crossing
+events), so round-off never moves a disk between cells. Collisions are only possible between
+disks of neighbouring cells.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from granratchet_md.edmd.layout import NEXT, PREV
+
+#: default cell side in units of the mean interparticle distance n^(-1/2), from the benchmark
+#: scan in docs/edmd.md (cheapest cost per collision at phi = 0.01 ... 0.1)
+CELL_SIDE_FACTOR = 0.5
+
+
+def cell_grid(box, sigma: float, number_density: float, cell_size: float | None):
+    """Grid ``(ncx, ncy)`` for a box: cell side ``cell_size`` or the density-dependent default.
+
+    Default side ``max(sigma, CELL_SIDE_FACTOR / sqrt(n))``; cells are never below sigma and
+    there are at least 3 per direction (so the 3 x 3 neighbourhood has no duplicates).
+    """
+    side = cell_size if cell_size is not None else max(sigma, CELL_SIDE_FACTOR / math.sqrt(number_density))
+    if side < sigma:
+        raise ValueError(f"edmd.cell_size = {side} is below the disk diameter {sigma}")
+    ncx = int(math.floor(box[0] / side))
+    ncy = int(math.floor(box[1] / side))
+    if ncx < 3 or ncy < 3:
+        raise ValueError(f"box {box} too small for cells of side {side}: need >= 3 cells per direction")
+    return ncx, ncy
+
+
+@njit(cache=True)
+def cell_insert(head, Q, i, c):
+    """Put disk ``i`` at the front of cell ``c``'s list (links in ``Q[:, NEXT/PREV]``)."""
+    k = head[c]
+    Q[i, NEXT] = k
+    Q[i, PREV] = -1
+    if k >= 0:
+        Q[k, PREV] = i
+    head[c] = i
+
+
+@njit(cache=True)
+def cell_remove(head, Q, i, c):
+    """Unlink disk ``i`` from cell ``c``'s list."""
+    a = Q[i, PREV]
+    b = Q[i, NEXT]
+    if a >= 0:
+        Q[a, NEXT] = b
+    else:
+        head[c] = b
+    if b >= 0:
+        Q[b, PREV] = a
+
+
+@njit(cache=True)
+def region_cells(xlo, xhi, ylo, yhi, wx, wy, ncx, ncy, out):
+    """Cells (flat index ``cx + ncx * cy``) meeting the periodic rectangle; returns the count.
+
+    ``out`` must hold ``ncx * ncy`` entries; each cell is listed once.
+    """
+    ix0 = int(math.floor(xlo / wx))
+    ix1 = int(math.floor(xhi / wx))
+    iy0 = int(math.floor(ylo / wy))
+    iy1 = int(math.floor(yhi / wy))
+    nx = min(ix1 - ix0 + 1, ncx)
+    ny = min(iy1 - iy0 + 1, ncy)
+    n = 0
+    for a in range(ny):
+        cy = (iy0 + a) % ncy
+        for b in range(nx):
+            cx = (ix0 + b) % ncx
+            out[n] = cx + ncx * cy
+            n += 1
+    return n

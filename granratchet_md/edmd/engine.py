@@ -1,0 +1,234 @@
+"""The EDMD stepper (state + chunked kernel calls) and the engine entry point ``run``."""
+
+from __future__ import annotations
+
+import math
+import time as _time
+
+import numpy as np
+
+from granratchet_md import rng
+from granratchet_md.edmd import layout as L
+from granratchet_md.edmd.cells import cell_grid
+from granratchet_md.edmd.loop import LOG_FULL, REACHED, SAMPLES_FULL, advance, initialise
+from granratchet_md.edmd.placement import maxwell_scale, maxwellian, object_mask, place_disks
+from granratchet_md.geometry import Body
+from granratchet_md.timescales import timescales
+
+#: random streams of a run (rng.seed_state(seed, stream))
+STREAM_INIT, STREAM_BATH = 0, 1
+#: default bath interval: BATH_FRACTION * tau_b, capped at tau_dd (see docs/edmd.md)
+BATH_FRACTION = 0.01
+#: default TC-model time t_c in units of tau_dd
+TC_FRACTION = 1e-5
+
+_STATE_ARRAYS = ("P", "Q", "head", "O", "cnt", "hkey", "hid", "hpos", "roi_flag", "roi_list",
+                 "rng_state")
+
+
+def edmd_parameters(spec) -> dict:
+    """Resolved ``[edmd]`` knobs: bath_interval, tc, cell grid (the "auto" defaults filled in).
+
+    ``bath_interval = min(BATH_FRACTION tau_b, tau_dd)`` and ``tc = TC_FRACTION tau_dd`` with
+    tau_dd at T_g = T_b; the cell side follows the density (:func:`cells.cell_grid`).
+    """
+    ts = timescales(spec, T_g=spec.bath.temperature)
+    knobs = spec.edmd
+    bath_interval = None
+    if spec.bath.enabled:
+        bath_interval = knobs.bath_interval or min(BATH_FRACTION * spec.bath.relaxation_time, ts.tau_dd)
+    tc = knobs.tc if knobs.tc is not None else TC_FRACTION * ts.tau_dd
+    ncx, ncy = cell_grid(spec.gas.box, spec.gas.diameter, spec.gas.number_density, knobs.cell_size)
+    return {"bath_interval": bath_interval, "tc": tc, "ncx": ncx, "ncy": ncy,
+            "cell_size": (spec.gas.box[0] / ncx, spec.gas.box[1] / ncy), "tau_dd": ts.tau_dd}
+
+
+class Stepper:
+    """Exact event-driven dynamics of a spec, advanced in chunks (driver protocol).
+
+    ``time`` is the simulation time reached; ``advance(t)`` runs every event before ``t``.
+    The state (``get_state``) holds every array including the heap, the RNG and the logs, so a
+    restored stepper continues bit-identically.
+    """
+
+    def __init__(self, spec, seed: int | None = None):
+        self.spec = spec
+        self.seed = spec.run.seed if seed is None else int(seed)
+        gas, bath = spec.gas, spec.bath
+        n = gas.n_disks
+        Lx, Ly = gas.box
+        self.body = Body.from_spec(spec)
+        self.knobs = edmd_parameters(spec)
+        k = self.knobs
+        init = rng.seed_state(self.seed, STREAM_INIT)
+
+        par = np.zeros(L.PAR_LEN)
+        ipar = np.zeros(L.IPAR_LEN, dtype=np.int64)
+        par[L.LX], par[L.LY] = Lx, Ly
+        par[L.WX], par[L.WY] = k["cell_size"]
+        par[L.SIGMA2] = gas.diameter ** 2
+        par[L.ALPHA_DD] = gas.restitution
+        par[L.TC] = k["tc"]
+        par[L.SAMPLE_DT] = spec.run.sample_interval
+        par[L.MARGIN] = max(k["cell_size"])
+        ipar[L.NCX], ipar[L.NCY] = k["ncx"], k["ncy"]
+        O = np.zeros(L.O_LEN)
+        O[L.OX], O[L.OY] = 0.5 * Lx, 0.5 * Ly
+        outside = None
+        if self.body is not None:
+            b = self.body
+            xmin, xmax, ymin, ymax = b.contact_extent
+            if (xmax - xmin) + 2 * par[L.MARGIN] + 2 * par[L.WX] > Lx or \
+                    (ymax - ymin) + 2 * par[L.MARGIN] + 2 * par[L.WY] > Ly:
+                raise ValueError("object too large for the box: its contact surface plus two "
+                                 "cells on each side must fit in one period")
+            ipar[L.HAS_OBJ] = 1
+            par[L.EPS2] = spec.mass_ratio
+            par[L.R_E] = b.r_e
+            par[L.ALPHA_L], par[L.ALPHA_R] = b.alpha_left, b.alpha_right
+            par[L.EXT_XMIN], par[L.EXT_XMAX], par[L.EXT_YMIN], par[L.EXT_YMAX] = xmin, xmax, ymin, ymax
+            outside = object_mask(b, (O[L.OX], O[L.OY]), (Lx, Ly))
+            self.verts = np.ascontiguousarray(b.vertices)
+            self.normals = np.ascontiguousarray(b.normals)
+            self.lengths = np.ascontiguousarray(b.edge_lengths)
+        else:
+            self.verts = np.zeros((2, 2))
+            self.normals = np.zeros((2, 2))
+            self.lengths = np.zeros(2)
+        pos = place_disks(n, (Lx, Ly), gas.diameter, init, outside)
+        vel = maxwellian(init, n, maxwell_scale(bath.temperature, gas.mass))
+        if self.body is not None:
+            O[L.OV] = maxwell_scale(bath.temperature, spec.object.mass) * rng.normal(init)
+
+        P = np.zeros((n, L.P_COLS))
+        P[:, L.X], P[:, L.Y] = pos[:, 0], pos[:, 1]
+        P[:, L.VX], P[:, L.VY] = vel[:, 0], vel[:, 1]
+        P[:, L.TLAST] = -np.inf
+        P[:, L.TKICK] = np.inf
+        if k["bath_interval"] is not None:
+            dt = k["bath_interval"]
+            ipar[L.HAS_BATH] = 1
+            par[L.BATH_DT] = dt
+            par[L.BATH_A] = math.exp(-dt / bath.relaxation_time)
+            par[L.BATH_B] = math.sqrt(bath.temperature / gas.mass * -math.expm1(-2.0 * dt / bath.relaxation_time))
+            P[:, L.TKICK] = dt * (np.arange(n) + 0.5) / n   # staggered kick phases
+        self.par, self.ipar, self.P, self.O = par, ipar, P, O
+        self.Q = np.zeros((n, L.Q_COLS), dtype=np.int64)
+        ncells = k["ncx"] * k["ncy"]
+        self.head = np.full(ncells, -1, dtype=np.int64)
+        self.roi_flag = np.zeros(ncells, dtype=np.int8)
+        self.roi_list = np.zeros(ncells, dtype=np.int64)
+        self._scratch = np.zeros(2 * ncells, dtype=np.int64)
+        self.cnt = np.zeros(L.CNT_LEN, dtype=np.int64)
+        self.hkey = np.empty(n + 1)
+        self.hid = np.empty(n + 1, dtype=np.int64)
+        self.hpos = np.empty(n + 1, dtype=np.int64)
+        self.rng_state = rng.seed_state(self.seed, STREAM_BATH)
+        self.log = np.zeros((1024, 5))
+        self.samples = np.zeros((1024, 5))
+        self.V0 = float(O[L.OV])
+        self.time = 0.0
+        initialise(self.P, self.Q, self.head, self.O, self.par, self.ipar, self.cnt, self.hkey,
+                   self.hid, self.hpos, self.roi_flag, self.roi_list, self._scratch,
+                   self.verts, self.normals, self.lengths, 0.0)
+
+    # ------------------------------------------------------------------ driver protocol
+    def advance(self, t_target: float) -> None:
+        """Run every event before simulation time ``t_target`` (state at the stop untouched)."""
+        while True:
+            status = advance(self.P, self.Q, self.head, self.O, self.par, self.ipar, self.cnt,
+                             self.hkey, self.hid, self.hpos, self.roi_flag, self.roi_list,
+                             self._scratch, self.verts, self.normals, self.lengths,
+                             self.rng_state, self.log, self.samples, float(t_target))
+            if status == REACHED:
+                break
+            if status == LOG_FULL:
+                self.log = _grown(self.log)
+            elif status == SAMPLES_FULL:
+                self.samples = _grown(self.samples)
+        self.time = max(self.time, float(t_target))
+
+    def counters(self) -> dict:
+        """Event counts: events, collisions (disk-disk), object_collisions, ... (layout.COUNTER_NAMES)."""
+        return {name: int(self.cnt[i]) for i, name in enumerate(L.COUNTER_NAMES)}
+
+    def get_state(self) -> dict:
+        """Exact copy of the full state (numpy arrays)."""
+        state = {name: getattr(self, name).copy() for name in _STATE_ARRAYS}
+        state["log"] = self.log[: self.cnt[L.NLOG]].copy()
+        state["samples"] = self.samples[: self.cnt[L.NSAMP]].copy()
+        state["time"] = np.array(self.time)
+        state["seed"] = np.array(self.seed)
+        return state
+
+    def set_state(self, state: dict) -> None:
+        """Restore a state from :meth:`get_state` (same spec)."""
+        for name in _STATE_ARRAYS:
+            getattr(self, name)[...] = state[name]
+        self.log = _with_room(np.asarray(state["log"], dtype=float).reshape(-1, 5))
+        self.samples = _with_room(np.asarray(state["samples"], dtype=float).reshape(-1, 5))
+        self.time = float(state["time"])
+
+    # ------------------------------------------------------------------ views
+    def collision_log(self) -> np.ndarray:
+        """Object collisions so far: (k, 5) rows (time, V_before, V_after, normal_x, normal_y)."""
+        return self.log[: self.cnt[L.NLOG]]
+
+    def gas_samples(self) -> np.ndarray:
+        """Gas samples so far: (k, 5) rows (time, sum_vx, sum_vy, sum_v2, n_dd)."""
+        return self.samples[: self.cnt[L.NSAMP]]
+
+    def positions(self) -> np.ndarray:
+        """(N, 2) disk centres at ``time`` in [0, L) (computed, the state is not changed)."""
+        t = self.time - self.O[L.TOFF]
+        pos = self.P[:, [L.X, L.Y]] + self.P[:, [L.VX, L.VY]] * (t - self.P[:, [L.T]])
+        return np.mod(pos, np.asarray(self.spec.gas.box))
+
+    def velocities(self) -> np.ndarray:
+        """(N, 2) disk velocities (constant between events)."""
+        return self.P[:, [L.VX, L.VY]].copy()
+
+    def object_state(self) -> tuple[float, float, float]:
+        """Object (X in [0, Lx), Y, V) at ``time``."""
+        t = self.time - self.O[L.TOFF]
+        x = self.O[L.OX] + self.O[L.OV] * (t - self.O[L.OT])
+        return float(np.mod(x, self.spec.gas.box[0])), float(self.O[L.OY]), float(self.O[L.OV])
+
+    def min_gaps(self) -> tuple[float, float]:
+        """Exact periodic overlap check at ``time``: (min disk-disk gap, min disk-object gap).
+
+        Gaps are centre distances minus sigma (disks) and signed distances to the contact
+        surface (object, inf without one); negative means overlap.
+        """
+        from scipy.spatial import cKDTree
+
+        box = np.asarray(self.spec.gas.box, dtype=float)
+        pos = self.positions()
+        pos = np.where(pos >= box, pos - box, pos)   # np.mod can return L for tiny negatives
+        sigma = self.spec.gas.diameter
+        tree = cKDTree(pos, boxsize=box)
+        pairs = tree.query_pairs(1.5 * sigma, output_type="ndarray")
+        gap_dd = math.inf
+        if len(pairs):
+            d = pos[pairs[:, 0]] - pos[pairs[:, 1]]
+            d -= box * np.round(d / box)
+            gap_dd = float(np.min(np.hypot(d[:, 0], d[:, 1]))) - sigma
+        gap_obj = math.inf
+        if self.body is not None:
+            X, Y, _ = self.object_state()
+            rel = pos - np.array([X, Y])
+            rel -= box * np.round(rel / box)
+            gap_obj = float(np.min(self.body.signed_distance(rel)))
+        return gap_dd, gap_obj
+
+
+def _grown(buf: np.ndarray) -> np.ndarray:
+    out = np.zeros((2 * len(buf), buf.shape[1]))
+    out[: len(buf)] = buf
+    return out
+
+
+def _with_room(rows: np.ndarray) -> np.ndarray:
+    out = np.zeros((max(1024, 2 * len(rows)), 5))
+    out[: len(rows)] = rows
+    return out
