@@ -16,7 +16,7 @@ from granratchet_md.edmd.layout import NEXT, PREV
 
 #: default cell side in units of the mean interparticle distance n^(-1/2), from the benchmark
 #: scan in docs/edmd.md (cheapest cost per collision at phi = 0.01 ... 0.1)
-CELL_SIDE_FACTOR = 0.5
+CELL_SIDE_FACTOR = 0.65
 
 
 def cell_grid(box, sigma: float, number_density: float, cell_size: float | None):
@@ -35,7 +35,7 @@ def cell_grid(box, sigma: float, number_density: float, cell_size: float | None)
     return ncx, ncy
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def cell_insert(head, Q, i, c):
     """Put disk ``i`` at the front of cell ``c``'s list (links in ``Q[:, NEXT/PREV]``)."""
     k = head[c]
@@ -46,7 +46,7 @@ def cell_insert(head, Q, i, c):
     head[c] = i
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def cell_remove(head, Q, i, c):
     """Unlink disk ``i`` from cell ``c``'s list."""
     a = Q[i, PREV]
@@ -59,7 +59,7 @@ def cell_remove(head, Q, i, c):
         Q[b, PREV] = a
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def region_cells(xlo, xhi, ylo, yhi, wx, wy, ncx, ncy, out):
     """Cells (flat index ``cx + ncx * cy``) meeting the periodic rectangle; returns the count.
 

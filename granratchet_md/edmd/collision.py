@@ -29,7 +29,7 @@ INF = np.inf
 MARGINAL = 1e-9
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def disk_disk_time(dx, dy, dvx, dvy, sigma2):
     """Time until two disks touch (inf if never), from relative position and velocity.
 
@@ -49,7 +49,7 @@ def disk_disk_time(dx, dy, dvx, dvy, sigma2):
     return c / (-b + math.sqrt(det))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def object_time(rx, ry, ux, uy, vertices, normals, lengths, r_e):
     """First contact of a disk centre with the contact surface, in the object frame.
 
@@ -106,7 +106,7 @@ def object_time(rx, ry, ux, uy, vertices, normals, lengths, r_e):
     return best, bnx, bny
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def contact_normal(rx, ry, vertices):
     """Outward unit normal of the contact surface nearest to a disk centre ``(rx, ry)``.
 
@@ -138,13 +138,13 @@ def contact_normal(rx, ry, vertices):
     return bx / norm, by / norm
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def surface_alpha(nx, alpha_left, alpha_right):
     """alpha(theta) from the outward normal: alpha_2 where n_x >= 0 (sin theta >= 0), else alpha_1."""
     return alpha_right if nx >= -FLAT_TOLERANCE else alpha_left
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def object_impulse(ux, uy, nx, ny, alpha, eps2):
     """Eq. "rules": scalar ``g`` with v -> v - g n and V -> V + eps^2 g n_x.
 

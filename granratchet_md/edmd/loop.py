@@ -40,7 +40,7 @@ REACHED, LOG_FULL, SAMPLES_FULL = 0, 1, 2
 
 
 # ----------------------------------------------------------------------------- helpers
-@njit(cache=True, inline="always")
+@njit(cache=True, _nrt=False, inline="always")
 def _wrap(d, L):
     """Minimum image of a coordinate difference in (-L, L)."""
     if d > 0.5 * L:
@@ -50,12 +50,12 @@ def _wrap(d, L):
     return d
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, _nrt=False, inline="always")
 def _key(P, i):
     return min(min(P[i, TCELL], P[i, TDISK]), min(P[i, TOBJ], P[i, TKICK]))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, _nrt=False, inline="always")
 def _move(P, i, t):
     """Bring disk ``i`` to time ``t`` along its straight line."""
     dt = t - P[i, T]
@@ -64,7 +64,7 @@ def _move(P, i, t):
     P[i, T] = t
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False, inline="always")
 def _scan_cell(P, Q, head, i, c, t, par, best_t, best_k):
     """Earliest collision of disk i (at time t) with the disks of cell c, against a best so far."""
     xi = P[i, X]
@@ -85,7 +85,7 @@ def _scan_cell(P, Q, head, i, c, t, par, best_t, best_k):
     return best_t, best_k
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False, inline="always")
 def _predict_disks(P, Q, head, i, t, par, ipar):
     """Full disk-disk prediction of disk i (at time t) over its 3 x 3 cell neighbourhood."""
     ncx = ipar[NCX]
@@ -110,14 +110,14 @@ def _predict_disks(P, Q, head, i, t, par, ipar):
     _store_partner(P, Q, i, best_t, best_k)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, _nrt=False, inline="always")
 def _store_partner(P, Q, i, best_t, best_k):
     P[i, TDISK] = best_t
     Q[i, PART] = best_k
     Q[i, PCNT] = Q[best_k, CNT] if best_k >= 0 else 0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False, inline="always")
 def _predict_cell(P, Q, i, t, par):
     """Time and direction of disk i's next cell crossing (never in the past)."""
     vx = P[i, VX]
@@ -144,12 +144,12 @@ def _predict_cell(P, Q, i, t, par):
         Q[i, CDIR] = dy
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False, inline="always")
 def _object_at(O, t):
     return O[OX] + O[OV] * (t - O[OT])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False, inline="always")
 def _predict_object(P, i, t, O, par, verts, normals, lengths):
     """Time of disk i's next contact with the object (nearest periodic image), from time t."""
     dtk = t - P[i, T]
@@ -159,7 +159,7 @@ def _predict_object(P, i, t, O, par, verts, normals, lengths):
     return t + dt
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False, inline="always")
 def _predict_all(P, Q, head, i, t, O, par, ipar, roi_flag, verts, normals, lengths):
     """Every candidate event of disk i (which must be at time t)."""
     _predict_disks(P, Q, head, i, t, par, ipar)
@@ -170,7 +170,7 @@ def _predict_all(P, Q, head, i, t, O, par, ipar, roi_flag, verts, normals, lengt
         P[i, TOBJ] = INF
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _region_time(O, t, par):
     """Time at which the object has moved MARGIN away from the ROI reference position."""
     v = O[OV]
@@ -182,7 +182,7 @@ def _region_time(O, t, par):
     return INF
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _set_region(O, par, ipar, roi_flag, roi_list, cnt, scratch):
     """Recompute the ROI cells around O[OXREF]; returns the number of cells.
 
@@ -237,7 +237,7 @@ def initialise(P, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_lis
 
 
 # ----------------------------------------------------------------------------- events
-@njit(cache=True)
+@njit(cache=True, _nrt=False, inline="always")
 def _disk_collision(P, Q, head, i, j, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                     verts, normals, lengths):
     """Eq. "rulesdd" between disks i and j at time t, with the TC guard."""
@@ -268,7 +268,7 @@ def _disk_collision(P, Q, head, i, j, t, O, par, ipar, cnt, hkey, hid, hpos, roi
     heap_update(hkey, hid, hpos, j, _key(P, j))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _repredict_region(P, Q, head, skip, t, O, par, cnt, hkey, hid, hpos, roi_list,
                       verts, normals, lengths):
     """New object candidates for every disk of the ROI but ``skip`` (object velocity changed)."""
@@ -281,7 +281,7 @@ def _repredict_region(P, Q, head, skip, t, O, par, cnt, hkey, hid, hpos, roi_lis
             k = Q[k, NEXT]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _object_collision(P, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                       roi_list, verts, normals, lengths, log):
     """Eq. "rules" between disk i and the object at time t: exact x-impulse on the object."""
@@ -319,7 +319,7 @@ def _object_collision(P, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_
     heap_update(hkey, hid, hpos, i, _key(P, i))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False, inline="always")
 def _cell_crossing(P, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                    verts, normals, lengths):
     """Disk i leaves its cell: relink it, scan only the newly adjacent row of cells."""
@@ -399,7 +399,7 @@ def _cell_crossing(P, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_fla
     heap_update(hkey, hid, hpos, i, _key(P, i))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _bath_kick(P, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                verts, normals, lengths, rng_state):
     """Eq. "bath" over one interval: exact Ornstein-Uhlenbeck update of disk i's velocity."""
@@ -414,7 +414,7 @@ def _bath_kick(P, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
     heap_update(hkey, hid, hpos, i, _key(P, i))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _region_update(P, Q, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_list,
                    scratch, verts, normals, lengths):
     """The object moved MARGIN from the ROI reference: move the ROI with it."""
@@ -447,7 +447,7 @@ def _region_update(P, Q, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, 
     heap_update(hkey, hid, hpos, n, _region_time(O, t, par))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _shift_clock(P, O, hkey):
     """Subtract SHIFT from every stored time (keeps the clock's precision over long runs)."""
     n = P.shape[0]
@@ -461,7 +461,7 @@ def _shift_clock(P, O, hkey):
     O[TOFF] += SHIFT
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _sample(P, O, cnt, samples):
     """Gas sums at time O[TSAMP]: velocities are constant between events."""
     sx = 0.0
@@ -482,7 +482,7 @@ def _sample(P, O, cnt, samples):
     cnt[NSAMP] = k + 1
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def advance(P, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_list, scratch,
             verts, normals, lengths, rng_state, log, samples, t_stop):
     """Process every event before absolute time ``t_stop`` (and the samples before it).
