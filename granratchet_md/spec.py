@@ -242,7 +242,7 @@ _SHAPE_KEYS = {"triangle": {"side"}, "isosceles": {"side", "apex_angle"}, "pisto
 
 
 def _suggest(key: str, valid) -> str:
-    close = difflib.get_close_matches(key, list(valid), n=1, cutoff=0.5)
+    close = difflib.get_close_matches(key, list(valid), n=1, cutoff=0.6)
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 

@@ -1,0 +1,144 @@
+"""The ``granratchet`` command.
+
+Core commands: ``run SPEC --engine NAME [--json] [--out FILE] [--seed N]``, ``check SPEC``,
+``presets [NAME]``. ``SPEC`` is a TOML path or a preset name. Further commands (sweep,
+regime-map, report, validate) are plugged in by other packages through the entry-point group
+``granratchet.commands``: each entry point is a function ``register(subparsers)`` that adds a
+subparser and sets ``handler=fn`` with ``fn(args) -> int``.
+
+Bad input of any kind prints one line ``granratchet: error: ...`` on stderr and exits with
+status 2; stdout carries only results (with ``--json``: exactly one JSON object).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from importlib.metadata import entry_points
+
+from . import __version__
+from .engines import ENGINES, EngineNotAvailable, get_engine
+from .spec import SpecError, load_spec, preset_names, preset_text
+
+EXIT_BAD_INPUT = 2
+
+
+class UsageError(ValueError):
+    """Bad command-line input (exit status 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+def _fmt(value) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.6g}" if math.isfinite(value) else str(value)
+    return str(value)
+
+
+def cmd_run(args) -> int:
+    spec = load_spec(args.spec)
+    run = get_engine(args.engine)
+    progress = False if args.quiet else None
+    result = run(spec, seed=args.seed, progress=progress, checkpoint=args.checkpoint)
+    if args.out:
+        result.write_h5md(args.out)
+        print(f"wrote {args.out}", file=sys.stderr)
+    if args.json:
+        print(result.to_json())
+    else:
+        summary = result.summary_dict()
+        for key, value in summary.items():
+            if key != "diagnostics":
+                print(f"{key:>20}  {_fmt(value)}")
+        for key, value in summary["diagnostics"].items():
+            if not isinstance(value, (list, dict)):
+                print(f"{key:>20}  {_fmt(value)}")
+    return 0
+
+
+def cmd_check(args) -> int:
+    from .geometry import Body
+    from .timescales import stationary_gas_temperature, timescales
+
+    spec = load_spec(args.spec)
+    print(f"# spec_hash = {spec.spec_hash}")
+    print(spec.to_toml())
+    T_g = stationary_gas_temperature(spec)
+    if spec.object is not None:
+        body = Body.from_spec(spec)
+        print(f"# object: {body.n_vertices} vertices, C~ = {body.perimeter:.6g}, r_e = {body.r_e:.6g}, "
+              f"eps^2 = {spec.mass_ratio:.6g}")
+        for theta, w, a in zip(body.face_theta, body.face_weight, body.face_alpha):
+            print(f"#   face theta = {math.degrees(theta):8.3f} deg  weight L/C~ = {w:.6g}  alpha = {a:g}")
+        print(f"#   arcs: density r_e/C~ = {body.arc_density:.6g} per rad")
+    if T_g is None:
+        print("# predicted time scales: none (inelastic gas without bath has no stationary state)")
+        return 0
+    ts = timescales(spec, T_g=T_g)
+    print(f"# predicted time scales at the stationary gas temperature T_g = {T_g:.6g} "
+          f"(dilute kinetic balance, no object; T_r = T_g assumed):")
+    for key in ("tau_dd", "tau_b", "tau_rd0", "tau_dr0", "regime"):
+        print(f"#   {key:8s} = {_fmt(getattr(ts, key))}")
+    return 0
+
+
+def cmd_presets(args) -> int:
+    if args.name:
+        print(preset_text(args.name), end="")
+        return 0
+    for name in preset_names():
+        first = next((line[1:].strip() for line in preset_text(name).splitlines() if line.startswith("#")), "")
+        print(f"{name:12s} {first}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="granratchet", description="Cross-validation suite for granular Brownian ratchets.")
+    parser.add_argument("--version", action="version", version=f"granratchet {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = sub.add_parser("run", help="run one engine on a spec")
+    p.add_argument("spec", help="TOML file or preset name")
+    p.add_argument("--engine", required=True, help=f"one of {', '.join(ENGINES)}")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object on stdout")
+    p.add_argument("--out", help="write the result as an H5MD file")
+    p.add_argument("--seed", type=int, help="override run.seed")
+    p.add_argument("--checkpoint", help="checkpoint file (resumed if it exists)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(handler=cmd_run)
+    p = sub.add_parser("check", help="validate a spec, print it resolved with predicted time scales")
+    p.add_argument("spec", help="TOML file or preset name")
+    p.set_defaults(handler=cmd_check)
+    p = sub.add_parser("presets", help="list embedded presets, or print one")
+    p.add_argument("name", nargs="?")
+    p.set_defaults(handler=cmd_presets)
+    for ep in entry_points(group="granratchet.commands"):
+        ep.load()(sub)
+    return parser
+
+
+def main(argv=None) -> int:
+    """Entry point of the console script; returns the exit status."""
+    try:
+        args = build_parser().parse_args(argv)
+        if getattr(args, "seed", None) is not None and args.seed < 0:
+            raise UsageError("--seed must be a non-negative integer")
+        return args.handler(args)
+    except (SpecError, EngineNotAvailable, UsageError) as exc:
+        print(f"granratchet: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:
+        print(f"granratchet: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("granratchet: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
