@@ -1,0 +1,90 @@
+"""The chunked driver: chunking never changes a trajectory, checkpoints resume bit-identically,
+Ctrl-C stops cleanly between chunks."""
+
+import os
+import signal
+
+import numpy as np
+import pytest
+from numba import njit
+
+from granratchet_md import rng
+from granratchet_md.driver import CheckpointMismatch, drive, load_checkpoint
+
+
+@njit(cache=True)
+def _walk(x, state, t_next, t_target, dt):
+    """Jumps of a random walk at times t_next, t_next + dt, ... up to t_target."""
+    n = 0
+    while t_next[0] <= t_target:
+        x[0] += rng.normal(state)
+        t_next[0] += dt * (0.5 + rng.uniform(state))
+        n += 1
+    return n
+
+
+class Walk:
+    """A minimal stepper: a random walk with random jump times."""
+
+    def __init__(self, seed, interrupt_at=None):
+        self.x = np.zeros(1)
+        self.t_next = np.array([0.0])
+        self.state = rng.seed_state(seed)
+        self.time = 0.0
+        self.n = 0
+        self.interrupt_at = interrupt_at
+
+    def advance(self, t_target):
+        self.n += _walk(self.x, self.state, self.t_next, t_target, 0.37)
+        self.time = t_target
+        if self.interrupt_at is not None and self.time >= self.interrupt_at:
+            self.interrupt_at = None
+            os.kill(os.getpid(), signal.SIGINT)
+
+    def counters(self):
+        return {"events": self.n, "collisions": self.n}
+
+    def get_state(self):
+        return {"x": self.x.copy(), "t_next": self.t_next.copy(), "rng": self.state.copy(),
+                "time": np.array(self.time), "n": np.array(self.n)}
+
+    def set_state(self, s):
+        self.x[:], self.t_next[:], self.state[:] = s["x"], s["t_next"], s["rng"]
+        self.time, self.n = float(s["time"]), int(s["n"])
+
+
+def test_chunking_does_not_change_the_trajectory():
+    a, b = Walk(1), Walk(1)
+    drive(a, 50.0, chunk_time=1.0, progress=False)
+    drive(b, 50.0, chunk_time=7.3, progress=False)
+    assert a.x[0] == b.x[0] and a.n == b.n and a.time == b.time == 50.0
+
+
+def test_resume_from_checkpoint_is_bit_identical(tmp_path):
+    ck = tmp_path / "run.ck"
+    meta = {"spec_hash": "abc", "engine": "walk", "seed": 1}
+    first = Walk(1)
+    drive(first, 20.0, chunk_time=2.0, progress=False, checkpoint=ck, meta=meta)
+    resumed = Walk(99)  # different seed: everything must come from the checkpoint
+    out = drive(resumed, 50.0, chunk_time=2.0, progress=False, checkpoint=ck, meta=meta)
+    straight = Walk(1)
+    drive(straight, 50.0, chunk_time=2.0, progress=False)
+    assert out.resumed and resumed.x[0] == straight.x[0] and resumed.n == straight.n
+    assert np.array_equal(resumed.state, straight.state)
+    state, saved = load_checkpoint(ck)
+    assert saved == meta and float(state["time"]) == 50.0
+    with pytest.raises(CheckpointMismatch):
+        drive(Walk(1), 60.0, chunk_time=2.0, progress=False, checkpoint=ck, meta={**meta, "seed": 2})
+
+
+def test_ctrl_c_stops_between_chunks_and_the_run_can_resume(tmp_path, capsys):
+    ck = tmp_path / "run.ck"
+    walk = Walk(5, interrupt_at=10.0)
+    out = drive(walk, 40.0, chunk_time=1.0, progress=False, checkpoint=ck)
+    assert out.interrupted and walk.time == 10.0
+    assert "interrupt" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
+    drive(walk2 := Walk(0), 40.0, chunk_time=1.0, progress=False, checkpoint=ck)
+    straight = Walk(5)
+    drive(straight, 40.0, chunk_time=1.0, progress=False)
+    assert walk2.x[0] == straight.x[0]

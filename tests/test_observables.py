@@ -1,0 +1,68 @@
+"""Observables from a collision log are exact integrals of the piecewise-constant V(t)."""
+
+import numpy as np
+import pytest
+
+from granratchet_md.observables import SAMPLE_DTYPE, simulation_result
+from granratchet_md.results import COLLISION_LOG_DTYPE
+from granratchet_md.spec import Spec
+
+from .conftest import small_dict
+
+
+def synthetic(n_jumps=400, seed=0):
+    """A random piecewise-constant V(t) on [10, 110] and gas samples every 1.0."""
+    rngen = np.random.default_rng(seed)
+    times = np.sort(rngen.uniform(10.0, 110.0, n_jumps))
+    V = rngen.normal(0.2, 0.5, n_jumps + 1)
+    log = np.zeros(n_jumps, COLLISION_LOG_DTYPE)
+    log["time"], log["V_before"], log["V_after"] = times, V[:-1], V[1:]
+    log["normal_x"] = 1.0
+    samples = np.zeros(101, SAMPLE_DTYPE)
+    samples["time"] = np.linspace(10.0, 110.0, 101)
+    samples["sum_vx"] = rngen.normal(0, 1, 101)
+    samples["sum_vy"] = rngen.normal(0, 1, 101)
+    samples["sum_v2"] = 100 * 2 * 0.8 + rngen.normal(0, 1, 101)  # N = 100 disks at T ~ 0.8
+    samples["n_dd"] = np.arange(101) * 40
+    return log, V, times, samples
+
+
+def test_time_averages_are_exact_integrals():
+    spec = Spec.from_dict(small_dict())
+    log, V, times, samples = synthetic()
+    r = simulation_result(spec, engine="dsmc", seed=1, log=log, samples=samples, t_start=10.0,
+                          t_end=110.0, V_start=V[0], events=0, wall_seconds=0.0)
+    dt = np.diff(np.concatenate([[10.0], times, [110.0]]))
+    exact = [np.sum(dt * V ** p) / 100.0 for p in (1, 2, 3)]
+    s = r.summary
+    assert s["mean_V"] == pytest.approx(exact[0], rel=1e-12)
+    M = spec.object.mass
+    assert s["T_r"] == pytest.approx(M * (exact[1] - exact[0] ** 2), rel=1e-12)
+    assert s["xi"] == pytest.approx(exact[2] - 3 * exact[0] * exact[1] + 2 * exact[0] ** 3, rel=1e-10)
+    assert s["collision_rate"] == pytest.approx(400 / 100.0)
+    assert s["disk_collision_rate"] == pytest.approx(2 * 4000 / (100 * 100.0))
+    assert s["eta"] == pytest.approx(s["T_r"] / s["T_g"], rel=1e-12)
+    assert s["mean_V_err"] > 0 and s["T_r_err"] > 0 and s["eta_err"] > 0
+    assert s["regime"] in ("i", "ii", "iii", "bath")
+    # P(V) integrates to the fraction of time inside the bins; W reproduces the jump counts
+    assert np.sum(r.p_V.density * np.diff(r.p_V.edges)) == pytest.approx(1.0, abs=1e-3)
+    assert r.W.counts.sum() == pytest.approx(400, abs=2)
+    assert np.sum(r.W.time_at) == pytest.approx(100.0, rel=1e-3)
+
+
+def test_inconsistent_logs_are_refused():
+    spec = Spec.from_dict(small_dict())
+    log, V, _, samples = synthetic()
+    log["V_before"][5] += 0.1
+    with pytest.raises(ValueError, match="inconsistent"):
+        simulation_result(spec, engine="dsmc", seed=1, log=log, samples=samples, t_start=10.0,
+                          t_end=110.0, V_start=V[0], events=0, wall_seconds=0.0)
+
+
+def test_gas_only_result_has_null_object_keys():
+    spec = Spec.from_dict(small_dict(object=None))
+    _, _, _, samples = synthetic()
+    r = simulation_result(spec, engine="dsmc", seed=1, log=None, samples=samples, t_start=10.0,
+                          t_end=110.0, V_start=0.0, events=0, wall_seconds=0.0)
+    assert r.summary["mean_V"] is None and r.summary["tau_dr0"] is None and r.summary["regime"] is None
+    assert r.summary["T_g"] > 0 and r.collision_log is None

@@ -1,0 +1,86 @@
+"""Results: the contract keys, strict JSON, and an exact H5MD round trip read by pyh5md too."""
+
+import json
+import math
+
+import numpy as np
+import pyh5md
+import pytest
+
+from granratchet_md.results import (COLLISION_LOG_DTYPE, SUMMARY_KEYS, Histogram, RunResult,
+                                    TransitionRates, empty_summary)
+from granratchet_md.spec import load_spec
+
+
+def make_result(spec, with_frames=True):
+    rngen = np.random.default_rng(2)
+    log = np.zeros(50, COLLISION_LOG_DTYPE)
+    log["time"] = np.sort(rngen.uniform(0, 10, 50))
+    log["V_after"] = rngen.normal(size=50)
+    log["V_before"] = np.concatenate([[0.0], log["V_after"][:-1]])
+    log["normal_x"], log["normal_y"] = 1.0, 0.0
+    summary = empty_summary("dsmc", spec)
+    summary.update(mean_V=0.1, mean_V_err=0.01, T_r=0.5, eta=math.nan, regime="iii", events=12)
+    edges = np.linspace(-3, 3, 7)
+    frames = None
+    if with_frames:
+        frames = {"time": np.array([0.0, 1.0]), "disks": rngen.uniform(size=(2, spec.gas.n_disks, 2)),
+                  "object": rngen.uniform(size=(2, 2))}
+    return RunResult(
+        engine="dsmc", spec=spec, seed=7, summary=summary,
+        series={"time": np.arange(11.0), "T_g": rngen.uniform(size=11), "V": rngen.uniform(size=10)},
+        collision_log=log, p_V=Histogram(edges, rngen.uniform(size=6)),
+        W=TransitionRates(edges, edges, rngen.uniform(size=(6, 6)), rngen.integers(0, 5, (6, 6)).astype(float),
+                          rngen.uniform(size=6)),
+        diagnostics={"majorant_exceeded": 0, "note": "x"}, frames=frames)
+
+
+def test_summary_has_every_contract_key_and_is_strict_json(triangle_spec):
+    result = make_result(triangle_spec)
+    data = json.loads(result.to_json())
+    assert set(SUMMARY_KEYS) <= set(data)
+    assert data["eta"] is None  # NaN becomes null
+    assert data["spec_hash"] == triangle_spec.spec_hash and data["seed"] == 7
+    with pytest.raises(ValueError, match="lacks the keys"):
+        RunResult(engine="x", spec=triangle_spec, seed=None, summary={"engine": "x"})
+
+
+def test_h5md_round_trip_is_exact(tmp_path, triangle_spec):
+    result = make_result(triangle_spec)
+    path = result.write_h5md(tmp_path / "run.h5")
+    back = RunResult.read_h5md(path)
+    assert back.engine == result.engine and back.seed == result.seed and back.spec == result.spec
+    assert back.diagnostics == result.diagnostics
+    for key in SUMMARY_KEYS:
+        a, b = result.summary[key], back.summary[key]
+        assert a == b or (isinstance(a, float) and math.isnan(a) and math.isnan(b)), key
+    assert set(back.series) == set(result.series)
+    for key in result.series:
+        assert np.array_equal(back.series[key], result.series[key])
+    assert np.array_equal(back.collision_log, result.collision_log)
+    assert np.array_equal(back.p_V.edges, result.p_V.edges) and np.array_equal(back.p_V.density, result.p_V.density)
+    for name in ("edges_from", "edges_to", "rate", "counts", "time_at"):
+        assert np.array_equal(getattr(back.W, name), getattr(result.W, name))
+    for key in ("time", "disks", "object"):
+        assert np.array_equal(back.frames[key], result.frames[key])
+
+
+def test_file_is_h5md_conformant_for_pyh5md(tmp_path, triangle_spec):
+    path = make_result(triangle_spec).write_h5md(tmp_path / "run.h5")
+    with pyh5md.File(str(path), "r") as f:  # asserts version, author and creator
+        assert list(f["h5md"].attrs["version"]) == [1, 1]
+        assert f["h5md/creator"].attrs["name"] == "granratchet"
+        log = pyh5md.element(f["observables"], "collision_log")
+        assert log.value.shape == (50, 4)
+        T_g = pyh5md.element(f["observables"], "T_g")
+        assert T_g.value.shape == (11,) and np.array_equal(T_g.time[()], np.arange(11.0))
+        pos = pyh5md.element(f["particles/gas"], "position")
+        assert pos.value.shape == (2, triangle_spec.gas.n_disks, 2)
+        assert f["particles/gas/box"].attrs["dimension"] == 2
+        assert "dsmc" == f["parameters"].attrs["engine"]
+
+
+def test_writing_is_atomic(tmp_path, triangle_spec):
+    path = tmp_path / "run.h5"
+    make_result(triangle_spec, with_frames=False).write_h5md(path)
+    assert [p.name for p in tmp_path.iterdir()] == ["run.h5"]

@@ -1,0 +1,42 @@
+"""Random streams: reproducible, independent per stream, correct distributions."""
+
+import numpy as np
+import pytest
+from numba import njit
+
+from granratchet_md import rng
+
+
+@njit(cache=True)
+def draw(state, n):
+    out = np.empty((n, 3))
+    for i in range(n):
+        out[i, 0] = rng.uniform(state)
+        out[i, 1] = rng.normal(state)
+        out[i, 2] = rng.exponential(state)
+    return out
+
+
+def test_same_seed_same_numbers_and_streams_differ():
+    a, b = draw(rng.seed_state(3), 1000), draw(rng.seed_state(3), 1000)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, draw(rng.seed_state(3, stream=1), 1000))
+    assert not np.array_equal(a, draw(rng.seed_state(4), 1000))
+
+
+def test_state_copy_continues_the_stream():
+    s = rng.seed_state(9)
+    draw(s, 10)
+    saved = s.copy()
+    assert np.array_equal(draw(s, 100), draw(saved, 100))
+
+
+def test_distributions():
+    n = 400_000
+    x = draw(rng.seed_state(1), n)
+    u, z, e = x[:, 0], x[:, 1], x[:, 2]
+    assert u.min() >= 0 and u.max() < 1
+    for sample, mean, var in ((u, 0.5, 1 / 12), (z, 0.0, 1.0), (e, 1.0, 1.0)):
+        assert abs(sample.mean() - mean) < 4 * np.sqrt(var / n)
+    assert np.mean(z ** 4) == pytest.approx(3.0, abs=4 * np.sqrt(96 / n))  # var of z^4 is 105 - 9
+    assert np.mean(z ** 3) == pytest.approx(0.0, abs=4 * np.sqrt(15 / n))

@@ -1,0 +1,51 @@
+"""Standard errors of correlated series: blocking and block jackknife against exact AR(1) values."""
+
+import math
+
+import numpy as np
+import pytest
+
+from granratchet_md.statistics import block_average, jackknife
+
+
+def ar1(a, n, rngen):
+    e = rngen.normal(size=n)
+    x = np.empty(n)
+    x[0] = e[0] / math.sqrt(1 - a * a)
+    for i in range(1, n):
+        x[i] = a * x[i - 1] + e[i]
+    return x
+
+
+@pytest.mark.parametrize("a", [0.0, 0.8, 0.95])
+def test_blocking_error_matches_the_exact_error_of_an_ar1_mean(a):
+    rngen = np.random.default_rng(42)
+    n, reps = 2 ** 13, 60
+    exact = 1.0 / (1.0 - a) / math.sqrt(n)  # asymptotic sem of an AR(1) mean with unit noise
+    sems = [block_average(ar1(a, n, rngen))[1] for _ in range(reps)]
+    # tolerance: 3 standard errors of the estimator (its scatter over replicas) plus 10% for the
+    # known O(tau/n) low bias of blocking on a finite series
+    assert abs(np.mean(sems) - exact) < 3 * np.std(sems) / math.sqrt(reps) + 0.1 * exact
+
+
+def test_naive_error_would_be_too_small_for_correlated_data():
+    x = ar1(0.95, 2 ** 13, np.random.default_rng(1))
+    assert block_average(x)[1] > 3 * x.std(ddof=1) / math.sqrt(len(x))
+
+
+def test_jackknife_of_a_linear_function_equals_blocking_and_handles_ratios():
+    rngen = np.random.default_rng(3)
+    x = ar1(0.5, 2 ** 12, rngen) + 5.0
+    y = ar1(0.5, 2 ** 12, rngen) + 2.0
+    v, e = jackknife(lambda a: a, x)
+    assert v == pytest.approx(x.mean())
+    assert e == pytest.approx(block_average(x)[1], rel=0.35)
+    ratio, err = jackknife(lambda a, b: a / b, x, y)
+    assert ratio == pytest.approx(x.mean() / y.mean())
+    # delta method with independent x and y
+    delta = ratio * math.hypot(block_average(x)[1] / x.mean(), block_average(y)[1] / y.mean())
+    assert err == pytest.approx(delta, rel=0.35)
+
+
+def test_short_series_have_no_error_estimate():
+    assert math.isnan(block_average([1.0, 2.0, 3.0])[1])
