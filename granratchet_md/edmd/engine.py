@@ -12,7 +12,11 @@ from granratchet_md.edmd import layout as L
 from granratchet_md.edmd.cells import cell_grid
 from granratchet_md.edmd.loop import LOG_FULL, REACHED, SAMPLES_FULL, advance, initialise
 from granratchet_md.edmd.placement import maxwell_scale, maxwellian, object_mask, place_disks
+from granratchet_md.driver import drive
 from granratchet_md.geometry import Body
+from granratchet_md.observables import SAMPLE_DTYPE, simulation_result
+from granratchet_md.results import COLLISION_LOG_DTYPE
+from granratchet_md.spec import load_spec
 from granratchet_md.timescales import timescales
 
 #: random streams of a run (rng.seed_state(seed, stream))
@@ -21,6 +25,14 @@ STREAM_INIT, STREAM_BATH = 0, 1
 BATH_FRACTION = 0.01
 #: default TC-model time t_c in units of tau_dd
 TC_FRACTION = 1e-5
+#: a gap below -OVERLAP_TOLERANCE * sigma is an overlap (round-off is ~1e-13)
+OVERLAP_TOLERANCE = 1e-9
+#: a chunk of the driver holds about this many disk-disk collisions
+CHUNK_COLLISIONS = 5e5
+
+
+class OverlapError(RuntimeError):
+    """The runtime overlap check (``edmd.check_overlap``) found overlapping bodies."""
 
 _STATE_ARRAYS = ("P", "Q", "head", "O", "cnt", "hkey", "hid", "hpos", "roi_flag", "roi_list",
                  "rng_state")
@@ -128,55 +140,115 @@ class Stepper:
         self.samples = np.zeros((1024, 5))
         self.V0 = float(O[L.OV])
         self.time = 0.0
+        O[L.TSAMP] = spec.run.equilibration      # samples at t_start + k * sample_interval
+        self.check_overlap = bool(spec.edmd.check_overlap)
+        self.frame_interval = spec.edmd.frame_interval
+        self.frames = {"time": [], "disks": [], "object": []}
+        self.next_frame = 0.0
         initialise(self.P, self.Q, self.head, self.O, self.par, self.ipar, self.cnt, self.hkey,
                    self.hid, self.hpos, self.roi_flag, self.roi_list, self._scratch,
                    self.verts, self.normals, self.lengths, 0.0)
 
     # ------------------------------------------------------------------ driver protocol
     def advance(self, t_target: float) -> None:
-        """Run every event before simulation time ``t_target`` (state at the stop untouched)."""
+        """Run every event before simulation time ``t_target`` (state at the stop untouched).
+
+        Position frames (``edmd.frame_interval``) are taken by stopping at their times, which
+        leaves the trajectory unchanged; with ``edmd.check_overlap`` the exact overlap check
+        runs at the end and raises :class:`OverlapError`.
+        """
+        t_target = float(t_target)
+        while self.frame_interval is not None and self.next_frame <= t_target:
+            self._run_kernel(self.next_frame)
+            self.time = max(self.time, self.next_frame)
+            self._take_frame()
+            self.next_frame += self.frame_interval
+        self._run_kernel(t_target)
+        self.time = max(self.time, t_target)
+        if self.check_overlap:
+            gap_dd, gap_obj = self.min_gaps()
+            if min(gap_dd, gap_obj) < -OVERLAP_TOLERANCE * self.spec.gas.diameter:
+                raise OverlapError(f"overlap at t = {self.time}: min disk-disk gap {gap_dd:.3g}, "
+                                   f"min disk-object gap {gap_obj:.3g}")
+
+    def _run_kernel(self, t_target: float) -> None:
         while True:
             status = advance(self.P, self.Q, self.head, self.O, self.par, self.ipar, self.cnt,
                              self.hkey, self.hid, self.hpos, self.roi_flag, self.roi_list,
                              self._scratch, self.verts, self.normals, self.lengths,
-                             self.rng_state, self.log, self.samples, float(t_target))
+                             self.rng_state, self.log, self.samples, t_target)
             if status == REACHED:
-                break
+                return
             if status == LOG_FULL:
                 self.log = _grown(self.log)
             elif status == SAMPLES_FULL:
                 self.samples = _grown(self.samples)
-        self.time = max(self.time, float(t_target))
+
+    def _take_frame(self) -> None:
+        self.frames["time"].append(self.time)
+        self.frames["disks"].append(self.positions())
+        X, Y, _ = self.object_state()
+        self.frames["object"].append((X, Y))
 
     def counters(self) -> dict:
         """Event counts: events, collisions (disk-disk), object_collisions, ... (layout.COUNTER_NAMES)."""
         return {name: int(self.cnt[i]) for i, name in enumerate(L.COUNTER_NAMES)}
 
     def get_state(self) -> dict:
-        """Exact copy of the full state (numpy arrays)."""
+        """Exact copy of the full state (numpy arrays), incl. heap, RNG, logs and frames."""
         state = {name: getattr(self, name).copy() for name in _STATE_ARRAYS}
         state["log"] = self.log[: self.cnt[L.NLOG]].copy()
         state["samples"] = self.samples[: self.cnt[L.NSAMP]].copy()
         state["time"] = np.array(self.time)
-        state["seed"] = np.array(self.seed)
+        state["next_frame"] = np.array(self.next_frame)
+        n = self.spec.gas.n_disks
+        state["frames_time"] = np.array(self.frames["time"], dtype=float)
+        state["frames_disks"] = np.array(self.frames["disks"], dtype=float).reshape(-1, n, 2)
+        state["frames_object"] = np.array(self.frames["object"], dtype=float).reshape(-1, 2)
         return state
 
     def set_state(self, state: dict) -> None:
-        """Restore a state from :meth:`get_state` (same spec)."""
+        """Restore a state from :meth:`get_state` (same spec and seed)."""
         for name in _STATE_ARRAYS:
             getattr(self, name)[...] = state[name]
         self.log = _with_room(np.asarray(state["log"], dtype=float).reshape(-1, 5))
         self.samples = _with_room(np.asarray(state["samples"], dtype=float).reshape(-1, 5))
         self.time = float(state["time"])
+        self.next_frame = float(state["next_frame"])
+        self.frames = {"time": list(state["frames_time"]), "disks": list(state["frames_disks"]),
+                       "object": [tuple(p) for p in state["frames_object"]]}
 
     # ------------------------------------------------------------------ views
     def collision_log(self) -> np.ndarray:
-        """Object collisions so far: (k, 5) rows (time, V_before, V_after, normal_x, normal_y)."""
-        return self.log[: self.cnt[L.NLOG]]
+        """Object collisions so far (``COLLISION_LOG_DTYPE``: time, V_before, V_after, normal)."""
+        rows = self.log[: self.cnt[L.NLOG]]
+        out = np.zeros(len(rows), dtype=COLLISION_LOG_DTYPE)
+        for k, name in enumerate(COLLISION_LOG_DTYPE.names):
+            out[name] = rows[:, k]
+        return out
 
     def gas_samples(self) -> np.ndarray:
-        """Gas samples so far: (k, 5) rows (time, sum_vx, sum_vy, sum_v2, n_dd)."""
-        return self.samples[: self.cnt[L.NSAMP]]
+        """Gas samples so far (``SAMPLE_DTYPE``: time, sum_vx, sum_vy, sum_v2, n_dd)."""
+        rows = self.samples[: self.cnt[L.NSAMP]]
+        out = np.zeros(len(rows), dtype=SAMPLE_DTYPE)
+        for k, name in enumerate(SAMPLE_DTYPE.names):
+            out[name] = rows[:, k]
+        return out
+
+    def kinetic_energy(self) -> float:
+        """Kinetic energy of disks and object (units of T_b)."""
+        v2 = float(np.sum(self.P[:, L.VX] ** 2 + self.P[:, L.VY] ** 2))
+        e = 0.5 * self.spec.gas.mass * v2
+        if self.body is not None:
+            e += 0.5 * self.spec.object.mass * self.O[L.OV] ** 2
+        return e
+
+    def momentum_x(self) -> float:
+        """x-momentum of disks plus object."""
+        p = self.spec.gas.mass * float(np.sum(self.P[:, L.VX]))
+        if self.body is not None:
+            p += self.spec.object.mass * self.O[L.OV]
+        return p
 
     def positions(self) -> np.ndarray:
         """(N, 2) disk centres at ``time`` in [0, L) (computed, the state is not changed)."""
@@ -232,3 +304,47 @@ def _with_room(rows: np.ndarray) -> np.ndarray:
     out = np.zeros((max(1024, 2 * len(rows)), 5))
     out[: len(rows)] = rows
     return out
+
+
+def run(spec, *, seed: int | None = None, progress=None, checkpoint=None):
+    """Run the EDMD engine on ``spec`` (Spec, preset name, TOML path or dict) -> RunResult.
+
+    Equilibrates for ``run.equilibration``, measures over ``run.duration``; object
+    observables come exactly from the collision log (eqs. "rules", "trate"), gas
+    observables from samples every ``run.sample_interval``. ``progress``, ``checkpoint``: see
+    :func:`granratchet_md.driver.drive`; an interrupted run returns the partial window.
+    """
+    spec = load_spec(spec)
+    stepper = Stepper(spec, seed)
+    t_start = spec.run.equilibration
+    t_end = t_start + spec.run.duration
+    k = stepper.knobs
+    rate = spec.gas.n_disks / (2.0 * k["tau_dd"])
+    chunk_time = max(spec.run.sample_interval, CHUNK_COLLISIONS / rate)
+    meta = {"engine": "edmd", "spec_hash": spec.spec_hash, "seed": stepper.seed}
+    outcome = drive(stepper, t_end, chunk_time=chunk_time, progress=progress,
+                    checkpoint=checkpoint, meta=meta, label="edmd")
+    t_stop = min(stepper.time, t_end)
+    if t_stop <= t_start:
+        raise RuntimeError(f"run interrupted at t = {t_stop} before the measurement started (t = {t_start})")
+    log = stepper.collision_log()
+    before = log["time"] < t_start
+    V_start = float(log["V_after"][before][-1]) if before.any() else stepper.V0
+    log = log[~before]
+    samples = stepper.gas_samples()
+    samples = samples[(samples["time"] >= t_start) & (samples["time"] <= t_stop)]
+    counters = stepper.counters()
+    gap_dd, gap_obj = stepper.min_gaps()
+    diagnostics = {"counters": counters, "bath_interval": k["bath_interval"], "tc": k["tc"],
+                   "cell_size": list(k["cell_size"]), "min_gap_disks": gap_dd,
+                   "min_gap_object": gap_obj if math.isfinite(gap_obj) else None,
+                   "interrupted": outcome.interrupted, "resumed": outcome.resumed,
+                   "energy_final": stepper.kinetic_energy()}
+    frames = None
+    if stepper.frames["time"]:
+        frames = {"time": np.array(stepper.frames["time"]), "disks": np.array(stepper.frames["disks"]),
+                  "object": np.array(stepper.frames["object"]) if stepper.body is not None else None}
+    return simulation_result(spec, engine="edmd", seed=stepper.seed, log=log, samples=samples,
+                             t_start=t_start, t_end=t_stop, V_start=V_start,
+                             events=counters["events"], wall_seconds=outcome.wall_seconds,
+                             diagnostics=diagnostics, frames=frames)

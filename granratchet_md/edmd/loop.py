@@ -485,7 +485,10 @@ def _sample(P, O, cnt, samples):
 @njit(cache=True, _nrt=False)
 def advance(P, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_list, scratch,
             verts, normals, lengths, rng_state, log, samples, t_stop):
-    """Process every event before absolute time ``t_stop`` (and the samples before it).
+    """Process every event before absolute time ``t_stop`` and every sample up to it.
+
+    A sample at time ts is taken when no event before ts is pending (events at exactly ts
+    come after it), whatever the chunking.
 
     Returns REACHED, or LOG_FULL / SAMPLES_FULL when a log needs more room (the caller grows
     it and calls again: the trajectory does not depend on where the kernel stopped).
@@ -497,7 +500,7 @@ def advance(P, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_list, 
             cnt[SHIFTS] += 1
         t = hkey[0]
         t_target = t_stop - O[TOFF]
-        while O[TSAMP] <= t and O[TSAMP] < t_target:
+        while O[TSAMP] <= t and O[TSAMP] <= t_target:
             if cnt[NSAMP] >= samples.shape[0]:
                 return SAMPLES_FULL
             _sample(P, O, cnt, samples)
