@@ -21,8 +21,8 @@ from granratchet_md.timescales import timescales
 
 #: random streams of a run (rng.seed_state(seed, stream))
 STREAM_INIT, STREAM_BATH = 0, 1
-#: default bath interval: BATH_FRACTION * tau_b, capped at tau_dd (see docs/edmd.md)
-BATH_FRACTION = 0.01
+#: default bath interval: BATH_FRACTION * tau_b, capped at tau_dd (bias measured in docs/edmd.md)
+BATH_FRACTION = 0.02
 #: default TC-model time t_c in units of tau_dd
 TC_FRACTION = 1e-5
 #: a gap below -OVERLAP_TOLERANCE * sigma is an overlap (round-off is ~1e-13)
@@ -63,7 +63,8 @@ class Stepper:
     restored stepper continues bit-identically.
     """
 
-    def __init__(self, spec, seed: int | None = None):
+    def __init__(self, spec, seed: int | None = None, object_position=None):
+        """``object_position``: initial (X, Y) of the object (default: the box centre)."""
         self.spec = spec
         self.seed = spec.run.seed if seed is None else int(seed)
         gas, bath = spec.gas, spec.bath
@@ -85,7 +86,7 @@ class Stepper:
         par[L.MARGIN] = max(k["cell_size"])
         ipar[L.NCX], ipar[L.NCY] = k["ncx"], k["ncy"]
         O = np.zeros(L.O_LEN)
-        O[L.OX], O[L.OY] = 0.5 * Lx, 0.5 * Ly
+        O[L.OX], O[L.OY] = (0.5 * Lx, 0.5 * Ly) if object_position is None else object_position
         outside = None
         if self.body is not None:
             b = self.body

@@ -1,0 +1,153 @@
+"""EDMD engine invariants: no overlap ever, exact conservation, restart and seed determinism."""
+
+import math
+
+import numpy as np
+import pytest
+
+from granratchet_md.edmd import Stepper, run
+from granratchet_md.edmd.engine import OverlapError
+from granratchet_md.spec import load_spec
+
+
+def spec_dict(n=300, phi=0.08, alpha_dd=1.0, tau_b="inf", obj=None, duration=200.0, **edmd):
+    d = {"gas": {"n_disks": n, "packing_fraction": phi, "restitution": alpha_dd},
+         "bath": {"relaxation_time": tau_b},
+         "run": {"duration": duration, "equilibration": 0.0, "sample_interval": 1.0, "seed": 11}}
+    if obj is not None:
+        d["object"] = obj
+    if edmd:
+        d["edmd"] = edmd
+    return d
+
+
+TRIANGLE = {"shape": "triangle", "side": 6.0, "mass_ratio": 0.1,
+            "restitution_left": 1.0, "restitution_right": 0.3}
+PISTON = {"shape": "piston", "side": 5.0, "mass_ratio": 0.5,
+          "restitution_left": 0.7, "restitution_right": 0.3}
+POLYGON = {"shape": "polygon", "vertices": [[-2.1, -1.5], [1.8, -2.4], [3.0, 0.4], [0.6, 2.8], [-1.9, 1.6]],
+           "vertex_radius": 0.4, "mass_ratio": 0.05, "restitution_left": 0.6, "restitution_right": 0.3}
+
+
+def assert_no_overlap(stepper):
+    gap_dd, gap_obj = stepper.min_gaps()
+    sigma = stepper.spec.gas.diameter
+    assert gap_dd >= -1e-9 * sigma, f"disk-disk overlap {gap_dd} at t = {stepper.time}"
+    assert gap_obj >= -1e-9 * sigma, f"disk-object overlap {gap_obj} at t = {stepper.time}"
+
+
+CASES = {
+    "dense_gas_elastic": spec_dict(n=400, phi=0.3),
+    "triangle_inelastic_bath": spec_dict(obj=TRIANGLE, alpha_dd=0.5, tau_b=20.0),
+    "piston_inelastic_bath": spec_dict(obj=PISTON, alpha_dd=0.5, tau_b=20.0),
+    "rounded_polygon_dense": spec_dict(n=400, phi=0.25, obj=POLYGON, alpha_dd=0.5, tau_b=20.0),
+}
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_no_overlap_after_every_chunk(name):
+    """Exact periodic check of disks and object after every chunk (incl. alpha_2 = 0.3, alpha_dd = 0.5).
+
+    The object starts straddling the periodic corner, so its images are exercised.
+    """
+    spec = load_spec(CASES[name])
+    Lx, Ly = spec.gas.box
+    stepper = Stepper(spec, object_position=(Lx - 1.0, Ly - 0.5))
+    assert_no_overlap(stepper)
+    for k in range(1, 21):
+        stepper.advance(10.0 * k)
+        assert_no_overlap(stepper)
+    c = stepper.counters()
+    assert c["collisions"] > 5000
+    if spec.object is not None:
+        assert c["object_collisions"] > 100 and c["region_updates"] > 0
+
+
+def test_runtime_overlap_check_flags_an_overlap():
+    spec = load_spec(spec_dict(check_overlap=True))
+    stepper = Stepper(spec)
+    stepper.advance(1.0)                 # clean run passes the check
+    stepper.P[1, :2] = stepper.P[0, :2]  # force an overlap
+    stepper.P[1, 4] = stepper.P[0, 4]
+    with pytest.raises(OverlapError):
+        stepper.advance(1.0)
+
+
+def test_elastic_no_bath_conserves_energy_and_momentum():
+    """1e6 disk-disk collisions (N = 2000, phi = 0.05) with an elastic triangle of eps^2 = 0.1:
+    kinetic energy to 1e-10 relative, x-momentum of disks + object to round-off."""
+    obj = dict(TRIANGLE, restitution_right=1.0, side=10.0)
+    spec = load_spec(spec_dict(n=2000, phi=0.05, obj=obj))
+    stepper = Stepper(spec)
+    e0, p0 = stepper.kinetic_energy(), stepper.momentum_x()
+    p_scale = spec.gas.mass * np.sum(np.abs(stepper.P[:, 2]))
+    rate = 2000 / (2 * stepper.knobs["tau_dd"])
+    t_end = 1.02e6 / rate
+    for k in range(1, 11):
+        stepper.advance(t_end * k / 10)
+        assert abs(stepper.kinetic_energy() - e0) <= 1e-10 * e0
+        assert abs(stepper.momentum_x() - p0) <= 1e-12 * p_scale
+    c = stepper.counters()
+    assert c["collisions"] >= 1e6 and c["object_collisions"] > 1000
+    assert c["tc_activations"] == 0
+    assert_no_overlap(stepper)
+
+
+def _bath_object_spec():
+    return load_spec(spec_dict(obj=TRIANGLE, alpha_dd=0.7, tau_b=10.0, duration=60.0,
+                               bath_interval=0.5, frame_interval=7.0))
+
+
+def test_chunking_and_restart_are_bit_identical():
+    spec = _bath_object_spec()
+    one = Stepper(spec)
+    one.advance(60.0)
+    chunked = Stepper(spec)
+    for t in np.linspace(0.37, 60.0, 23):
+        chunked.advance(t)
+    first = Stepper(spec)
+    first.advance(23.3)
+    saved = {k: v.copy() for k, v in first.get_state().items()}
+    resumed = Stepper(spec)
+    resumed.set_state(saved)
+    resumed.advance(60.0)
+    ref = one.get_state()
+    for other in (chunked, resumed):
+        state = other.get_state()
+        assert set(state) == set(ref)
+        for key in ref:
+            np.testing.assert_array_equal(state[key], ref[key], err_msg=key)
+    assert one.counters()["bath_kicks"] > 0 and one.counters()["object_collisions"] > 0
+    assert len(ref["frames_time"]) == 9
+
+
+def test_same_seed_same_numbers_and_seed_matters():
+    spec = _bath_object_spec()
+    a, b, c = run(spec, progress=False), run(spec, progress=False), run(spec, seed=12, progress=False)
+    for key in ("mean_V", "T_r", "T_g", "eta", "events", "collision_rate"):
+        assert a.summary[key] == b.summary[key]
+    np.testing.assert_array_equal(a.collision_log, b.collision_log)
+    assert a.summary["T_g"] != c.summary["T_g"]
+    assert a.frames is not None and a.frames["disks"].shape[1:] == (spec.gas.n_disks, 2)
+
+
+def test_checkpoint_resume_gives_the_same_result(tmp_path):
+    spec = _bath_object_spec()
+    path = tmp_path / "edmd.npz"
+    first = run(spec, progress=False, checkpoint=path)
+    assert path.exists()
+    again = run(spec, progress=False, checkpoint=path)   # resumes at the end: nothing left to do
+    assert again.diagnostics["resumed"] and again.summary["T_g"] == first.summary["T_g"]
+    np.testing.assert_array_equal(again.collision_log, first.collision_log)
+
+
+def test_run_summary_is_consistent():
+    spec = load_spec(spec_dict(obj=TRIANGLE, alpha_dd=0.9, tau_b=10.0, duration=100.0))
+    res = run(spec, progress=False)
+    s = res.summary
+    assert s["engine"] == "edmd" and s["duration"] == 100.0
+    assert s["collision_rate"] * 100.0 == len(res.collision_log)
+    assert s["disk_collision_rate"] > 0 and 0 < s["T_g"] < 1.0
+    d = res.diagnostics
+    assert d["bath_interval"] == pytest.approx(min(0.02 * 10.0, d["tc"] / 1e-5))
+    assert d["min_gap_disks"] >= -1e-9 and d["min_gap_object"] >= -1e-9
