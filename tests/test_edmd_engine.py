@@ -149,5 +149,6 @@ def test_run_summary_is_consistent():
     assert s["collision_rate"] * 100.0 == len(res.collision_log)
     assert s["disk_collision_rate"] > 0 and 0 < s["T_g"] < 1.0
     d = res.diagnostics
-    assert d["bath_interval"] == pytest.approx(min(0.02 * 10.0, d["tc"] / 1e-5))
+    tau_dd = d["tc"] / 1e-5
+    assert d["bath_interval"] == pytest.approx(min(math.sqrt(4e-3 * 10.0 * tau_dd), 0.05 * 10.0))
     assert d["min_gap_disks"] >= -1e-9 and d["min_gap_object"] >= -1e-9

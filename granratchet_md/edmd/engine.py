@@ -21,8 +21,11 @@ from granratchet_md.timescales import timescales
 
 #: random streams of a run (rng.seed_state(seed, stream))
 STREAM_INIT, STREAM_BATH = 0, 1
-#: default bath interval: BATH_FRACTION * tau_b, capped at tau_dd (bias measured in docs/edmd.md)
-BATH_FRACTION = 0.02
+#: default bath interval dt = min(sqrt(BATH_EPSILON tau_b tau_dd), BATH_CAP tau_b): the bias
+#: of the kick scheme, measured as ~0.1 (T_b - T_g) dt^2 / (tau_b tau_dd) (docs/edmd.md), is
+#: then ~4e-4 (T_b - T_g)
+BATH_EPSILON = 4e-3
+BATH_CAP = 0.05
 #: default TC-model time t_c in units of tau_dd
 TC_FRACTION = 1e-5
 #: a gap below -OVERLAP_TOLERANCE * sigma is an overlap (round-off is ~1e-13)
@@ -41,14 +44,16 @@ _STATE_ARRAYS = ("P", "Q", "head", "O", "cnt", "hkey", "hid", "hpos", "roi_flag"
 def edmd_parameters(spec) -> dict:
     """Resolved ``[edmd]`` knobs: bath_interval, tc, cell grid (the "auto" defaults filled in).
 
-    ``bath_interval = min(BATH_FRACTION tau_b, tau_dd)`` and ``tc = TC_FRACTION tau_dd`` with
-    tau_dd at T_g = T_b; the cell side follows the density (:func:`cells.cell_grid`).
+    ``bath_interval = min(sqrt(BATH_EPSILON tau_b tau_dd), BATH_CAP tau_b)`` and
+    ``tc = TC_FRACTION tau_dd`` with tau_dd at T_g = T_b; the cell side follows the density
+    (:func:`cells.cell_grid`).
     """
     ts = timescales(spec, T_g=spec.bath.temperature)
     knobs = spec.edmd
     bath_interval = None
     if spec.bath.enabled:
-        bath_interval = knobs.bath_interval or min(BATH_FRACTION * spec.bath.relaxation_time, ts.tau_dd)
+        tau_b = spec.bath.relaxation_time
+        bath_interval = knobs.bath_interval or min(math.sqrt(BATH_EPSILON * tau_b * ts.tau_dd), BATH_CAP * tau_b)
     tc = knobs.tc if knobs.tc is not None else TC_FRACTION * ts.tau_dd
     ncx, ncy = cell_grid(spec.gas.box, spec.gas.diameter, spec.gas.number_density, knobs.cell_size)
     return {"bath_interval": bath_interval, "tc": tc, "ncx": ncx, "ncy": ncy,
