@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 from granratchet_md.edmd.layout import NEXT, PREV
@@ -33,6 +34,22 @@ def cell_grid(box, sigma: float, number_density: float, cell_size: float | None)
     if ncx < 3 or ncy < 3:
         raise ValueError(f"box {box} too small for cells of side {side}: need >= 3 cells per direction")
     return ncx, ncy
+
+
+def morton_order(positions, box, side: float):
+    """Permutation putting disks in Z-order of the cells of side ``side`` (memory locality).
+
+    Disks close in space end up close in memory, which keeps the cell scans of large systems
+    in cache (applied once, to the initial placement).
+    """
+    ix = np.floor(positions[:, 0] / side).astype(np.uint64)
+    iy = np.floor(positions[:, 1] / side).astype(np.uint64)
+    code = np.zeros(len(positions), dtype=np.uint64)
+    for bit in range(32):
+        b = np.uint64(bit)
+        code |= ((ix >> b) & np.uint64(1)) << np.uint64(2 * bit)
+        code |= ((iy >> b) & np.uint64(1)) << np.uint64(2 * bit + 1)
+    return np.argsort(code, kind="stable")
 
 
 @njit(cache=True, _nrt=False)

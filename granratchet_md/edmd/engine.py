@@ -9,7 +9,7 @@ import numpy as np
 
 from granratchet_md import rng
 from granratchet_md.edmd import layout as L
-from granratchet_md.edmd.cells import cell_grid
+from granratchet_md.edmd.cells import cell_grid, morton_order
 from granratchet_md.edmd.loop import LOG_FULL, REACHED, SAMPLES_FULL, advance, initialise
 from granratchet_md.edmd.placement import maxwell_scale, maxwellian, object_mask, place_disks
 from granratchet_md.driver import drive
@@ -114,6 +114,7 @@ class Stepper:
             self.normals = np.zeros((2, 2))
             self.lengths = np.zeros(2)
         pos = place_disks(n, (Lx, Ly), gas.diameter, init, outside)
+        pos = pos[morton_order(pos, (Lx, Ly), max(k["cell_size"]))]
         vel = maxwellian(init, n, maxwell_scale(bath.temperature, gas.mass))
         if self.body is not None:
             O[L.OV] = maxwell_scale(bath.temperature, spec.object.mass) * rng.normal(init)
@@ -131,16 +132,16 @@ class Stepper:
             par[L.BATH_B] = math.sqrt(bath.temperature / gas.mass * -math.expm1(-2.0 * dt / bath.relaxation_time))
             P[:, L.TKICK] = dt * (np.arange(n) + 0.5) / n   # staggered kick phases
         self.par, self.ipar, self.P, self.O = par, ipar, P, O
-        self.Q = np.zeros((n, L.Q_COLS), dtype=np.int64)
+        self.Q = np.zeros((n, L.Q_COLS), dtype=np.int32)
         ncells = k["ncx"] * k["ncy"]
-        self.head = np.full(ncells, -1, dtype=np.int64)
+        self.head = np.full(ncells, -1, dtype=np.int32)
         self.roi_flag = np.zeros(ncells, dtype=np.int8)
         self.roi_list = np.zeros(ncells, dtype=np.int64)
         self._scratch = np.zeros(2 * ncells, dtype=np.int64)
         self.cnt = np.zeros(L.CNT_LEN, dtype=np.int64)
         self.hkey = np.empty(n + 1)
-        self.hid = np.empty(n + 1, dtype=np.int64)
-        self.hpos = np.empty(n + 1, dtype=np.int64)
+        self.hid = np.empty(n + 1, dtype=np.int32)
+        self.hpos = np.empty(n + 1, dtype=np.int32)
         self.rng_state = rng.seed_state(self.seed, STREAM_BATH)
         self.log = np.zeros((1024, 5))
         self.samples = np.zeros((1024, 5))
