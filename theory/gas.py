@@ -1,0 +1,49 @@
+"""The gas terms of the moment equations: bath and disk-disk cooling (avequations4-6, corrected).
+
+For the bath of eq. "bath" (friction Gamma = 1/tau_b, temperature T_b) and 2D inelastic hard
+disks with a Maxwellian velocity distribution (collision frequency
+omega = 1/tau_dd = 2 n sigma sqrt(pi T_g/m), see docs/derivations.md):
+
+    d<v>/dt |_gas  = -Gamma <v>                     (disk-disk collisions conserve momentum)
+    dT_g/dt |_gas  = 2 Gamma (T_b - T_g) - (1 - alpha_dd^2) T_g / (2 tau_dd)
+
+with T_g = m <|v - <v>|^2> / 2. The printed avequations6 writes these as
+-(v_th^2 / (2 tau_dd)) (1 - alpha_dd^2) - 2 Gamma v_th^2 + 4 Q, which is d(v_th^2)/dt =
+(2/m) dT_g/dt: a factor m/2 too large relative to the object-collision terms of the same
+equation (docs/errata.md, E11).
+"""
+
+from __future__ import annotations
+
+from scipy.optimize import brentq
+
+from granratchet_md.timescales import disk_collision_frequency
+
+
+class NoStationaryGas(ValueError):
+    """The driven gas has no stationary temperature (inelastic gas with the bath off)."""
+
+
+def gas_rates(spec, T_g: float, mean_vx: float, mean_vy: float) -> tuple[float, float, float]:
+    """Bath + disk-disk parts of (d<v_x>/dt, d<v_y>/dt, dT_g/dt), per disk (dilute gas)."""
+    gamma = spec.bath.gamma
+    cooling = 0.5 * (1.0 - spec.gas.restitution ** 2) * disk_collision_frequency(spec, T_g) * T_g
+    return -gamma * mean_vx, -gamma * mean_vy, 2.0 * gamma * (spec.bath.temperature - T_g) - cooling
+
+
+def stationary_temperature(spec) -> float:
+    """Stationary T_g of the driven gas alone (no object): root of :func:`gas_rates`.
+
+    Raises :class:`NoStationaryGas` when the gas is inelastic and the bath is off (it cools
+    forever, Haff's law). Elastic gas without bath: any T_g is stationary; returns T_b.
+    """
+    T_b = spec.bath.temperature
+    if spec.gas.restitution == 1.0 and spec.bath.gamma == 0.0:
+        return T_b
+    if spec.bath.gamma == 0.0:
+        raise NoStationaryGas("the bath is off (relaxation_time = inf) and alpha_dd < 1: "
+                              "the gas cools forever, no stationary T_g")
+    if spec.gas.restitution == 1.0:
+        return T_b
+    return brentq(lambda T: gas_rates(spec, T, 0.0, 0.0)[2], 1e-300, T_b, xtol=1e-15 * T_b,
+                  rtol=1e-15)
