@@ -72,7 +72,7 @@ def linearised_rates(model: CollisionModel, state, integrands: dict | None = Non
 class MomentEquations:
     """dX/dt of avequations1-6 for a spec, with closure ``"moments"`` or ``"gc"``."""
 
-    def __init__(self, spec, closure: str = "moments", *, n_theta: int = 16, n_V: int = 40,
+    def __init__(self, spec, closure: str = "moments", *, n_theta: int = 16, n_V: int = 64,
                  integrands: dict | None = None):
         if closure not in CLOSURES:
             raise ValueError(f"closure must be one of {CLOSURES}, not {closure!r}")
