@@ -60,6 +60,8 @@ class CollisionModel:
                   n_theta: int = 24) -> "CollisionModel":
         """Model for a :class:`Body` (``n_theta`` Gauss-Legendre nodes per arc piece)."""
         theta, weight, alpha = body.quadrature(n_theta)
+        keep = weight > 0.0                      # r_e = 0: arcs carry no weight
+        theta, weight, alpha = theta[keep], weight[keep], alpha[keep]
         return cls(np.sin(theta), np.cos(theta), weight, alpha, float(body.perimeter),
                    float(M), float(m), float(density), int(n_disks))
 
