@@ -225,11 +225,23 @@ class EdmdSpec:
     frame_interval: float | None = _f(auto_or_positive, None, 'time between H5MD position frames ("auto" = none)')
 
 
+def majorant_bound(name, x):
+    """DSMC majorant factor: a number >= 3."""
+    return _real(name, x, lo=3.0)
+
+
 @dataclass(frozen=True)
 class DsmcSpec:
-    """``[dsmc]``: knobs of the DSMC engine (owned by the dsmc package)."""
+    """``[dsmc]``: knobs of the DSMC engine (owned by the dsmc package).
+
+    Time is exact in the DSMC engine (uniformisation with a lazy exact OU bath), so there is no
+    time step; ``majorant_factor`` k sets the candidate bounds g_max = k sqrt(2 T_g/m) and
+    w_max = k sqrt(T_g/m) + |u - V| (a Maxwellian exceeds them with probability exp(-k^2/2)).
+    """
 
     enskog: bool = _f(boolean, False, "scale collision rates by Enskog contact values")
+    majorant_factor: float = _f(majorant_bound, 5.0,
+                                "k of the majorants (>= 3; violations are counted)")
 
 
 _SECTIONS = {"gas": GasSpec, "bath": BathSpec, "object": ObjectSpec, "run": RunSpec,
