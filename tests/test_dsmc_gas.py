@@ -1,0 +1,112 @@
+"""DSMC gas alone: Boltzmann collision rate, bath/cooling balance, Haff's law, Maxwellian."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from granratchet_md.spec import load_spec
+from granratchet_md.statistics import block_average, jackknife
+from granratchet_md.timescales import disk_collision_frequency
+from dsmc.stepper import DsmcStepper, henderson_contact
+
+
+def gas_spec(alpha, tau_b, *, n=2000, phi=0.05, duration=3000.0, equilibration=200.0, dt=1.0,
+             enskog=False, seed=3):
+    return load_spec({"gas": {"n_disks": n, "packing_fraction": phi, "restitution": alpha},
+                      "bath": {"relaxation_time": tau_b}, "dsmc": {"enskog": enskog},
+                      "run": {"duration": duration, "equilibration": equilibration,
+                              "sample_interval": dt, "seed": seed}})
+
+
+def run_gas(spec):
+    stepper = DsmcStepper(spec, spec.run.seed)
+    stepper.advance(stepper.t_end)
+    return stepper, stepper.samples
+
+
+def omega(spec, T, chi=1.0):
+    """Collision frequency of one disk among the N - 1 others: 2 (N-1)/A sigma sqrt(pi T/m) chi."""
+    n = spec.gas.n_disks
+    return disk_collision_frequency(spec, T, chi) * (n - 1) / n
+
+
+def gas_temperature(spec, samples):
+    n, m = spec.gas.n_disks, spec.gas.mass
+    s = samples[1:]
+    return jackknife(lambda a, b, c: 0.5 * m * (c - a * a - b * b),
+                     s["sum_vx"] / n, s["sum_vy"] / n, s["sum_v2"] / n)
+
+
+@pytest.mark.parametrize("alpha, phi, enskog", [(1.0, 0.05, False), (0.9, 0.05, False), (0.9, 0.2, True)])
+def test_disk_collision_rate_is_boltzmann_at_measured_T(alpha, phi, enskog):
+    spec = gas_spec(alpha, 137.5, phi=phi, enskog=enskog)
+    stepper, samples = run_gas(spec)
+    n = spec.gas.n_disks
+    rate_k = 2.0 * np.diff(samples["n_dd"]) / (n * np.diff(samples["time"]))
+    rate, rate_err = block_average(rate_k)
+    T, T_err = gas_temperature(spec, samples)
+    chi = henderson_contact(phi) if enskog else 1.0
+    predicted = omega(spec, T, chi)
+    rel_err = math.hypot(rate_err / rate, 0.5 * T_err / T)
+    assert rel_err < 0.01 / 3          # the 1% check resolves the statistics
+    assert abs(rate / predicted - 1.0) < 0.01
+    assert stepper.counters()["disk_violations"] < 1e-4 * stepper.counters()["disk_candidates"]
+
+
+@pytest.mark.parametrize("alpha", [0.9, 0.7])
+def test_stationary_temperature_balances_bath_and_cooling(alpha):
+    """2 Gamma (T_b - T) = (1 - alpha^2) omega(T) T / 2 (Maxwellian closure of avequations6)."""
+    spec = gas_spec(alpha, 137.5, duration=6000.0)
+    _, samples = run_gas(spec)
+    T, T_err = gas_temperature(spec, samples)
+    gamma = spec.bath.gamma
+    T_theory = brentq(lambda x: 2 * gamma * (1.0 - x) - 0.5 * (1 - alpha ** 2) * omega(spec, x) * x, 1e-6, 1.0)
+    assert T_err / T < 0.01 / 3
+    assert abs(T / T_theory - 1.0) < 0.01
+
+
+def test_haff_law_without_bath():
+    """T^(-1/2) grows linearly in t with the homogeneous-cooling rate (1 + 3 a_2 / 16) zeta_0.
+
+    zeta_0 = (1 - alpha^2) omega(T)/2 is the Maxwellian cooling rate; a_2 is the Sonine
+    coefficient of the 2D homogeneous cooling state (van Noije & Ernst 1998), -0.027 at
+    alpha = 0.9, a 0.5% correction that the data resolve. Errors from 4 independent replicas.
+    """
+    alpha, n = 0.9, 50_000
+    ratios, residuals = [], []
+    a2 = 16 * (1 - alpha) * (1 - 2 * alpha ** 2) / (57 - 25 * alpha + 30 * (1 - alpha) * alpha ** 2)
+    for seed in range(4):
+        spec = gas_spec(alpha, "inf", n=n, duration=400.0, equilibration=0.0, dt=2.0, seed=seed)
+        _, s = run_gas(spec)
+        T = 0.5 * (s["sum_v2"] / n - (s["sum_vx"] ** 2 + s["sum_vy"] ** 2) / n ** 2)
+        y, t = T ** -0.5, s["time"]
+        late = s["n_dd"] > 5 * n              # after the relaxation to the cooling state
+        slope, intercept = np.polyfit(t[late], y[late], 1)
+        c0 = 0.25 * (1 - alpha ** 2) * omega(spec, 1.0)   # d T^(-1/2)/dt for a Maxwellian
+        ratios.append(slope / c0)
+        residuals.append(np.sqrt(np.mean((y[late] / (slope * t[late] + intercept) - 1.0) ** 2)))
+        assert T[-1] < 0.05 * T[0]            # cooled by more than a factor 20
+    mean, sem = np.mean(ratios), np.std(ratios, ddof=1) / 2.0
+    # T(t) = T_0 / (1 + t/t_0)^2: no deviation beyond the sampling noise, ~0.5/sqrt(N) in T^(-1/2)
+    assert max(residuals) < 1.0 / math.sqrt(n)
+    assert abs(mean - (1 + 3 * a2 / 16)) < 3 * sem + 1e-12
+    assert abs(mean - 1.0) > 3 * sem            # the Sonine correction is resolved
+
+
+def test_elastic_gas_is_maxwellian_at_bath_temperature():
+    """Kurtosis <u^4>/<u^2>^2 = 3 per component and T_g = T_b (errors from snapshot series)."""
+    spec = gas_spec(1.0, 20.0, n=1000, duration=1e4, equilibration=0.0)
+    stepper = DsmcStepper(spec, 11)
+    kurt, temp = [], []
+    for k in range(1, 101):
+        stepper.advance(50.0 * k)
+        u = stepper.velocities()
+        u = u - u.mean(axis=0)
+        kurt.append(np.mean(u ** 4) / np.mean(u ** 2) ** 2)
+        temp.append(0.5 * np.mean(np.sum(u * u, axis=1)))
+    k_mean, k_err = block_average(np.array(kurt))
+    T_mean, T_err = block_average(np.array(temp))
+    assert abs(k_mean - 3.0) < 3 * k_err and k_err < 0.05
+    assert abs(T_mean - 1.0 * (1 - 1 / 1000)) < 3 * T_err and T_err < 0.01
