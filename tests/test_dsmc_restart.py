@@ -1,0 +1,62 @@
+"""DSMC reproducibility: same seed = same numbers, chunking and checkpoints change nothing."""
+
+import numpy as np
+import pytest
+
+from granratchet_md.driver import save_checkpoint
+from granratchet_md.spec import load_spec
+import dsmc
+from dsmc.stepper import DsmcStepper
+
+
+@pytest.fixture
+def spec():
+    return (load_spec("triangle").replace("gas.n_disks", 300).replace("gas.box", [80.0, 80.0])
+            .replace("object.mass", 2.0).replace("bath.relaxation_time", 30.0)
+            .replace("run.duration", 2000.0).replace("run.equilibration", 100.0))
+
+
+def assert_same_state(a: dict, b: dict):
+    assert a.keys() == b.keys()
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
+def test_same_seed_same_numbers_and_other_seed_differs(spec):
+    r1, r2 = dsmc.run(spec, progress=False), dsmc.run(spec, progress=False)
+    r3 = dsmc.run(spec, seed=spec.run.seed + 1, progress=False)
+    keys = ["mean_V", "T_r", "xi", "eta", "T_g", "collision_rate", "disk_collision_rate", "events"]
+    assert [r1.summary[k] for k in keys] == [r2.summary[k] for k in keys]
+    np.testing.assert_array_equal(r1.collision_log, r2.collision_log)
+    assert r1.summary["mean_V"] != r3.summary["mean_V"]
+
+
+def test_chunking_does_not_change_the_trajectory(spec):
+    one = DsmcStepper(spec, 9)
+    one.advance(1500.0)
+    many = DsmcStepper(spec, 9)
+    for t in np.linspace(0.0, 1500.0, 77)[1:]:
+        many.advance(t)
+    assert_same_state(one.get_state(), many.get_state())
+
+
+def test_checkpoint_resume_is_bit_identical(spec, tmp_path):
+    full = dsmc.run(spec, progress=False)
+    half = DsmcStepper(spec, spec.run.seed)
+    half.advance(1234.5)
+    restored = DsmcStepper(spec, spec.run.seed)
+    restored.set_state(half.get_state())
+    half.advance(2100.0)
+    restored.advance(2100.0)
+    assert_same_state(half.get_state(), restored.get_state())
+    # through the engine: a checkpoint written mid-run is picked up by dsmc.run
+    path = tmp_path / "run.ckpt.npz"
+    mid = DsmcStepper(spec, spec.run.seed)
+    mid.advance(777.0)
+    save_checkpoint(path, mid.get_state(), {"spec_hash": spec.spec_hash, "engine": "dsmc",
+                                            "seed": spec.run.seed})
+    resumed = dsmc.run(spec, progress=False, checkpoint=path)
+    assert resumed.diagnostics["resumed"]
+    for key in ["mean_V", "T_r", "eta", "T_g", "collision_rate", "events"]:
+        assert resumed.summary[key] == full.summary[key], key
+    np.testing.assert_array_equal(resumed.collision_log, full.collision_log)
