@@ -76,3 +76,24 @@ def test_momentum_exact_and_energy_bookkeeping_without_bath(alpha_dd, alpha_2):
         assert np.allclose(energies, e0, rtol=1e-11)
     else:
         assert np.all(np.diff([e0] + energies) <= 1e-9 * e0) and energies[-1] < 0.5 * e0
+
+
+@pytest.mark.parametrize("enskog", [False, True])
+def test_object_collision_rate_in_equilibrium(enskog):
+    """Elastic equilibrium: omega_c = chi_wall n C~ int F(theta) sqrt((T_g/m + sin^2 T_r/M)/2pi)
+    (the normal relative velocity is Gaussian); chi_wall = (1 + phi^2/8)/(1 - phi)^2 with enskog."""
+    from granratchet_md.geometry import Body
+    from dsmc.stepper import wall_contact
+
+    spec = elastic_triangle(**{"dsmc.enskog": enskog, "run.duration": 3e4})
+    s = dsmc.run(spec, progress=False).summary
+    body = Body.from_spec(spec)
+    theta, weight, _ = body.quadrature(64)
+    M, m = spec.object.mass, spec.gas.mass
+    flux = np.sum(weight * np.sqrt((s["T_g"] / m + np.sin(theta) ** 2 * s["T_r"] / M) / (2 * np.pi)))
+    chi = wall_contact(spec.gas.packing_fraction) if enskog else 1.0
+    predicted = chi * spec.gas.number_density * body.perimeter * flux
+    rel_err = math.hypot(s["collision_rate_err"] / s["collision_rate"],
+                         0.5 * math.hypot(s["T_g_err"] / s["T_g"], s["T_r_err"] / s["T_r"]))
+    assert rel_err < 0.01
+    assert abs(s["collision_rate"] / predicted - 1.0) < 3 * rel_err
