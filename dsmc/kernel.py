@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 
 from granratchet_md.geometry import sample_surface
-from granratchet_md.rng import exponential, normal_pair, uniform
+from granratchet_md.rng import exponential, next_uint64, normal_pair, uniform
 
 # ------------------------------------------------------------------ parameter slots (par)
 P_N = 0            # number of disks
@@ -88,29 +88,38 @@ REFRESH_EVERY = 16          # candidates between refreshes of the majorants
 RESUM_EVERY = 1 << 24       # candidates between exact recomputations of the gas sums
 
 
+@njit(cache=True, inline="always")
+def _expected(s1x, s1y, s2, s0, t, t_ref, gamma, tb_m, n):
+    """E[sum v_x], E[sum v_y], E[sum |v|^2] at time t from the lazy sums."""
+    if gamma == 0.0:
+        return s1x, s1y, s2
+    inv_w = math.exp(-gamma * (t - t_ref))
+    inv_w2 = inv_w * inv_w
+    return s1x * inv_w, s1y * inv_w, s2 * inv_w2 + 2.0 * tb_m * (n - s0 * inv_w2)
+
+
+@njit(cache=True, inline="always")
+def _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, n, k):
+    """(g_max, w_max) from the current estimate of T_g (kinetic energy about the mean)."""
+    sx, sy, sv2 = _expected(s1x, s1y, s2, s0, t, t_ref, gamma, tb_m, n)
+    ux, uy = sx / n, sy / n
+    t_m = max(0.5 * (sv2 / n - ux * ux - uy * uy), 1e-300)   # T_est / m
+    du = ux - V
+    return k * math.sqrt(2.0 * t_m), k * math.sqrt(t_m) + math.sqrt(du * du + uy * uy)
+
+
 @njit(cache=True)
 def expected_sums(sc, par, t):
     """E[sum v_x], E[sum v_y], E[sum |v|^2] at time t given the lazy state."""
-    gamma = par[P_GAMMA]
-    if gamma == 0.0:
-        return sc[S_S1X], sc[S_S1Y], sc[S_S2]
-    inv_w = math.exp(-gamma * (t - sc[S_T_REF]))
-    inv_w2 = inv_w * inv_w
-    noise = 2.0 * par[P_TB_M] * (par[P_N] - sc[S_S0] * inv_w2)
-    return sc[S_S1X] * inv_w, sc[S_S1Y] * inv_w, sc[S_S2] * inv_w2 + noise
+    return _expected(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], t, sc[S_T_REF], par[P_GAMMA],
+                     par[P_TB_M], par[P_N])
 
 
 @njit(cache=True)
 def refresh_bounds(sc, par, t):
-    """Set g_max and w_max from the current estimate of T_g (kinetic energy about the mean)."""
-    n = par[P_N]
-    sx, sy, s2 = expected_sums(sc, par, t)
-    ux, uy = sx / n, sy / n
-    t_m = max(0.5 * (s2 / n - ux * ux - uy * uy), 1e-300)   # T_est / m
-    k = par[P_K]
-    sc[S_G_MAX] = k * math.sqrt(2.0 * t_m)
-    du = ux - sc[S_V]
-    sc[S_W_MAX] = k * math.sqrt(t_m) + math.sqrt(du * du + uy * uy)
+    """Set g_max and w_max from the current estimate of T_g."""
+    sc[S_G_MAX], sc[S_W_MAX] = _bounds(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], t, sc[S_T_REF],
+                                       sc[S_V], par[P_GAMMA], par[P_TB_M], par[P_N], par[P_K])
 
 
 @njit(cache=True)
@@ -132,48 +141,26 @@ def resum(gas, sc, par, t):
         sc[S_T_REF] = t
 
 
-@njit(cache=True)
-def _touch(gas, i, w_now, tb_m, rs, sc):
-    """Advance disk i to the current time (exact OU, eq. "bath") and take it out of the sums.
-
-    Returns its current velocity; the caller puts it back with :func:`_put`.
-    """
-    w = gas[i, 2]
-    vx, vy = gas[i, 0], gas[i, 1]
-    w2 = w * w
-    sc[S_S1X] -= w * vx
-    sc[S_S1Y] -= w * vy
-    sc[S_S2] -= w2 * (vx * vx + vy * vy)
-    sc[S_S0] -= w2
-    if w != w_now:
-        a = w / w_now
-        s = math.sqrt(tb_m * (1.0 - a * a))
-        z1, z2 = normal_pair(rs)
-        vx = a * vx + s * z1
-        vy = a * vy + s * z2
-    return vx, vy
+@njit(cache=True, inline="always")
+def _ou(vx, vy, w, w_now, tb_m, rs):
+    """Exact OU transition (eq. "bath") of a velocity last updated at weight w to weight w_now."""
+    if w == w_now:
+        return vx, vy
+    a = w / w_now
+    s = math.sqrt(tb_m * (1.0 - a * a))
+    z1, z2 = normal_pair(rs)
+    return a * vx + s * z1, a * vy + s * z2
 
 
-@njit(cache=True)
-def _put(gas, i, vx, vy, w_now, sc):
-    """Store disk i's velocity at the current time and add it to the sums."""
-    gas[i, 0] = vx
-    gas[i, 1] = vy
-    gas[i, 2] = w_now
-    sc[S_S1X] += w_now * vx
-    sc[S_S1Y] += w_now * vy
-    sc[S_S2] += w_now * w_now * (vx * vx + vy * vy)
-    sc[S_S0] += w_now * w_now
-
-
-@njit(cache=True)
-def _record_sample(samples, n_samples, t, sc, par, cnt):
-    sx, sy, s2 = expected_sums(sc, par, t)
-    samples[n_samples, 0] = t
-    samples[n_samples, 1] = sx
-    samples[n_samples, 2] = sy
-    samples[n_samples, 3] = s2
-    samples[n_samples, 4] = cnt[C_COLL_DD]
+@njit(cache=True, inline="always")
+def _pair(rs, n):
+    """Two distinct uniform indices in [0, n) from one 64-bit draw (multiply-shift)."""
+    r = next_uint64(rs)
+    i = np.int64(((r >> np.uint64(32)) * np.uint64(n)) >> np.uint64(32))
+    j = np.int64(((r & np.uint64(0xFFFFFFFF)) * np.uint64(n - 1)) >> np.uint64(32))
+    if j >= i:
+        j += 1
+    return i, j
 
 
 @njit(cache=True)
@@ -188,117 +175,142 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
     is already drawn, so stopping never changes the trajectory.
     """
     n = gas.shape[0]
-    gamma = par[P_GAMMA]
-    tb_m = par[P_TB_M]
+    nf = float(n)
+    gamma, tb_m, k_major = par[P_GAMMA], par[P_TB_M], par[P_K]
     half_1pa = 0.5 * (1.0 + par[P_ALPHA_DD])
     eps2 = par[P_EPS2]
     rate_dd, rate_obj = par[P_RATE_DD], par[P_RATE_OBJ]
     t_start, t_end, dt_sample = par[P_T_START], par[P_T_END], par[P_DT_SAMPLE]
     n_intervals = int(par[P_N_INTERVALS])
+    bath = gamma > 0.0
+    # hot state in locals, written back at the end
+    t_next, V, g_max, w_max, t_ref = sc[S_T_NEXT], sc[S_V], sc[S_G_MAX], sc[S_W_MAX], sc[S_T_REF]
+    s1x, s1y, s2, s0 = sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0]
+    cand_dd, coll_dd, cand_obj, coll_obj = cnt[C_CAND_DD], cnt[C_COLL_DD], cnt[C_CAND_OBJ], cnt[C_COLL_OBJ]
+    viol_dd, viol_obj, k_sample = cnt[C_VIOL_DD], cnt[C_VIOL_OBJ], cnt[C_SAMPLE]
+    t = sc[S_TIME]
     n_log = 0
     n_samples = 0
+    done = False
+    t_sample = t_start + k_sample * dt_sample if k_sample < n_intervals else t_end
     while True:
-        t_next = sc[S_T_NEXT]
-        k = cnt[C_SAMPLE]
-        t_sample = t_start + k * dt_sample if k < n_intervals else t_end
-        if k <= n_intervals and t_sample <= t_next and t_sample <= t_target:
+        if k_sample <= n_intervals and t_sample <= t_next and t_sample <= t_target:
             if n_samples == samples.shape[0]:
-                return n_log, n_samples, False
-            if k == 0:
-                sc[S_V_START] = sc[S_V]
-            _record_sample(samples, n_samples, t_sample, sc, par, cnt)
+                break
+            if k_sample == 0:
+                sc[S_V_START] = V
+            sx, sy, sv2 = _expected(s1x, s1y, s2, s0, t_sample, t_ref, gamma, tb_m, nf)
+            samples[n_samples, 0] = t_sample
+            samples[n_samples, 1] = sx
+            samples[n_samples, 2] = sy
+            samples[n_samples, 3] = sv2
+            samples[n_samples, 4] = coll_dd
             n_samples += 1
-            cnt[C_SAMPLE] += 1
+            k_sample += 1
+            t_sample = t_start + k_sample * dt_sample if k_sample < n_intervals else t_end
             continue
         if t_next > t_target:
-            sc[S_TIME] = t_target
-            return n_log, n_samples, True
+            t = t_target
+            done = True
+            break
         if n_log == log.shape[0]:
-            return n_log, n_samples, False
+            break
         t = t_next
-        sc[S_TIME] = t
-        w_now = math.exp(gamma * (t - sc[S_T_REF])) if gamma > 0.0 else 1.0
-        g_max, w_max = sc[S_G_MAX], sc[S_W_MAX]
+        w_now = math.exp(gamma * (t - t_ref)) if bath else 1.0
         r_dd = rate_dd * g_max
-        r_total = r_dd + rate_obj * w_max
-        candidates = cnt[C_CAND_DD] + cnt[C_CAND_OBJ]
-        if uniform(rs) * r_total < r_dd:
+        if uniform(rs) * (r_dd + rate_obj * w_max) < r_dd:
             # ------------------------------------------------ disk-disk candidate, eq. "rulesdd"
-            cnt[C_CAND_DD] += 1
-            i = int(uniform(rs) * n)
-            j = int(uniform(rs) * (n - 1))
-            if j >= i:
-                j += 1
-            if gamma > 0.0:
-                vix, viy = _touch(gas, i, w_now, tb_m, rs, sc)
-                vjx, vjy = _touch(gas, j, w_now, tb_m, rs, sc)
-            else:
-                vix, viy, vjx, vjy = gas[i, 0], gas[i, 1], gas[j, 0], gas[j, 1]
+            cand_dd += 1
+            i, j = _pair(rs, n)
+            vix, viy, wi = gas[i, 0], gas[i, 1], gas[i, 2]
+            vjx, vjy, wj = gas[j, 0], gas[j, 1], gas[j, 2]
+            if bath:
+                s1x -= wi * vix + wj * vjx
+                s1y -= wi * viy + wj * vjy
+                s2 -= wi * wi * (vix * vix + viy * viy) + wj * wj * (vjx * vjx + vjy * vjy)
+                s0 -= wi * wi + wj * wj
+                vix, viy = _ou(vix, viy, wi, w_now, tb_m, rs)
+                vjx, vjy = _ou(vjx, vjy, wj, w_now, tb_m, rs)
             gx, gy = vix - vjx, viy - vjy
             g2 = gx * gx + gy * gy
             if g2 > g_max * g_max:
-                cnt[C_VIOL_DD] += 1
+                viol_dd += 1
             u = uniform(rs) * g_max
             if u * u < g2:
-                cnt[C_COLL_DD] += 1
+                coll_dd += 1
                 s = 2.0 * uniform(rs) - 1.0          # sin of the impact angle (uniform b)
                 c = math.sqrt(1.0 - s * s)
                 f = half_1pa * c                    # (1+alpha)/2 (g.n) n = f (c g + s g_perp)
                 dx = f * (c * gx - s * gy)
                 dy = f * (c * gy + s * gx)
+                if not bath:
+                    s2 -= vix * vix + viy * viy + vjx * vjx + vjy * vjy
                 vix -= dx
                 viy -= dy
                 vjx += dx
                 vjy += dy
-                if gamma == 0.0:
-                    sc[S_S2] += vix * vix + viy * viy + vjx * vjx + vjy * vjy \
-                        - gas[i, 0] ** 2 - gas[i, 1] ** 2 - gas[j, 0] ** 2 - gas[j, 1] ** 2
+                if not bath:
+                    s2 += vix * vix + viy * viy + vjx * vjx + vjy * vjy
                     gas[i, 0], gas[i, 1], gas[j, 0], gas[j, 1] = vix, viy, vjx, vjy
-            if gamma > 0.0:
-                _put(gas, i, vix, viy, w_now, sc)
-                _put(gas, j, vjx, vjy, w_now, sc)
+            if bath:
+                gas[i, 0], gas[i, 1], gas[i, 2] = vix, viy, w_now
+                gas[j, 0], gas[j, 1], gas[j, 2] = vjx, vjy, w_now
+                s1x += w_now * (vix + vjx)
+                s1y += w_now * (viy + vjy)
+                s2 += w_now * w_now * (vix * vix + viy * viy + vjx * vjx + vjy * vjy)
+                s0 += 2.0 * w_now * w_now
         else:
             # ------------------------------------------------ object candidate, eq. "rules"
-            cnt[C_CAND_OBJ] += 1
+            cand_obj += 1
             j = int(uniform(rs) * n)
             theta, alpha = sample_surface(table, uniform(rs), uniform(rs))
-            if gamma > 0.0:
-                vx, vy = _touch(gas, j, w_now, tb_m, rs, sc)
-            else:
-                vx, vy = gas[j, 0], gas[j, 1]
-                sc[S_S1X] -= vx
-                sc[S_S1Y] -= vy
-                sc[S_S2] -= vx * vx + vy * vy
-                sc[S_S0] -= 1.0
+            vx, vy, wj = gas[j, 0], gas[j, 1], gas[j, 2]
+            s1x -= wj * vx
+            s1y -= wj * vy
+            s2 -= wj * wj * (vx * vx + vy * vy)
+            s0 -= wj * wj
+            if bath:
+                vx, vy = _ou(vx, vy, wj, w_now, tb_m, rs)
             sin_t, cos_t = math.sin(theta), math.cos(theta)
-            V = sc[S_V]
             w = (vx - V) * sin_t - vy * cos_t        # (v - V x) . k_perp, < 0 when approaching
             if -w > w_max:
-                cnt[C_VIOL_OBJ] += 1
+                viol_obj += 1
             if uniform(rs) * w_max < -w:
-                cnt[C_COLL_OBJ] += 1
+                coll_obj += 1
                 f = (1.0 + alpha) * w / (1.0 + eps2 * sin_t * sin_t)
                 V_after = V + eps2 * sin_t * f
                 vx -= sin_t * f
                 vy += cos_t * f
                 if t >= t_start and t <= t_end:
-                    log[n_log, 0] = t
-                    log[n_log, 1] = V
-                    log[n_log, 2] = V_after
-                    log[n_log, 3] = sin_t
-                    log[n_log, 4] = -cos_t
-                    n_log += 1
-                sc[S_V] = V_after
-                refresh_bounds(sc, par, t)
-            _put(gas, j, vx, vy, w_now, sc)
-        candidates += 1
-        if candidates % RESUM_EVERY == 0 or gamma * (t - sc[S_T_REF]) > par[P_REBASE]:
+                    if n_log < log.shape[0]:
+                        log[n_log, 0] = t
+                        log[n_log, 1] = V
+                        log[n_log, 2] = V_after
+                        log[n_log, 3] = sin_t
+                        log[n_log, 4] = -cos_t
+                        n_log += 1
+                V = V_after
+                g_max, w_max = _bounds(s1x + w_now * vx, s1y + w_now * vy, s2 + w_now * w_now * (vx * vx + vy * vy),
+                                       s0 + w_now * w_now, t, t_ref, V, gamma, tb_m, nf, k_major)
+            gas[j, 0], gas[j, 1], gas[j, 2] = vx, vy, w_now
+            s1x += w_now * vx
+            s1y += w_now * vy
+            s2 += w_now * w_now * (vx * vx + vy * vy)
+            s0 += w_now * w_now
+        candidates = cand_dd + cand_obj
+        if candidates % RESUM_EVERY == 0 or gamma * (t - t_ref) > par[P_REBASE]:
+            sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], sc[S_T_REF] = s1x, s1y, s2, s0, t_ref
             resum(gas, sc, par, t)
+            s1x, s1y, s2, s0, t_ref = sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], sc[S_T_REF]
             cnt[C_REBASES] += 1
         if candidates % REFRESH_EVERY == 0:
-            refresh_bounds(sc, par, t)
-        r_total = rate_dd * sc[S_G_MAX] + rate_obj * sc[S_W_MAX]
-        sc[S_T_NEXT] = t + exponential(rs) / r_total
+            g_max, w_max = _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, nf, k_major)
+        t_next = t + exponential(rs) / (rate_dd * g_max + rate_obj * w_max)
+    sc[S_TIME], sc[S_T_NEXT], sc[S_V], sc[S_G_MAX], sc[S_W_MAX] = t, t_next, V, g_max, w_max
+    sc[S_T_REF], sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = t_ref, s1x, s1y, s2, s0
+    cnt[C_CAND_DD], cnt[C_COLL_DD], cnt[C_CAND_OBJ], cnt[C_COLL_OBJ] = cand_dd, coll_dd, cand_obj, coll_obj
+    cnt[C_VIOL_DD], cnt[C_VIOL_OBJ], cnt[C_SAMPLE] = viol_dd, viol_obj, k_sample
+    return n_log, n_samples, done
 
 
 @njit(cache=True)
@@ -310,8 +322,9 @@ def synchronise(gas, sc, par, rs):
     t = sc[S_TIME]
     w_now = math.exp(gamma * (t - sc[S_T_REF]))
     for i in range(gas.shape[0]):
-        vx, vy = _touch(gas, i, w_now, par[P_TB_M], rs, sc)
-        _put(gas, i, vx, vy, w_now, sc)
+        gas[i, 0], gas[i, 1] = _ou(gas[i, 0], gas[i, 1], gas[i, 2], w_now, par[P_TB_M], rs)
+        gas[i, 2] = w_now
+    resum(gas, sc, par, sc[S_T_REF])
 
 
 def new_arrays(n: int):

@@ -27,9 +27,10 @@ def run_gas(spec):
 
 
 def omega(spec, T, chi=1.0):
-    """Collision frequency of one disk among the N - 1 others: 2 (N-1)/A sigma sqrt(pi T/m) chi."""
+    """Collision frequency of one disk among the N - 1 others: 2 (N-1)/A sigma sqrt(pi T/m) chi
+    (T may be an array)."""
     n = spec.gas.n_disks
-    return disk_collision_frequency(spec, T, chi) * (n - 1) / n
+    return disk_collision_frequency(spec, spec.bath.temperature, chi) * np.sqrt(T / spec.bath.temperature) * (n - 1) / n
 
 
 def gas_temperature(spec, samples):
@@ -44,14 +45,15 @@ def test_disk_collision_rate_is_boltzmann_at_measured_T(alpha, phi, enskog):
     spec = gas_spec(alpha, 137.5, phi=phi, enskog=enskog)
     stepper, samples = run_gas(spec)
     n = spec.gas.n_disks
+    m = spec.gas.mass
+    T_k = 0.5 * m * (samples["sum_v2"] / n - (samples["sum_vx"] ** 2 + samples["sum_vy"] ** 2) / n ** 2)
     rate_k = 2.0 * np.diff(samples["n_dd"]) / (n * np.diff(samples["time"]))
-    rate, rate_err = block_average(rate_k)
-    T, T_err = gas_temperature(spec, samples)
     chi = henderson_contact(phi) if enskog else 1.0
-    predicted = omega(spec, T, chi)
-    rel_err = math.hypot(rate_err / rate, 0.5 * T_err / T)
-    assert rel_err < 0.01 / 3          # the 1% check resolves the statistics
-    assert abs(rate / predicted - 1.0) < 0.01
+    # per interval: measured rate over the Boltzmann value at the interval's T_g (the slow
+    # fluctuations of T_g cancel in the ratio)
+    ratio, ratio_err = block_average(rate_k / omega(spec, 0.5 * (T_k[1:] + T_k[:-1]), chi))
+    assert ratio_err < 0.01 / 3          # the 1% check resolves the statistics
+    assert abs(ratio - 1.0) < 0.01
     assert stepper.counters()["disk_violations"] < 1e-4 * stepper.counters()["disk_candidates"]
 
 
