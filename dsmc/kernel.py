@@ -224,6 +224,7 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
             i, j = _pair(rs, n)
             vix, viy, wi = gas[i, 0], gas[i, 1], gas[i, 2]
             vjx, vjy, wj = gas[j, 0], gas[j, 1], gas[j, 2]
+            u = uniform(rs) * g_max
             if bath:
                 s1x -= wi * vix + wj * vjx
                 s1y -= wi * viy + wj * vjy
@@ -235,7 +236,6 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
             g2 = gx * gx + gy * gy
             if g2 > g_max * g_max:
                 viol_dd += 1
-            u = uniform(rs) * g_max
             if u * u < g2:
                 coll_dd += 1
                 s = 2.0 * uniform(rs) - 1.0          # sin of the impact angle (uniform b)
@@ -262,36 +262,37 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
         else:
             # ------------------------------------------------ object candidate, eq. "rules"
             cand_obj += 1
-            j = int(uniform(rs) * n)
+            j = np.int64(uniform(rs) * n)
             theta, alpha = sample_surface(table, uniform(rs), uniform(rs))
+            sin_t, cos_t = math.sin(theta), math.cos(theta)
             vx, vy, wj = gas[j, 0], gas[j, 1], gas[j, 2]
+            u = uniform(rs) * w_max
             s1x -= wj * vx
             s1y -= wj * vy
             s2 -= wj * wj * (vx * vx + vy * vy)
             s0 -= wj * wj
             if bath:
                 vx, vy = _ou(vx, vy, wj, w_now, tb_m, rs)
-            sin_t, cos_t = math.sin(theta), math.cos(theta)
             w = (vx - V) * sin_t - vy * cos_t        # (v - V x) . k_perp, < 0 when approaching
             if -w > w_max:
                 viol_obj += 1
-            if uniform(rs) * w_max < -w:
+            if u < -w:
                 coll_obj += 1
                 f = (1.0 + alpha) * w / (1.0 + eps2 * sin_t * sin_t)
                 V_after = V + eps2 * sin_t * f
                 vx -= sin_t * f
                 vy += cos_t * f
                 if t >= t_start and t <= t_end:
-                    if n_log < log.shape[0]:
-                        log[n_log, 0] = t
-                        log[n_log, 1] = V
-                        log[n_log, 2] = V_after
-                        log[n_log, 3] = sin_t
-                        log[n_log, 4] = -cos_t
-                        n_log += 1
+                    log[n_log, 0] = t
+                    log[n_log, 1] = V
+                    log[n_log, 2] = V_after
+                    log[n_log, 3] = sin_t
+                    log[n_log, 4] = -cos_t
+                    n_log += 1
                 V = V_after
-                g_max, w_max = _bounds(s1x + w_now * vx, s1y + w_now * vy, s2 + w_now * w_now * (vx * vx + vy * vy),
-                                       s0 + w_now * w_now, t, t_ref, V, gamma, tb_m, nf, k_major)
+                g_max, w_max = _bounds(s1x + w_now * vx, s1y + w_now * vy,
+                                       s2 + w_now * w_now * (vx * vx + vy * vy), s0 + w_now * w_now,
+                                       t, t_ref, V, gamma, tb_m, nf, k_major)
             gas[j, 0], gas[j, 1], gas[j, 2] = vx, vy, w_now
             s1x += w_now * vx
             s1y += w_now * vy
