@@ -1,0 +1,333 @@
+"""Numba kernels of the DSMC engine: one exact-time event loop over a homogeneous gas.
+
+Time is exact (no splitting). The process is a Markov jump process (disk-disk and object-disk
+collisions) on top of independent Ornstein-Uhlenbeck velocities (eq. "bath"). It is simulated by
+uniformisation: candidate events form a Poisson process of rate
+``R = R_dd + R_obj = sigma N (N-1) chi_dd g_max / A + C~ N chi_wall w_max / A``; a disk-disk
+candidate (a random pair) is accepted with probability ``|g| / g_max``, an object candidate (a
+random disk j and a surface element theta ~ F(theta)) with probability
+``max(0, -(v_j - V x).k_perp) / w_max``. This gives exactly the pair rate
+``(2 sigma / A) |g|`` (impact direction then sampled with density ~ |g.n|) and the object rate
+``(C~ / A) F(theta) max(0, -(v_j - V x).k_perp)`` of issue 4 (eq. "trate", "trated").
+
+Bath, exact and lazy: every disk row stores its velocity at the time it was last touched and
+``w_i = exp(Gamma (t_i - t_ref))``; whenever a disk takes part in a candidate at time t its
+velocity is first advanced with the exact OU transition
+``v <- a v + sqrt(T_b/m (1 - a^2)) zeta``, ``a = w_i / W(t)``. Sampling the OU at the candidate
+times composes exactly (Markov property), so thinning with state-dependent acceptance stays
+exact. Why not splitting: with the paper's parameters (alpha_dd = 0.9, tau_b/tau_dd = 137.5) the
+gas cools on a few tau_dd, so a bath step must be << tau_dd to keep the splitting bias below 1%,
+which would cost several normal deviates per collision for every disk at every step, plus a
+convergence study; the lazy exact update costs nothing when the bath is off and touches only the
+disks that are looked at.
+
+The gas sums are kept as conditional expectations given the lazy state (Rao-Blackwellised):
+``S1 = sum w_i v_i``, ``S2 = sum w_i^2 |v_i|^2``, ``S0 = sum w_i^2`` give
+``E sum v(t) = S1 / W`` and ``E sum |v(t)|^2 = S2 / W^2 + 2 T_b/m (N - S0 / W^2)`` in O(1), so
+samples and the majorants never advance every disk. The majorants follow the gas temperature
+``T_est`` from these sums: ``g_max = k sqrt(2 T_est/m)`` (the relative velocity of a Maxwellian
+pair exceeds it with probability exp(-k^2/2)) and ``w_max = k sqrt(T_est/m) + |u - V x|``
+(u = mean gas velocity); they are refreshed every few candidates and after every object
+collision, between candidates, so the thinning stays exact; a candidate that exceeds its bound is
+accepted and counted as a violation (reported in the diagnostics).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from granratchet_md.geometry import sample_surface
+from granratchet_md.rng import exponential, next_uint64, normal_pair, uniform
+
+# ------------------------------------------------------------------ parameter slots (par)
+P_N = 0            # number of disks
+P_MASS = 1         # m
+P_ALPHA_DD = 2     # alpha_dd (eq. "rulesdd")
+P_TB_M = 3         # T_b / m
+P_GAMMA = 4        # Gamma = 1 / tau_b (0: bath off)
+P_EPS2 = 5         # eps^2 = m / M
+P_RATE_DD = 6      # sigma N (N-1) chi_dd / A: R_dd = P_RATE_DD * g_max
+P_RATE_OBJ = 7     # C~ N chi_wall / A: R_obj = P_RATE_OBJ * w_max (0 without object)
+P_K = 8            # majorant factor k
+P_T_START = 9      # start of the measured window
+P_T_END = 10       # end of the measured window
+P_DT_SAMPLE = 11   # sample interval
+P_REBASE = 12      # rebase the OU weights when Gamma (t - t_ref) exceeds this
+P_N_INTERVALS = 13 # K: samples at t_start + k dt for k < K and at t_end for k = K
+N_PAR = 14
+
+# ------------------------------------------------------------------ scalar state slots (sc)
+S_TIME = 0         # current time (all events before it are done)
+S_T_NEXT = 1       # time of the next candidate (drawn, not yet processed)
+S_V = 2            # object velocity V
+S_V_START = 3      # V at t_start (NaN until then)
+S_G_MAX = 4        # disk-disk majorant of |g|
+S_W_MAX = 5        # object majorant of the approach speed
+S_T_REF = 6        # reference time of the OU weights w_i
+S_S1X = 7
+S_S1Y = 8
+S_S2 = 9
+S_S0 = 10
+N_SC = 11
+
+# ------------------------------------------------------------------ counters (cnt)
+C_CAND_DD = 0      # disk-disk candidates
+C_COLL_DD = 1      # accepted disk-disk collisions
+C_CAND_OBJ = 2     # object candidates
+C_COLL_OBJ = 3     # object-disk collisions
+C_VIOL_DD = 4      # disk-disk candidates above g_max
+C_VIOL_OBJ = 5     # object candidates above w_max
+C_SAMPLE = 6       # index k of the next sample (time t_start + k dt)
+C_REBASES = 7      # recomputations of the gas sums
+N_CNT = 8
+
+REFRESH_EVERY = 16          # candidates between refreshes of the majorants
+RESUM_EVERY = 1 << 24       # candidates between exact recomputations of the gas sums
+
+
+@njit(cache=True, inline="always")
+def _expected(s1x, s1y, s2, s0, t, t_ref, gamma, tb_m, n):
+    """E[sum v_x], E[sum v_y], E[sum |v|^2] at time t from the lazy sums."""
+    if gamma == 0.0:
+        return s1x, s1y, s2
+    inv_w = math.exp(-gamma * (t - t_ref))
+    inv_w2 = inv_w * inv_w
+    return s1x * inv_w, s1y * inv_w, s2 * inv_w2 + 2.0 * tb_m * (n - s0 * inv_w2)
+
+
+@njit(cache=True, inline="always")
+def _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, n, k):
+    """(g_max, w_max) from the current estimate of T_g (kinetic energy about the mean)."""
+    sx, sy, sv2 = _expected(s1x, s1y, s2, s0, t, t_ref, gamma, tb_m, n)
+    ux, uy = sx / n, sy / n
+    t_m = max(0.5 * (sv2 / n - ux * ux - uy * uy), 1e-300)   # T_est / m
+    du = ux - V
+    return k * math.sqrt(2.0 * t_m), k * math.sqrt(t_m) + math.sqrt(du * du + uy * uy)
+
+
+@njit(cache=True)
+def expected_sums(sc, par, t):
+    """E[sum v_x], E[sum v_y], E[sum |v|^2] at time t given the lazy state."""
+    return _expected(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], t, sc[S_T_REF], par[P_GAMMA],
+                     par[P_TB_M], par[P_N])
+
+
+@njit(cache=True)
+def refresh_bounds(sc, par, t):
+    """Set g_max and w_max from the current estimate of T_g."""
+    sc[S_G_MAX], sc[S_W_MAX] = _bounds(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], t, sc[S_T_REF],
+                                       sc[S_V], par[P_GAMMA], par[P_TB_M], par[P_N], par[P_K])
+
+
+@njit(cache=True)
+def resum(gas, sc, par, t):
+    """Move the OU reference time to t and recompute the gas sums exactly (O(N), no RNG)."""
+    gamma = par[P_GAMMA]
+    scale = math.exp(-gamma * (t - sc[S_T_REF])) if gamma > 0.0 else 1.0
+    s1x = s1y = s2 = s0 = 0.0
+    for i in range(gas.shape[0]):
+        w = gas[i, 2] * scale
+        gas[i, 2] = w
+        vx, vy = gas[i, 0], gas[i, 1]
+        s1x += w * vx
+        s1y += w * vy
+        s2 += w * w * (vx * vx + vy * vy)
+        s0 += w * w
+    sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = s1x, s1y, s2, s0
+    if gamma > 0.0:
+        sc[S_T_REF] = t
+
+
+@njit(cache=True, inline="always")
+def _ou(vx, vy, w, w_now, tb_m, rs):
+    """Exact OU transition (eq. "bath") of a velocity last updated at weight w to weight w_now."""
+    if w == w_now:
+        return vx, vy
+    a = w / w_now
+    s = math.sqrt(tb_m * (1.0 - a * a))
+    z1, z2 = normal_pair(rs)
+    return a * vx + s * z1, a * vy + s * z2
+
+
+@njit(cache=True, inline="always")
+def _pair(rs, n):
+    """Two distinct uniform indices in [0, n) from one 64-bit draw (multiply-shift)."""
+    r = next_uint64(rs)
+    i = np.int64(((r >> np.uint64(32)) * np.uint64(n)) >> np.uint64(32))
+    j = np.int64(((r & np.uint64(0xFFFFFFFF)) * np.uint64(n - 1)) >> np.uint64(32))
+    if j >= i:
+        j += 1
+    return i, j
+
+
+@njit(cache=True)
+def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
+    """Process every candidate and sample with time <= t_target (or until a buffer is full).
+
+    ``gas`` (N, 3): v_x, v_y, w per disk; ``sc``, ``cnt``, ``par``: slots above; ``rs``: rng
+    state; ``table``: :attr:`Body.surface_table`; ``log`` (L, 5): object collisions (time,
+    V_before, V_after, n_x, n_y) in the measured window; ``samples`` (S, 5): time, E sum v_x,
+    E sum v_y, E sum |v|^2, disk-disk collisions so far. Returns (n_log, n_samples, done).
+    The state at the stop is the state after the last processed event: the next candidate time
+    is already drawn, so stopping never changes the trajectory.
+    """
+    n = gas.shape[0]
+    nf = float(n)
+    gamma, tb_m, k_major = par[P_GAMMA], par[P_TB_M], par[P_K]
+    half_1pa = 0.5 * (1.0 + par[P_ALPHA_DD])
+    eps2 = par[P_EPS2]
+    rate_dd, rate_obj = par[P_RATE_DD], par[P_RATE_OBJ]
+    t_start, t_end, dt_sample = par[P_T_START], par[P_T_END], par[P_DT_SAMPLE]
+    n_intervals = int(par[P_N_INTERVALS])
+    bath = gamma > 0.0
+    # hot state in locals, written back at the end
+    t_next, V, g_max, w_max, t_ref = sc[S_T_NEXT], sc[S_V], sc[S_G_MAX], sc[S_W_MAX], sc[S_T_REF]
+    s1x, s1y, s2, s0 = sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0]
+    cand_dd, coll_dd, cand_obj, coll_obj = cnt[C_CAND_DD], cnt[C_COLL_DD], cnt[C_CAND_OBJ], cnt[C_COLL_OBJ]
+    viol_dd, viol_obj, k_sample = cnt[C_VIOL_DD], cnt[C_VIOL_OBJ], cnt[C_SAMPLE]
+    t = sc[S_TIME]
+    n_log = 0
+    n_samples = 0
+    done = False
+    t_sample = t_start + k_sample * dt_sample if k_sample < n_intervals else t_end
+    while True:
+        if k_sample <= n_intervals and t_sample <= t_next and t_sample <= t_target:
+            if n_samples == samples.shape[0]:
+                break
+            if k_sample == 0:
+                sc[S_V_START] = V
+            sx, sy, sv2 = _expected(s1x, s1y, s2, s0, t_sample, t_ref, gamma, tb_m, nf)
+            samples[n_samples, 0] = t_sample
+            samples[n_samples, 1] = sx
+            samples[n_samples, 2] = sy
+            samples[n_samples, 3] = sv2
+            samples[n_samples, 4] = coll_dd
+            n_samples += 1
+            k_sample += 1
+            t_sample = t_start + k_sample * dt_sample if k_sample < n_intervals else t_end
+            continue
+        if t_next > t_target:
+            t = t_target
+            done = True
+            break
+        if n_log == log.shape[0]:
+            break
+        t = t_next
+        w_now = math.exp(gamma * (t - t_ref)) if bath else 1.0
+        r_dd = rate_dd * g_max
+        if uniform(rs) * (r_dd + rate_obj * w_max) < r_dd:
+            # ------------------------------------------------ disk-disk candidate, eq. "rulesdd"
+            cand_dd += 1
+            i, j = _pair(rs, n)
+            vix, viy, wi = gas[i, 0], gas[i, 1], gas[i, 2]
+            vjx, vjy, wj = gas[j, 0], gas[j, 1], gas[j, 2]
+            u = uniform(rs) * g_max
+            if bath:
+                s1x -= wi * vix + wj * vjx
+                s1y -= wi * viy + wj * vjy
+                s2 -= wi * wi * (vix * vix + viy * viy) + wj * wj * (vjx * vjx + vjy * vjy)
+                s0 -= wi * wi + wj * wj
+                vix, viy = _ou(vix, viy, wi, w_now, tb_m, rs)
+                vjx, vjy = _ou(vjx, vjy, wj, w_now, tb_m, rs)
+            gx, gy = vix - vjx, viy - vjy
+            g2 = gx * gx + gy * gy
+            if g2 > g_max * g_max:
+                viol_dd += 1
+            if u * u < g2:
+                coll_dd += 1
+                s = 2.0 * uniform(rs) - 1.0          # sin of the impact angle (uniform b)
+                c = math.sqrt(1.0 - s * s)
+                f = half_1pa * c                    # (1+alpha)/2 (g.n) n = f (c g + s g_perp)
+                dx = f * (c * gx - s * gy)
+                dy = f * (c * gy + s * gx)
+                if not bath:
+                    s2 -= vix * vix + viy * viy + vjx * vjx + vjy * vjy
+                vix -= dx
+                viy -= dy
+                vjx += dx
+                vjy += dy
+                if not bath:
+                    s2 += vix * vix + viy * viy + vjx * vjx + vjy * vjy
+                    gas[i, 0], gas[i, 1], gas[j, 0], gas[j, 1] = vix, viy, vjx, vjy
+            if bath:
+                gas[i, 0], gas[i, 1], gas[i, 2] = vix, viy, w_now
+                gas[j, 0], gas[j, 1], gas[j, 2] = vjx, vjy, w_now
+                s1x += w_now * (vix + vjx)
+                s1y += w_now * (viy + vjy)
+                s2 += w_now * w_now * (vix * vix + viy * viy + vjx * vjx + vjy * vjy)
+                s0 += 2.0 * w_now * w_now
+        else:
+            # ------------------------------------------------ object candidate, eq. "rules"
+            cand_obj += 1
+            j = np.int64(uniform(rs) * n)
+            theta, alpha = sample_surface(table, uniform(rs), uniform(rs))
+            sin_t, cos_t = math.sin(theta), math.cos(theta)
+            vx, vy, wj = gas[j, 0], gas[j, 1], gas[j, 2]
+            u = uniform(rs) * w_max
+            s1x -= wj * vx
+            s1y -= wj * vy
+            s2 -= wj * wj * (vx * vx + vy * vy)
+            s0 -= wj * wj
+            if bath:
+                vx, vy = _ou(vx, vy, wj, w_now, tb_m, rs)
+            w = (vx - V) * sin_t - vy * cos_t        # (v - V x) . k_perp, < 0 when approaching
+            if -w > w_max:
+                viol_obj += 1
+            if u < -w:
+                coll_obj += 1
+                f = (1.0 + alpha) * w / (1.0 + eps2 * sin_t * sin_t)
+                V_after = V + eps2 * sin_t * f
+                vx -= sin_t * f
+                vy += cos_t * f
+                if t >= t_start and t <= t_end:
+                    log[n_log, 0] = t
+                    log[n_log, 1] = V
+                    log[n_log, 2] = V_after
+                    log[n_log, 3] = sin_t
+                    log[n_log, 4] = -cos_t
+                    n_log += 1
+                V = V_after
+                g_max, w_max = _bounds(s1x + w_now * vx, s1y + w_now * vy,
+                                       s2 + w_now * w_now * (vx * vx + vy * vy), s0 + w_now * w_now,
+                                       t, t_ref, V, gamma, tb_m, nf, k_major)
+            gas[j, 0], gas[j, 1], gas[j, 2] = vx, vy, w_now
+            s1x += w_now * vx
+            s1y += w_now * vy
+            s2 += w_now * w_now * (vx * vx + vy * vy)
+            s0 += w_now * w_now
+        candidates = cand_dd + cand_obj
+        if candidates % RESUM_EVERY == 0 or gamma * (t - t_ref) > par[P_REBASE]:
+            sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], sc[S_T_REF] = s1x, s1y, s2, s0, t_ref
+            resum(gas, sc, par, t)
+            s1x, s1y, s2, s0, t_ref = sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], sc[S_T_REF]
+            cnt[C_REBASES] += 1
+        if candidates % REFRESH_EVERY == 0:
+            g_max, w_max = _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, nf, k_major)
+        t_next = t + exponential(rs) / (rate_dd * g_max + rate_obj * w_max)
+    sc[S_TIME], sc[S_T_NEXT], sc[S_V], sc[S_G_MAX], sc[S_W_MAX] = t, t_next, V, g_max, w_max
+    sc[S_T_REF], sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = t_ref, s1x, s1y, s2, s0
+    cnt[C_CAND_DD], cnt[C_COLL_DD], cnt[C_CAND_OBJ], cnt[C_COLL_OBJ] = cand_dd, coll_dd, cand_obj, coll_obj
+    cnt[C_VIOL_DD], cnt[C_VIOL_OBJ], cnt[C_SAMPLE] = viol_dd, viol_obj, k_sample
+    return n_log, n_samples, done
+
+
+@njit(cache=True)
+def synchronise(gas, sc, par, rs):
+    """Advance every disk to the current time with the exact OU transition (consumes RNG)."""
+    gamma = par[P_GAMMA]
+    if gamma == 0.0:
+        return
+    t = sc[S_TIME]
+    w_now = math.exp(gamma * (t - sc[S_T_REF]))
+    for i in range(gas.shape[0]):
+        gas[i, 0], gas[i, 1] = _ou(gas[i, 0], gas[i, 1], gas[i, 2], w_now, par[P_TB_M], rs)
+        gas[i, 2] = w_now
+    resum(gas, sc, par, sc[S_T_REF])
+
+
+def new_arrays(n: int):
+    """Zeroed ``sc``, ``cnt`` and ``par`` arrays (numpy) of the slot layouts above."""
+    return np.zeros(N_SC), np.zeros(N_CNT, dtype=np.int64), np.zeros(N_PAR)
