@@ -1,0 +1,457 @@
+"""Parameter sweeps: a base spec, a grid over dotted spec fields, engines and replicas.
+
+A sweep runs through any `concurrent.futures.Executor` (a local spawn process pool, or a Dask
+cluster through `Client(address).get_executor(pure=False)`), always on the same code path:
+the parent submits one task per (point, engine, replica), writes every result the moment it
+arrives, and skips on a rerun every run that is already on disk.
+
+Seeds never depend on scheduling: the seed of a run is drawn from
+``numpy.random.SeedSequence(base_seed, spawn_key=(point_word, replica))`` where ``point_word``
+is derived from the point's spec hash, so the same spec and replica always get the same seed,
+whatever the worker count, the order of completion, or the position of the point in the grid.
+
+Layout of an output directory::
+
+    DIR/sweep.json                                  the sweep: definition, points, versions
+    DIR/runs/<spec_hash>/<engine>/r<k>.h5           the RunResult (H5MD), written first
+    DIR/runs/<spec_hash>/<engine>/r<k>.json         summary + seed + timing; marks the run done
+    DIR/runs/<spec_hash>/<engine>/r<k>.error.json   a failed run (retried by a rerun)
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import hashlib
+import importlib
+import itertools
+import json
+import multiprocessing
+import os
+import platform
+import socket
+import sys
+import time
+import tomllib
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from granratchet_md.spec import Spec, SpecError, load_spec
+
+SWEEP_KEYS = ("name", "base", "set", "grid", "engines", "replicas", "base_seed")
+
+
+@dataclass(frozen=True)
+class Point:
+    """One spec of a sweep; `label` holds the swept field values that define it."""
+
+    label: dict
+    spec: Spec
+
+    @property
+    def key(self) -> str:
+        return self.spec.spec_hash
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A list of points, each run by every engine `replicas` times, seeded from `base_seed`."""
+
+    name: str
+    points: tuple
+    engines: tuple
+    replicas: int = 1
+    base_seed: int = 0
+    definition: dict = field(default_factory=dict)
+
+    def tasks(self):
+        """All (point, engine, replica) triples, in a fixed order."""
+        return [(p, e, r) for p in self.points for e in self.engines for r in range(self.replicas)]
+
+
+@dataclass
+class SweepOutcome:
+    """What one call of `run_sweep` did: runs executed, skipped (already on disk), failed."""
+
+    out_dir: Path
+    executed: list = field(default_factory=list)
+    skipped: list = field(default_factory=list)
+    failed: list = field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.failed
+
+
+def run_seed(base_seed: int, spec_hash: str, replica: int) -> int:
+    """Seed of one run: SeedSequence(base_seed) indexed by (point, replica); a 63-bit int."""
+    point_word = int.from_bytes(hashlib.sha256(spec_hash.encode()).digest()[:4], "little")
+    sequence = np.random.SeedSequence(int(base_seed), spawn_key=(point_word, int(replica)))
+    return int(sequence.generate_state(1, np.uint64)[0] >> np.uint64(1))
+
+
+def _require(table: dict, key: str, kind, where: str):
+    if key not in table:
+        raise SpecError(f"{where}: missing key '{key}'")
+    value = table[key]
+    if not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
+        raise SpecError(f"{where}: '{key}' has the wrong type ({type(value).__name__})")
+    return value
+
+
+def apply_overrides(spec: Spec, overrides: dict) -> Spec:
+    """Spec with every dotted field of `overrides` replaced (Spec.replace validates each)."""
+    for name, value in overrides.items():
+        spec = spec.replace(name, value)
+    return spec
+
+
+def grid_points(base: Spec, grid: dict) -> list:
+    """Cartesian product of `grid` (dotted field -> list of values) applied to `base`."""
+    names = list(grid)
+    points = []
+    for values in itertools.product(*(grid[n] for n in names)):
+        label = dict(zip(names, values))
+        points.append(Point(label=label, spec=apply_overrides(base, label)))
+    return points
+
+
+def load_base(base, base_dir: Path | None = None) -> Spec:
+    """Base spec of a sweep: a preset name, a TOML path (relative to the sweep file) or a table."""
+    if isinstance(base, str) and base_dir is not None and base.endswith(".toml"):
+        path = Path(base)
+        base = str(path if path.is_absolute() else base_dir / path)
+    return load_spec(base)
+
+
+def load_sweep(source, *, engines=None) -> Sweep:
+    """Sweep from a TOML path or a dict with keys name, base, set, grid, engines, replicas, base_seed.
+
+    `base` is a preset name, a spec TOML path or an inline spec table; `set` holds dotted
+    overrides applied to every point; `grid` maps dotted fields to lists of values.
+    `engines` (if given) replaces the file's engine list.
+    """
+    base_dir = None
+    if isinstance(source, (str, Path)):
+        path = Path(source)
+        if not path.is_file():
+            raise SpecError(f"sweep file not found: {path}")
+        try:
+            definition = tomllib.loads(path.read_text())
+        except tomllib.TOMLDecodeError as exc:
+            raise SpecError(f"sweep file {path}: {exc}") from None
+        base_dir = path.parent
+        where = str(path)
+    else:
+        definition = dict(source)
+        where = "sweep"
+    unknown = sorted(set(definition) - set(SWEEP_KEYS))
+    if unknown:
+        raise SpecError(f"{where}: unknown key(s) {unknown}; allowed: {list(SWEEP_KEYS)}")
+    if "base" not in definition:
+        raise SpecError(f"{where}: missing key 'base'")
+    base = apply_overrides(load_base(definition["base"], base_dir), definition.get("set", {}))
+    grid = definition.get("grid", {})
+    if not isinstance(grid, dict):
+        raise SpecError(f"{where}: 'grid' must be a table of field = [values]")
+    for name, values in grid.items():
+        if not isinstance(values, list) or not values:
+            raise SpecError(f"{where}: grid field '{name}' must be a non-empty list")
+    engine_list = list(engines) if engines else _require(definition, "engines", list, where)
+    if not engine_list or not all(isinstance(e, str) for e in engine_list):
+        raise SpecError(f"{where}: 'engines' must be a non-empty list of engine names")
+    replicas = definition.get("replicas", 1)
+    if not isinstance(replicas, int) or isinstance(replicas, bool) or replicas < 1:
+        raise SpecError(f"{where}: 'replicas' must be a positive integer")
+    base_seed = definition.get("base_seed", 0)
+    if not isinstance(base_seed, int) or isinstance(base_seed, bool) or base_seed < 0:
+        raise SpecError(f"{where}: 'base_seed' must be a non-negative integer")
+    return Sweep(
+        name=str(definition.get("name", Path(where).stem)),
+        points=tuple(grid_points(base, grid)),
+        engines=tuple(engine_list),
+        replicas=replicas,
+        base_seed=base_seed,
+        definition=definition,
+    )
+
+
+def resolve_engine(name: str):
+    """Run function of an engine: a name of granratchet_md.engines, or 'module:function'."""
+    if ":" in name:
+        module, _, function = name.partition(":")
+        return getattr(importlib.import_module(module), function)
+    from granratchet_md.engines import get_engine
+
+    return get_engine(name)
+
+
+def execute_run(spec: Spec, engine: str, seed: int):
+    """Worker task: run one engine on one spec; never raises (errors come back as text)."""
+    start = time.perf_counter()
+    try:
+        result = resolve_engine(engine)(spec, seed=seed, progress=False)
+    except Exception as exc:  # recorded, so that one failing point does not stop the others
+        return {
+            "status": "error",
+            "error": f"{type(exc).__name__}: {exc}",
+            "traceback": traceback.format_exc(),
+            "host": socket.gethostname(),
+            "wall_seconds": time.perf_counter() - start,
+        }
+    return {
+        "status": "ok",
+        "result": result,
+        "host": socket.gethostname(),
+        "wall_seconds": time.perf_counter() - start,
+    }
+
+
+def run_dir(out_dir: Path, spec_hash: str, engine: str) -> Path:
+    """Directory holding the replicas of one (point, engine); engine names made path-safe."""
+    return Path(out_dir) / "runs" / spec_hash / engine.replace(":", "_").replace("/", "_")
+
+
+def _atomic_write(path: Path, write) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def _write_json(path: Path, data) -> None:
+    _atomic_write(path, lambda tmp: tmp.write_text(json.dumps(data, indent=1, default=_jsonable)))
+
+
+def _jsonable(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+def versions() -> dict:
+    """Versions of the interpreter and the packages that produce the numbers."""
+    import granratchet_md
+    import numba
+    import scipy
+
+    return {
+        "granratchet": granratchet_md.__version__,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "numba": numba.__version__,
+        "platform": platform.platform(),
+    }
+
+
+def write_manifest(sweep: Sweep, out_dir: Path) -> None:
+    """DIR/sweep.json: the definition, each point's label and resolved spec, and versions."""
+    manifest = {
+        "name": sweep.name,
+        "definition": sweep.definition,
+        "engines": list(sweep.engines),
+        "replicas": sweep.replicas,
+        "base_seed": sweep.base_seed,
+        "points": [
+            {"spec_hash": p.key, "label": p.label, "spec": p.spec.to_dict()} for p in sweep.points
+        ],
+        "versions": versions(),
+    }
+    _write_json(Path(out_dir) / "sweep.json", manifest)
+
+
+def _record_paths(out_dir: Path, point: Point, engine: str, replica: int):
+    directory = run_dir(out_dir, point.key, engine)
+    return directory / f"r{replica}.json", directory / f"r{replica}.h5", directory / f"r{replica}.error.json"
+
+
+def _store(out_dir: Path, point: Point, engine: str, replica: int, seed: int, outcome: dict) -> bool:
+    """Write one finished task (result or error) atomically; True if it succeeded."""
+    done, h5, error = _record_paths(out_dir, point, engine, replica)
+    done.parent.mkdir(parents=True, exist_ok=True)
+    record = {
+        "engine": engine,
+        "spec_hash": point.key,
+        "replica": replica,
+        "seed": seed,
+        "label": point.label,
+        "host": outcome["host"],
+        "wall_seconds": outcome["wall_seconds"],
+        "finished_at": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+    if outcome["status"] == "ok":
+        result = outcome["result"]
+        _atomic_write(h5, result.write_h5md)
+        record["summary"] = json.loads(result.to_json())
+        _write_json(done, record)
+        error.unlink(missing_ok=True)
+        return True
+    record["error"] = outcome["error"]
+    record["traceback"] = outcome["traceback"]
+    _write_json(error, record)
+    return False
+
+
+def _warm(sweep: Sweep, pending: list) -> None:
+    """Compile (and cache) every pending engine's numba kernels in the parent on a short run."""
+    for engine in dict.fromkeys(e for _, e, _ in pending):
+        point = next(p for p, e, _ in pending if e == engine)
+        try:
+            short = apply_overrides(point.spec, {"run.duration": 10 * point.spec.run.sample_interval})
+            resolve_engine(engine)(short, seed=0, progress=False)
+        except Exception as exc:  # the real runs record the error; warming is an optimisation
+            print(f"warm-up of engine {engine!r} failed ({type(exc).__name__}: {exc})", file=sys.stderr)
+
+
+@contextlib.contextmanager
+def open_executor(workers: int | None = None, scheduler: str | None = None):
+    """A local spawn process pool with `workers` processes, or the executor of a Dask cluster."""
+    if scheduler is not None:
+        try:
+            from distributed import Client
+        except ImportError:
+            raise SpecError("--scheduler needs dask.distributed: pip install 'granratchet[dask]'") from None
+        with Client(scheduler) as client:
+            yield client.get_executor(pure=False)
+        return
+    context = multiprocessing.get_context("spawn")
+    with cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=context) as pool:
+        yield pool
+
+
+def run_sweep(
+    sweep: Sweep,
+    out_dir,
+    *,
+    executor: cf.Executor | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool | None = None,
+    warm: bool = True,
+) -> SweepOutcome:
+    """Run every (point, engine, replica) of `sweep` not yet on disk under `out_dir`.
+
+    `executor`: any concurrent.futures.Executor; otherwise one is opened by `open_executor`
+    (local spawn pool of `workers`, or Dask at `scheduler`). Results are written as they
+    complete; failures are recorded and the others go on. `progress`: a tqdm bar counting
+    points (None: when stderr is a terminal).
+    """
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_manifest(sweep, out_dir)
+    outcome = SweepOutcome(out_dir=out_dir)
+    pending = []
+    for task in sweep.tasks():
+        if _record_paths(out_dir, *task)[0].is_file():
+            outcome.skipped.append(task)
+        else:
+            pending.append(task)
+    left = {}
+    for point, _, _ in pending:
+        left[point.key] = left.get(point.key, 0) + 1
+    bar = tqdm(
+        total=len(sweep.points),
+        initial=len(sweep.points) - len(left),
+        unit="point",
+        desc=sweep.name,
+        disable=(not sys.stderr.isatty()) if progress is None else not progress,
+        file=sys.stderr,
+    )
+    with bar:
+        if not pending:
+            return outcome
+        if warm:
+            _warm(sweep, pending)
+        with contextlib.ExitStack() as stack:
+            if executor is None:
+                executor = stack.enter_context(open_executor(workers, scheduler))
+            futures = {}
+            for point, engine, replica in pending:
+                seed = run_seed(sweep.base_seed, point.key, replica)
+                future = executor.submit(execute_run, point.spec, engine, seed)
+                futures[future] = (point, engine, replica, seed)
+            for future in cf.as_completed(futures):
+                point, engine, replica, seed = futures[future]
+                try:
+                    result = future.result()
+                except Exception as exc:  # the executor itself failed (e.g. a worker died)
+                    result = {
+                        "status": "error",
+                        "error": f"{type(exc).__name__}: {exc}",
+                        "traceback": traceback.format_exc(),
+                        "host": "",
+                        "wall_seconds": float("nan"),
+                    }
+                task = (point, engine, replica)
+                if _store(out_dir, point, engine, replica, seed, result):
+                    outcome.executed.append(task)
+                else:
+                    outcome.failed.append(task)
+                    bar.write(f"{sweep.name}: {engine} failed on {point.label or point.key}: {result['error']}")
+                left[point.key] -= 1
+                if left[point.key] == 0:
+                    bar.update(1)
+    return outcome
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """One stored run: its sweep, label, engine, replica, seed, summary and timing."""
+
+    sweep: str
+    spec_hash: str
+    label: dict
+    engine: str
+    replica: int
+    seed: int
+    summary: dict
+    wall_seconds: float
+    h5_path: Path
+
+    def load_result(self):
+        """The full RunResult (histograms, W, log) from its H5MD file."""
+        from granratchet_md.results import RunResult
+
+        return RunResult.read_h5md(self.h5_path)
+
+
+def load_runs(out_dir) -> tuple:
+    """(records, errors, manifests) of every sweep.json found under `out_dir` (recursively)."""
+    records, errors, manifests = [], [], []
+    for manifest_path in sorted(Path(out_dir).rglob("sweep.json")):
+        manifest = json.loads(manifest_path.read_text())
+        manifest["path"] = str(manifest_path.parent)
+        manifests.append(manifest)
+        base = manifest_path.parent
+        for point in manifest["points"]:
+            for engine in manifest["engines"]:
+                for replica in range(manifest["replicas"]):
+                    directory = run_dir(base, point["spec_hash"], engine)
+                    done = directory / f"r{replica}.json"
+                    failed = directory / f"r{replica}.error.json"
+                    if done.is_file():
+                        data = json.loads(done.read_text())
+                        records.append(
+                            RunRecord(
+                                sweep=manifest["name"],
+                                spec_hash=point["spec_hash"],
+                                label=point["label"],
+                                engine=engine,
+                                replica=replica,
+                                seed=data["seed"],
+                                summary=data["summary"],
+                                wall_seconds=data["wall_seconds"],
+                                h5_path=directory / f"r{replica}.h5",
+                            )
+                        )
+                    elif failed.is_file():
+                        errors.append(json.loads(failed.read_text()) | {"sweep": manifest["name"]})
+    return records, errors, manifests
