@@ -96,10 +96,10 @@ def run_seed(base_seed: int, spec_hash: str, replica: int) -> int:
 
 def _require(table: dict, key: str, kind, where: str):
     if key not in table:
-        raise SpecError(f"{where}: missing key '{key}'")
+        raise SpecError(f"{where}.{key}", "missing")
     value = table[key]
     if not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
-        raise SpecError(f"{where}: '{key}' has the wrong type ({type(value).__name__})")
+        raise SpecError(f"{where}.{key}", f"has the wrong type ({type(value).__name__})")
     return value
 
 
@@ -139,11 +139,11 @@ def load_sweep(source, *, engines=None) -> Sweep:
     if isinstance(source, (str, Path)):
         path = Path(source)
         if not path.is_file():
-            raise SpecError(f"sweep file not found: {path}")
+            raise SpecError(str(path), "sweep file not found")
         try:
             definition = tomllib.loads(path.read_text())
         except tomllib.TOMLDecodeError as exc:
-            raise SpecError(f"sweep file {path}: {exc}") from None
+            raise SpecError(str(path), f"not valid TOML: {exc}") from None
         base_dir = path.parent
         where = str(path)
     else:
@@ -151,25 +151,25 @@ def load_sweep(source, *, engines=None) -> Sweep:
         where = "sweep"
     unknown = sorted(set(definition) - set(SWEEP_KEYS))
     if unknown:
-        raise SpecError(f"{where}: unknown key(s) {unknown}; allowed: {list(SWEEP_KEYS)}")
+        raise SpecError(where, f"unknown key(s) {unknown}; allowed: {list(SWEEP_KEYS)}")
     if "base" not in definition:
-        raise SpecError(f"{where}: missing key 'base'")
+        raise SpecError(f"{where}.base", "missing")
     base = apply_overrides(load_base(definition["base"], base_dir), definition.get("set", {}))
     grid = definition.get("grid", {})
     if not isinstance(grid, dict):
-        raise SpecError(f"{where}: 'grid' must be a table of field = [values]")
+        raise SpecError(f"{where}.grid", "must be a table of field = [values]")
     for name, values in grid.items():
         if not isinstance(values, list) or not values:
-            raise SpecError(f"{where}: grid field '{name}' must be a non-empty list")
+            raise SpecError(f"{where}.grid.{name}", "must be a non-empty list of values")
     engine_list = list(engines) if engines else _require(definition, "engines", list, where)
     if not engine_list or not all(isinstance(e, str) for e in engine_list):
-        raise SpecError(f"{where}: 'engines' must be a non-empty list of engine names")
+        raise SpecError(f"{where}.engines", "must be a non-empty list of engine names")
     replicas = definition.get("replicas", 1)
     if not isinstance(replicas, int) or isinstance(replicas, bool) or replicas < 1:
-        raise SpecError(f"{where}: 'replicas' must be a positive integer")
+        raise SpecError(f"{where}.replicas", "must be a positive integer")
     base_seed = definition.get("base_seed", 0)
     if not isinstance(base_seed, int) or isinstance(base_seed, bool) or base_seed < 0:
-        raise SpecError(f"{where}: 'base_seed' must be a non-negative integer")
+        raise SpecError(f"{where}.base_seed", "must be a non-negative integer")
     return Sweep(
         name=str(definition.get("name", Path(where).stem)),
         points=tuple(grid_points(base, grid)),
@@ -318,7 +318,7 @@ def open_executor(workers: int | None = None, scheduler: str | None = None):
         try:
             from distributed import Client
         except ImportError:
-            raise SpecError("--scheduler needs dask.distributed: pip install 'granratchet[dask]'") from None
+            raise SpecError("--scheduler", "needs dask.distributed: pip install 'granratchet[dask]'") from None
         with Client(scheduler) as client:
             yield client.get_executor(pure=False)
         return

@@ -1,0 +1,223 @@
+"""Comparison of two engines on the same spec: differences in standard errors and relatively.
+
+Verdict rule (stated once, used by the table, the regime map and the report):
+
+* For each observable present in both engines, ``d = a - b`` and
+  ``sigma = sqrt(err_a^2 + err_b^2 + sys_a^2 + sys_b^2)``, where ``err`` is the engine's
+  statistical standard error (correlated-sample estimate of the engine; combined over
+  replicas) and ``sys`` is a systematic allowance, ``SYSTEMATIC[engine] * scale``.
+* Theory engines (`moments`, `gc`, `master`) have no statistical error (err = 0); their
+  approximation is covered only by the allowance: 5 % of the observable's scale for the
+  closed moment equations (`moments`, `gc`: Gram-Charlier truncation, molecular chaos), 2 % for
+  the exact master equation (`master`: numerical quadrature; exact only in the Markov
+  regime (iii), which is what the regime map tests). Simulation engines have no allowance.
+* ``scale`` is the natural size of the observable, so that quantities that vanish by symmetry
+  are not judged relatively: ``sqrt(T_r/M)`` for ``mean_V`` (the Fig. 3 caption's V_th),
+  ``(T_r/M)^(3/2)`` for ``xi`` and ``|value|`` for ``T_r``, ``T_g``, ``eta`` and the collision
+  rates. The relative difference reported is ``d / scale``.
+* An observable passes when ``|d| <= Z_MAX * sigma`` with ``Z_MAX = 3``; a pair passes when
+  every compared observable passes (with six observables a true agreement fails by chance
+  with probability ~1.6 %).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from itertools import combinations
+
+#: Observables compared, in table order (keys of the RunResult summary; errors under "<key>_err").
+OBSERVABLES = ("mean_V", "T_r", "xi", "T_g", "eta", "collision_rate", "disk_collision_rate")
+#: Engines whose numbers carry no statistical error.
+THEORY_ENGINES = frozenset({"moments", "gc", "master"})
+#: Systematic allowance of each engine, as a fraction of the observable's scale.
+SYSTEMATIC = {"moments": 0.05, "gc": 0.05, "master": 0.02}
+#: Pass threshold in combined standard deviations.
+Z_MAX = 3.0
+#: Canonical order of engines (theory first, then simulations) for pairs and plots.
+ENGINE_ORDER = ("moments", "gc", "master", "dsmc", "edmd")
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """An engine's value of one observable: mean over replicas and its standard error."""
+
+    value: float
+    err: float
+    replicas: int
+
+
+@dataclass(frozen=True)
+class Row:
+    """One observable of one comparison."""
+
+    observable: str
+    a: Estimate
+    b: Estimate
+    difference: float  # a - b
+    sigma: float  # combined statistical + systematic standard deviation
+    z: float  # difference / sigma
+    relative: float  # difference / scale
+    passed: bool
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Engines `engine_a` and `engine_b` on one spec (`spec_hash`, `label`)."""
+
+    spec_hash: str
+    label: dict
+    engine_a: str
+    engine_b: str
+    rows: tuple = field(default_factory=tuple)
+
+    @property
+    def passed(self) -> bool:
+        return bool(self.rows) and all(r.passed for r in self.rows)
+
+    @property
+    def worst(self) -> Row | None:
+        """The row with the largest |z| (the deviation named in the report)."""
+        return max(self.rows, key=lambda r: abs(r.z), default=None)
+
+    @property
+    def pair(self) -> str:
+        return f"{self.engine_a} vs {self.engine_b}"
+
+
+def combine(summaries: list, key: str, engine: str) -> Estimate | None:
+    """Mean over replicas of summary[key], with the error of that mean.
+
+    Replicas are independent: err = sqrt(sum err_i^2) / n from each run's own error (the
+    correlated-sample estimate); theory engines get err = 0. None if any replica lacks it.
+    """
+    values = [s.get(key) for s in summaries]
+    if not values or any(v is None or not math.isfinite(v) for v in values):
+        return None
+    n = len(values)
+    if engine in THEORY_ENGINES:
+        err = 0.0
+    else:
+        errs = [s.get(f"{key}_err") for s in summaries]
+        if any(e is None or not math.isfinite(e) for e in errs):
+            return None
+        err = math.sqrt(sum(e * e for e in errs)) / n
+    return Estimate(value=sum(values) / n, err=err, replicas=n)
+
+
+def scale(observable: str, estimates: dict, object_mass: float | None) -> float:
+    """Natural size of an observable (see the module docstring); `estimates`: key -> Estimate."""
+    if observable in ("mean_V", "xi"):
+        T_r = estimates.get("T_r")
+        if T_r is None or object_mass is None or T_r.value <= 0:
+            return math.nan
+        thermal = math.sqrt(T_r.value / object_mass)
+        return thermal if observable == "mean_V" else thermal ** 3
+    value = estimates[observable].value
+    return abs(value)
+
+
+def compare(summaries_a: list, summaries_b: list, engine_a: str, engine_b: str, *,
+            spec_hash: str = "", label: dict | None = None, object_mass: float | None = None,
+            observables=OBSERVABLES) -> Comparison:
+    """Compare two engines on one spec from their replica summaries (module docstring rule)."""
+    est_a = {k: e for k in observables if (e := combine(summaries_a, k, engine_a)) is not None}
+    est_b = {k: e for k in observables if (e := combine(summaries_b, k, engine_b)) is not None}
+    # the scale is taken from the simulation side when there is one (it has the measured T_r)
+    reference = est_a if engine_a not in THEORY_ENGINES and engine_b in THEORY_ENGINES else est_b
+    rows = []
+    for key in observables:
+        if key not in est_a or key not in est_b:
+            continue
+        a, b = est_a[key], est_b[key]
+        size = scale(key, reference, object_mass)
+        if not math.isfinite(size):
+            continue
+        difference = a.value - b.value
+        sys_a = SYSTEMATIC.get(engine_a, 0.0) * size
+        sys_b = SYSTEMATIC.get(engine_b, 0.0) * size
+        sigma = math.sqrt(a.err ** 2 + b.err ** 2 + sys_a ** 2 + sys_b ** 2)
+        if sigma > 0:
+            z = difference / sigma
+        else:
+            z = 0.0 if difference == 0 else math.copysign(math.inf, difference)
+        relative = difference / size if size > 0 else (0.0 if difference == 0 else math.inf)
+        rows.append(Row(key, a, b, difference, sigma, z, relative, abs(z) <= Z_MAX))
+    return Comparison(spec_hash=spec_hash, label=dict(label or {}), engine_a=engine_a,
+                      engine_b=engine_b, rows=tuple(rows))
+
+
+def engine_pairs(engines) -> list:
+    """All pairs of the given engines, each ordered by ENGINE_ORDER (unknown engines last)."""
+    rank = {e: i for i, e in enumerate(ENGINE_ORDER)}
+    ordered = sorted(dict.fromkeys(engines), key=lambda e: (rank.get(e, len(rank)), e))
+    return list(combinations(ordered, 2))
+
+
+def compare_records(records, pairs=None, object_masses: dict | None = None) -> list:
+    """Comparisons for every spec run by both engines of each pair.
+
+    `records`: validation.sweep.RunRecord objects; `pairs`: list of (engine_a, engine_b)
+    (default: every pair of the engines present); `object_masses`: spec_hash -> M.
+    """
+    by_point = {}
+    labels = {}
+    for record in records:
+        by_point.setdefault(record.spec_hash, {}).setdefault(record.engine, []).append(record.summary)
+        labels[record.spec_hash] = record.label
+    if pairs is None:
+        pairs = engine_pairs({r.engine for r in records})
+    comparisons = []
+    for spec_hash, engines in by_point.items():
+        for engine_a, engine_b in pairs:
+            if engine_a in engines and engine_b in engines:
+                comparisons.append(compare(
+                    engines[engine_a], engines[engine_b], engine_a, engine_b, spec_hash=spec_hash,
+                    label=labels[spec_hash], object_mass=(object_masses or {}).get(spec_hash)))
+    return comparisons
+
+
+def _format_label(label: dict) -> str:
+    return ", ".join(f"{k.split('.')[-1]}={v:.4g}" if isinstance(v, float) else f"{k.split('.')[-1]}={v}"
+                     for k, v in label.items()) or "-"
+
+
+def pair_summary(comparisons) -> list:
+    """Per engine pair: (pair, n_points, n_passed, worst Comparison, worst Row) by largest |z|."""
+    groups = {}
+    for c in comparisons:
+        groups.setdefault(c.pair, []).append(c)
+    out = []
+    for pair, group in groups.items():
+        with_rows = [c for c in group if c.rows]
+        worst = max(with_rows, key=lambda c: abs(c.worst.z), default=None)
+        out.append((pair, len(group), sum(c.passed for c in group), worst,
+                    worst.worst if worst is not None else None))
+    return out
+
+
+def format_table(comparisons) -> str:
+    """Markdown table: one line per comparison with verdict and worst observable, then thresholds."""
+    lines = ["| pair | point | verdict | worst observable | a | b | z | relative |",
+             "|---|---|---|---|---|---|---|---|"]
+    for c in comparisons:
+        w = c.worst
+        if w is None:
+            lines.append(f"| {c.pair} | {_format_label(c.label)} | no common observable | | | | | |")
+            continue
+        lines.append(
+            f"| {c.pair} | {_format_label(c.label)} | {'PASS' if c.passed else 'FAIL'} | {w.observable} "
+            f"| {w.a.value:.4g} ± {w.a.err:.2g} | {w.b.value:.4g} ± {w.b.err:.2g} | {w.z:+.2f} "
+            f"| {w.relative:+.2%} |")
+    lines.append("")
+    lines.append(thresholds_text())
+    return "\n".join(lines)
+
+
+def thresholds_text() -> str:
+    """The verdict rule in one paragraph (printed under every table)."""
+    allowances = ", ".join(f"{e} {f:.0%}" for e, f in SYSTEMATIC.items())
+    return (f"Pass: |a - b| <= {Z_MAX:g} sigma for every observable, sigma^2 = err_a^2 + err_b^2 + "
+            f"sys_a^2 + sys_b^2; theory engines have err = 0 and a systematic allowance of "
+            f"({allowances}) of the observable's scale (sqrt(T_r/M) for mean_V, (T_r/M)^1.5 for xi, "
+            f"|value| otherwise); simulations have none. Relative = (a - b) / scale.")
