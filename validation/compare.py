@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from itertools import combinations
 
 #: Observables compared, in table order (keys of the RunResult summary; errors under "<key>_err").
-OBSERVABLES = ("mean_V", "T_r", "xi", "T_g", "eta", "collision_rate", "disk_collision_rate")
+OBSERVABLES = ("mean_V", "T_r", "xi", "T_g", "eta", "collision_rate")
 #: Engines whose numbers carry no statistical error.
 THEORY_ENGINES = frozenset({"moments", "gc", "master"})
 #: Systematic allowance of each engine, as a fraction of the observable's scale.

@@ -289,7 +289,7 @@ def _store(out_dir: Path, point: Point, engine: str, replica: int, seed: int, ou
     }
     if outcome["status"] == "ok":
         result = outcome["result"]
-        _atomic_write(h5, result.write_h5md)
+        result.write_h5md(h5)
         record["summary"] = json.loads(result.to_json())
         _write_json(done, record)
         error.unlink(missing_ok=True)

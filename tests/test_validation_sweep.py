@@ -1,0 +1,201 @@
+"""Sweeps: seeds independent of scheduling, Dask = local pool, SIGKILL + rerun loses nothing."""
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from granratchet_md.results import RunResult, empty_summary
+from granratchet_md.spec import SpecError, load_spec
+from validation.sweep import load_runs, load_sweep, run_seed, run_sweep
+
+TESTS_DIR = Path(__file__).resolve().parent
+ENGINE = "test_validation_sweep:seeded_engine"
+
+
+def seeded_engine(spec, *, seed=None, progress=None, checkpoint=None):
+    """Tiny stochastic stand-in for an engine: numbers depend on the spec and the seed only.
+
+    Used only to test the sweep mechanics (seeding, storage, kill/rerun); it sleeps
+    $SWEEP_TEST_SLEEP seconds so that a sweep can be killed midway. Fails on alpha_2 = 0.
+    """
+    time.sleep(float(os.environ.get("SWEEP_TEST_SLEEP", "0")))
+    if spec.object.restitution_right == 0.0:
+        raise RuntimeError("refusing alpha_2 = 0")
+    x = np.random.default_rng(seed).normal(size=200) * spec.object.restitution_right
+    summary = empty_summary("seeded", spec)
+    summary.update(mean_V=float(x.mean()), mean_V_err=float(x.std() / np.sqrt(x.size)),
+                   T_r=float((x ** 2).mean()), T_r_err=0.01)
+    return RunResult(engine="seeded", spec=spec, seed=seed, summary=summary,
+                     series={"time": np.arange(4.0), "V": x[:4]})
+
+
+def small_sweep(engines=(ENGINE,), alpha=(0.2, 0.4, 0.6, 0.8), replicas=2):
+    base = load_spec("triangle").replace({"gas.n_disks": 50, "gas.box": [60.0, 60.0]})
+    return load_sweep({
+        "name": "t", "base": base.to_dict(), "set": {"run.duration": 100.0},
+        "grid": {"object.restitution_right": list(alpha), "object.mass_ratio": [0.1, 1.0]},
+        "engines": list(engines), "replicas": replicas, "base_seed": 2024,
+    })
+
+
+def numbers(out_dir):
+    records, errors, _ = load_runs(out_dir)
+    return {(r.spec_hash, r.engine, r.replica): (r.seed, r.summary["mean_V"], r.summary["T_r"])
+            for r in records}, errors
+
+
+def test_seed_depends_on_point_and_replica_only():
+    s1 = run_seed(7, "abc", 0)
+    assert s1 == run_seed(7, "abc", 0)
+    assert len({s1, run_seed(7, "abc", 1), run_seed(7, "abd", 0), run_seed(8, "abc", 0)}) == 4
+    # the same spec gets the same seed whatever its position in the grid
+    a = small_sweep(alpha=(0.2, 0.4))
+    b = small_sweep(alpha=(0.4, 0.2, 0.9))
+    seeds_a = {p.key: run_seed(a.base_seed, p.key, 1) for p in a.points}
+    seeds_b = {p.key: run_seed(b.base_seed, p.key, 1) for p in b.points}
+    assert all(seeds_b[k] == v for k, v in seeds_a.items())
+
+
+def test_sweep_file_errors_are_spec_errors(tmp_path):
+    with pytest.raises(SpecError, match="unknown key"):
+        load_sweep({"base": "triangle", "engines": ["moments"], "grids": {}})
+    with pytest.raises(SpecError, match="object.restitution_right"):
+        load_sweep({"base": "triangle", "engines": ["moments"], "grid": {"object.restitution_right": [1.5]}})
+    with pytest.raises(SpecError, match="engines"):
+        load_sweep({"base": "triangle", "grid": {}})
+    path = tmp_path / "s.toml"
+    path.write_text('base = "tri.toml"\nengines = ["moments"]\n')
+    with pytest.raises(SpecError):
+        load_sweep(path)
+
+
+def test_sweep_file_relative_base(tmp_path):
+    (tmp_path / "base.toml").write_text(load_spec("triangle").to_toml())
+    (tmp_path / "s.toml").write_text(textwrap.dedent("""
+        base = "base.toml"
+        engines = ["moments"]
+        [grid]
+        "object.restitution_right" = [0.3, 0.9]
+        "object.mass_ratio" = [0.01, 10.0]
+    """))
+    sweep = load_sweep(tmp_path / "s.toml")
+    assert len(sweep.points) == 4 and len(sweep.tasks()) == 4
+    assert sorted(p.spec.mass_ratio for p in sweep.points) == pytest.approx([0.01, 0.01, 10.0, 10.0])
+
+
+def test_failures_recorded_and_others_finish(tmp_path):
+    sweep = small_sweep(alpha=(0.0, 0.5), replicas=1)
+    outcome = run_sweep(sweep, tmp_path, workers=2, progress=False)
+    assert len(outcome.failed) == 2 and len(outcome.executed) == 2
+    found, errors = numbers(tmp_path)
+    assert len(found) == 2 and len(errors) == 2
+    assert all("refusing alpha_2 = 0" in e["error"] for e in errors)
+    again = run_sweep(sweep, tmp_path, workers=1, progress=False)
+    assert len(again.skipped) == 2 and len(again.failed) == 2  # failures are retried, successes not
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def dask_cluster(tmp_path):
+    """A real `dask scheduler` and `dask worker` (2 processes) on loopback."""
+    dask = Path(sys.executable).with_name("dask")
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(TESTS_DIR), os.environ.get("PYTHONPATH", "")]))
+    logs = [open(tmp_path / f"{n}.log", "w") for n in ("scheduler", "worker")]
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--dashboard-address", ":0"], stdout=logs[0], stderr=subprocess.STDOUT,
+                              env=env, cwd=tmp_path)]
+    procs.append(subprocess.Popen([dask, "worker", address, "--nworkers", "2", "--nthreads", "1",
+                                   "--host", "127.0.0.1", "--dashboard-address", ":0"],
+                                  stdout=logs[1], stderr=subprocess.STDOUT, env=env, cwd=tmp_path))
+    try:
+        from distributed import Client
+
+        with Client(address, timeout=60) as client:
+            client.wait_for_workers(2, timeout=60)
+        yield address
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+        for log in logs:
+            log.close()
+
+
+def test_dask_cluster_gives_the_same_numbers_as_local_pool(tmp_path, dask_cluster):
+    sweep = small_sweep()
+    local = run_sweep(sweep, tmp_path / "local", workers=2, progress=False)
+    remote = run_sweep(sweep, tmp_path / "dask", scheduler=dask_cluster, progress=False)
+    assert local.ok and remote.ok and len(local.executed) == len(remote.executed) == 16
+    a, _ = numbers(tmp_path / "local")
+    b, _ = numbers(tmp_path / "dask")
+    assert len(a) == 16 and a == b
+    hosts = {json.loads(p.read_text())["host"] for p in (tmp_path / "dask").rglob("r*.json")}
+    assert hosts  # recorded where each run ran
+
+
+def test_sigkill_midway_then_rerun_loses_and_repeats_nothing(tmp_path):
+    sweep_def = tmp_path / "sweep.toml"
+    base = load_spec("triangle").replace({"gas.n_disks": 50, "gas.box": [60.0, 60.0]})
+    (tmp_path / "base.toml").write_text(base.to_toml())
+    sweep_def.write_text(textwrap.dedent(f"""
+        name = "killed"
+        base = "base.toml"
+        engines = ["{ENGINE}"]
+        replicas = 2
+        base_seed = 99
+        [grid]
+        "object.restitution_right" = [0.2, 0.4, 0.6, 0.8]
+        "object.mass_ratio" = [0.1, 1.0]
+    """))
+    script = ("import sys; from validation.sweep import load_sweep, run_sweep; "
+              "run_sweep(load_sweep(sys.argv[1]), sys.argv[2], workers=2, progress=False)")
+    env = dict(os.environ, SWEEP_TEST_SLEEP="0.4",
+               PYTHONPATH=os.pathsep.join([str(TESTS_DIR), os.environ.get("PYTHONPATH", "")]))
+    killed = tmp_path / "killed"
+    proc = subprocess.Popen([sys.executable, "-c", script, str(sweep_def), str(killed)], env=env,
+                            start_new_session=True)
+    deadline = time.monotonic() + 60
+    while len(list(killed.rglob("r*.json"))) < 4 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)  # the sweep process and its pool workers
+    proc.wait()
+    finished = {p: (p.stat().st_ino, p.stat().st_mtime_ns) for p in killed.rglob("r*.json")}
+    finished |= {p: (p.stat().st_ino, p.stat().st_mtime_ns) for p in killed.rglob("r*.h5")}
+    n_done = len(list(killed.rglob("r*.json")))
+    assert 4 <= n_done < 16, "the kill must land midway"
+
+    os.environ["SWEEP_TEST_SLEEP"] = "0"
+    try:
+        sweep = load_sweep(sweep_def)
+        rerun = run_sweep(sweep, killed, workers=2, progress=False)
+        clean = run_sweep(sweep, tmp_path / "clean", workers=2, progress=False)
+    finally:
+        del os.environ["SWEEP_TEST_SLEEP"]
+    assert rerun.ok and len(rerun.skipped) == n_done and len(rerun.executed) == 16 - n_done
+    for path, stamp in finished.items():  # nothing that finished was rewritten
+        assert (path.stat().st_ino, path.stat().st_mtime_ns) == stamp
+    a, _ = numbers(killed)
+    b, _ = numbers(tmp_path / "clean")
+    assert len(a) == 16 and a == b
+    for record in load_runs(killed)[0]:  # every stored H5MD file is complete and readable
+        assert record.load_result().summary["mean_V"] == record.summary["mean_V"]
