@@ -6,7 +6,7 @@ import pytest
 
 from granratchet_md.spec import SpecError, load_spec
 from granratchet_md.timescales import stationary_gas_temperature
-from validation.regimes import predict, ratios, spec_for_ratios
+from validation.regimes import predict, ratios, spec_for_ratios, spec_with_tau_b_over_tau_dd
 
 
 def test_prediction_matches_paper_definitions():
@@ -73,3 +73,12 @@ def test_dilute_balance_used_until_theory_provides_its_own():
         assert predict(spec).T_g == stationary_gas_temperature(spec)
     else:
         assert predict(spec).T_g == pytest.approx(stationary_gas_temperature(spec), rel=0.05)
+
+
+@pytest.mark.parametrize("preset", ["triangle", "gas"])
+def test_tau_b_over_tau_dd_alone(preset):
+    base = load_spec(preset)
+    spec = spec_with_tau_b_over_tau_dd(base, 137.5)
+    ts = predict(spec)
+    assert ts.tau_b / ts.tau_dd == pytest.approx(137.5, rel=1e-10)
+    assert spec.gas == base.gas

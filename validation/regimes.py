@@ -75,6 +75,22 @@ def _targets(given: dict) -> tuple:
     return product, r_bd
 
 
+def spec_with_tau_b_over_tau_dd(base: Spec, ratio: float, *, max_iterations: int = 60) -> Spec:
+    """`base` with tau_b set so that the predicted tau_b/tau_dd equals `ratio` (N and box kept).
+
+    T_g depends on tau_b, so tau_b = ratio * tau_dd(T_g(tau_b)) is iterated to a fixed point.
+    """
+    if not (isinstance(ratio, (int, float)) and math.isfinite(ratio) and ratio > 0):
+        raise SpecError("regime.tau_b_over_tau_dd", f"must be a positive finite number, got {ratio!r}")
+    spec = base if base.bath.enabled else base.replace("bath.relaxation_time", 1.0)
+    for _ in range(max_iterations):
+        tau_b = ratio * predict(spec).tau_dd
+        if math.isclose(tau_b, spec.bath.relaxation_time, rel_tol=1e-12):
+            return spec
+        spec = spec.replace("bath.relaxation_time", tau_b)
+    raise SpecError("regime.tau_b_over_tau_dd", f"not reached in {max_iterations} iterations")
+
+
 def spec_for_ratios(base: Spec, *, tau_b_over_tau_dd: float | None = None,
                     tau_dr0_over_tau_b: float | None = None, tau_dd_over_tau_dr0: float | None = None,
                     keep: str = "packing_fraction", T_r_over_T_g: float = 1.0,

@@ -222,7 +222,7 @@ def _atomic_write(path: Path, write) -> None:
     os.replace(tmp, path)
 
 
-def _write_json(path: Path, data) -> None:
+def write_json(path: Path, data) -> None:
     _atomic_write(path, lambda tmp: tmp.write_text(json.dumps(data, indent=1, default=_jsonable)))
 
 
@@ -265,7 +265,7 @@ def write_manifest(sweep: Sweep, out_dir: Path) -> None:
         ],
         "versions": versions(),
     }
-    _write_json(Path(out_dir) / "sweep.json", manifest)
+    write_json(Path(out_dir) / "sweep.json", manifest)
 
 
 def _record_paths(out_dir: Path, point: Point, engine: str, replica: int):
@@ -291,12 +291,12 @@ def _store(out_dir: Path, point: Point, engine: str, replica: int, seed: int, ou
         result = outcome["result"]
         result.write_h5md(h5)
         record["summary"] = json.loads(result.to_json())
-        _write_json(done, record)
+        write_json(done, record)
         error.unlink(missing_ok=True)
         return True
     record["error"] = outcome["error"]
     record["traceback"] = outcome["traceback"]
-    _write_json(error, record)
+    write_json(error, record)
     return False
 
 
