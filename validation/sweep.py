@@ -426,6 +426,7 @@ class RunRecord:
 def load_runs(out_dir) -> tuple:
     """(records, errors, manifests) of every sweep.json found under `out_dir` (recursively)."""
     records, errors, manifests = [], [], []
+    seen = set()  # the same run stored by two sweeps (same spec, engine and seed) counts once
     for manifest_path in sorted(Path(out_dir).rglob("sweep.json")):
         manifest = json.loads(manifest_path.read_text())
         manifest["path"] = str(manifest_path.parent)
@@ -439,6 +440,9 @@ def load_runs(out_dir) -> tuple:
                     failed = directory / f"r{replica}.error.json"
                     if done.is_file():
                         data = json.loads(done.read_text())
+                        if (point["spec_hash"], engine, data["seed"]) in seen:
+                            continue
+                        seen.add((point["spec_hash"], engine, data["seed"]))
                         records.append(
                             RunRecord(
                                 sweep=manifest["name"],

@@ -1,0 +1,210 @@
+"""The paper's figures from stored runs: Fig. 2 (W(V|V') sections), Fig. 3 (<V>/V_th), Fig. 4 (eta).
+
+All figures take the records of `validation.sweep.load_runs` and write PNG files with the
+matplotlib Agg backend. Theory engines are drawn as lines, simulations as symbols with one
+standard error bars. Every figure states the V_th it uses in its axis label and title.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .compare import ENGINE_ORDER, THEORY_ENGINES, combine  # noqa: E402
+
+#: the mass ratios of the paper's Figs. 3-4, and of Fig. 2's rows
+FIG3_MASS_RATIOS = (10.0, 1.0, 0.1, 0.01)
+FIG2_MASS_RATIOS = (0.01, 1.0, 10.0)
+#: V_th conventions: the paper's text (eq. pdfnogauss) and its Fig. 3 caption
+V_TH = {"text": (2.0, "V_th = sqrt(2 T_r/M) (paper text)"),
+        "caption": (1.0, "V_th = sqrt(T_r/M) (paper Fig. 3 caption)")}
+MARKERS = {"dsmc": "o", "edmd": "s"}
+LINESTYLES = {"moments": "-", "gc": "--", "master": ":"}
+
+
+def _engine_rank(engine):
+    return (ENGINE_ORDER.index(engine) if engine in ENGINE_ORDER else len(ENGINE_ORDER), engine)
+
+
+def specs_by_hash(manifests) -> dict:
+    """spec_hash -> resolved spec dict, over all sweeps."""
+    return {p["spec_hash"]: p["spec"] for m in manifests for p in m["points"]}
+
+
+def alpha_series(records, manifests) -> dict:
+    """{eps^2: {engine: [(alpha_2, summaries)]}} for the runs of sweeps over alpha_2.
+
+    Only records whose sweep label contains ``object.restitution_right`` are used (the
+    Fig. 3-4 sweeps), grouped by the mass ratio eps^2 = m/M of the resolved spec.
+    """
+    specs = specs_by_hash(manifests)
+    grouped = {}
+    for r in records:
+        if "object.restitution_right" not in r.label:
+            continue
+        spec = specs[r.spec_hash]
+        eps2 = float(f"{spec['gas']['mass'] / spec['object']['mass']:.6g}")
+        alpha = spec["object"]["restitution_right"]
+        grouped.setdefault(eps2, {}).setdefault(r.engine, {}).setdefault(alpha, []).append(r.summary)
+    return {e: {eng: sorted(pts.items()) for eng, pts in by_engine.items()} for e, by_engine in grouped.items()}
+
+
+def _ratio(summaries, engine, mass, v_th_factor):
+    """<V>/V_th with V_th = sqrt(v_th_factor T_r/M); error from mean_V and T_r (no covariance)."""
+    V = combine(summaries, "mean_V", engine)
+    T = combine(summaries, "T_r", engine)
+    if V is None or T is None or T.value <= 0:
+        return None
+    v_th = math.sqrt(v_th_factor * T.value / mass)
+    value = V.value / v_th
+    err = abs(value) * math.hypot(V.err / V.value if V.value else 0.0, 0.5 * T.err / T.value)
+    if V.value == 0:
+        err = V.err / v_th
+    return value, err
+
+
+def _eta(summaries, engine, mass, _factor):
+    est = combine(summaries, "eta", engine)
+    return None if est is None else (est.value, est.err)
+
+
+def _alpha_figure(series, masses, quantity, ylabel, title, path):
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    eps2_all = sorted(series, reverse=True)
+    plotted = False
+    for i, eps2 in enumerate(eps2_all):
+        colour = colours[i % len(colours)]
+        mass = masses[eps2]
+        for engine in sorted(series[eps2], key=_engine_rank):
+            pts = [(a, quantity(s, engine, mass)) for a, s in series[eps2][engine]]
+            pts = [(a, v) for a, v in pts if v is not None]
+            if not pts:
+                continue
+            x = np.array([a for a, _ in pts])
+            y = np.array([v[0] for _, v in pts])
+            e = np.array([v[1] for _, v in pts])
+            label = f"eps^2={eps2:g} {engine}"
+            if engine in THEORY_ENGINES:
+                ax.plot(x, y, LINESTYLES.get(engine, "-."), color=colour, label=label)
+            else:
+                ax.errorbar(x, y, yerr=e, fmt=MARKERS.get(engine, "^"), color=colour, ms=5,
+                            capsize=2, mfc="none" if engine == "edmd" else colour, label=label)
+            plotted = True
+    if not plotted:
+        ax.text(0.5, 0.5, "no runs over alpha_2 found", ha="center", transform=ax.transAxes)
+    ax.axhline(0.0, color="0.7", lw=0.8)
+    ax.set_xlabel("alpha_2 (restitution of the right faces)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    if plotted:
+        ax.legend(fontsize=6, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def _masses(records, manifests):
+    specs = specs_by_hash(manifests)
+    out = {}
+    for r in records:
+        if "object.restitution_right" in r.label:
+            spec = specs[r.spec_hash]
+            out[float(f"{spec['gas']['mass'] / spec['object']['mass']:.6g}")] = spec["object"]["mass"]
+    return out
+
+
+def fig3_mean_V(records, manifests, path, v_th: str = "caption") -> Path:
+    """Paper Fig. 3: <V>/V_th vs alpha_2 for each eps^2 (eqs. avequations1-6 lines, simulation symbols)."""
+    factor, name = V_TH[v_th]
+    series = alpha_series(records, manifests)
+    return _alpha_figure(series, _masses(records, manifests),
+                         lambda s, e, m: _ratio(s, e, m, factor), f"<V> / V_th,  {name}",
+                         f"Fig. 3: mean velocity of the object; {name}; each engine uses its own T_r", path)
+
+
+def fig4_eta(records, manifests, path) -> Path:
+    """Paper Fig. 4: eta = T_r/T_g vs alpha_2 for each eps^2 (no V_th involved)."""
+    series = alpha_series(records, manifests)
+    return _alpha_figure(series, _masses(records, manifests), _eta, "eta = T_r / T_g",
+                         "Fig. 4: temperature ratio (no V_th used)", path)
+
+
+def _section(W, along: str):
+    """(x, rate, err, fixed) of W(V|V'): along "from" (vs V' at V ~ 0) or "to" (vs V at V' ~ 0)."""
+    centers_from = 0.5 * (W.edges_from[1:] + W.edges_from[:-1])
+    centers_to = 0.5 * (W.edges_to[1:] + W.edges_to[:-1])
+    if along == "from":
+        j = int(np.argmin(np.abs(centers_to)))
+        x, rate, fixed = centers_from, W.rate[:, j], centers_to[j]
+        counts = None if W.counts is None else W.counts[:, j]
+    else:
+        i = int(np.argmin(np.abs(centers_from)))
+        x, rate, fixed = centers_to, W.rate[i, :], centers_from[i]
+        counts = None if W.counts is None else W.counts[i, :]
+    if counts is None:
+        return x, rate, None, fixed
+    keep = counts > 0
+    err = np.where(keep, rate / np.sqrt(np.maximum(counts, 1)), np.nan)
+    return x[keep], rate[keep], err[keep], fixed
+
+
+def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
+    """Paper Fig. 2: sections of W(V|V') (eq. tr-rate) for eps^2 = 0.01, 1, 10.
+
+    Left column (a, c, e): alpha_2 = alphas[0], W as a function of V' at the bin nearest V = 0;
+    right column (b, d, f): alpha_2 = alphas[1], W as a function of V at the bin nearest V' = 0.
+    Replica 0 of each engine; simulation error bars are Poisson, rate/sqrt(counts).
+    """
+    by_key = {}
+    specs = specs_by_hash(manifests)
+    for r in records:
+        if r.replica == 0 and "object.restitution_right" in r.label:
+            spec = specs[r.spec_hash]
+            eps2 = float(f"{spec['gas']['mass'] / spec['object']['mass']:.6g}")
+            by_key.setdefault((eps2, spec["object"]["restitution_right"]), []).append(r)
+    fig, axes = plt.subplots(3, 2, figsize=(8.5, 9.0), squeeze=False)
+    for row, eps2_target in enumerate(FIG2_MASS_RATIOS):
+        for col, (alpha_target, along) in enumerate(zip(alphas, ("from", "to"))):
+            ax = axes[row, col]
+            letter = "abcdef"[2 * row + col]
+            candidates = [k for k in by_key if math.isclose(k[0], eps2_target, rel_tol=1e-6)]
+            drawn = False
+            if candidates:
+                key = min(candidates, key=lambda k: abs(k[1] - alpha_target))
+                for r in sorted(by_key[key], key=lambda r: _engine_rank(r.engine)):
+                    W = r.load_result().W
+                    if W is None:
+                        continue
+                    x, rate, err, fixed = _section(W, along)
+                    fixed_name = "V" if along == "from" else "V'"
+                    label = f"{r.engine} ({fixed_name}={fixed:.3g})"
+                    if r.engine in THEORY_ENGINES:
+                        ax.plot(x, rate, LINESTYLES.get(r.engine, "-"), color="k", label=label)
+                    else:
+                        ax.errorbar(x, rate, yerr=err, fmt=MARKERS.get(r.engine, "^"), ms=3, capsize=1,
+                                    label=label)
+                    drawn = True
+                title = f"({letter}) eps^2={key[0]:g}, alpha_2={key[1]:g}"
+            else:
+                title = f"({letter}) eps^2={eps2_target:g}, alpha_2={alpha_target:g}"
+            if not drawn:
+                ax.text(0.5, 0.5, "no W(V|V') in the runs", ha="center", transform=ax.transAxes)
+            else:
+                ax.legend(fontsize=6)
+            ax.set_title(title, fontsize=9)
+            ax.set_xlabel("V'" if along == "from" else "V")
+            ax.set_ylabel("W(V|V')")
+    fig.suptitle("Fig. 2: transition rate W(V|V') sections (velocities in units of sqrt(T_b/m); no V_th used)",
+                 fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return Path(path)

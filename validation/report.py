@@ -1,0 +1,168 @@
+"""The validation report: one static HTML page with PNG figures that a browser opens offline.
+
+``build_report(DIR, REPORT)`` reads every sweep and regime map stored under DIR and writes
+REPORT/index.html with the paper's Figs. 2-4, the regime map(s), the pass/fail table per
+engine pair with the worst deviations named, the failed runs, and the provenance (specs,
+seeds, versions, run times). Figures are files next to the page, referenced relatively.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import time
+from pathlib import Path
+
+from granratchet_md.engines import available_engines
+
+from . import figures, regime_map
+from .compare import compare_records, format_table, pair_summary, thresholds_text
+from .sweep import load_runs
+
+STYLE = """
+body { font-family: sans-serif; max-width: 72em; margin: 1em auto; padding: 0 1em; }
+table { border-collapse: collapse; font-size: 0.85em; margin: 0.5em 0; }
+td, th { border: 1px solid #bbb; padding: 2px 6px; text-align: left; }
+.pass { background: #d8f0d8; } .fail { background: #f6d0d0; }
+img { max-width: 100%; border: 1px solid #ddd; }
+pre { background: #f4f4f4; padding: 0.5em; overflow-x: auto; font-size: 0.8em; }
+"""
+
+
+def _e(x) -> str:
+    return html.escape(str(x))
+
+
+def _num(x) -> str:
+    if isinstance(x, float):
+        return f"{x:.4g}"
+    return _e(x)
+
+
+def _table(header, rows, classes=None) -> str:
+    out = ["<table><tr>" + "".join(f"<th>{_e(h)}</th>" for h in header) + "</tr>"]
+    for i, row in enumerate(rows):
+        cls = f' class="{classes[i]}"' if classes and classes[i] else ""
+        out.append(f"<tr{cls}>" + "".join(f"<td>{_num(c)}</td>" for c in row) + "</tr>")
+    out.append("</table>")
+    return "\n".join(out)
+
+
+def _label(label: dict) -> str:
+    return ", ".join(f"{k.split('.')[-1]}={v:.4g}" if isinstance(v, float) else f"{k.split('.')[-1]}={v}"
+                     for k, v in label.items()) or "-"
+
+
+def _figure(name, path, caption) -> str:
+    return (f'<figure id="{_e(Path(path).stem)}"><img src="{_e(Path(path).name)}" alt="{_e(name)}">'
+            f"<figcaption><b>{_e(name)}.</b> {_e(caption)}</figcaption></figure>")
+
+
+def verdict_section(comparisons) -> str:
+    """Per engine pair: points compared, passed, and the worst deviation (observable, point, z)."""
+    rows, classes = [], []
+    for pair, n, passed, worst_c, worst in pair_summary(comparisons):
+        if worst is None:
+            rows.append([pair, n, passed, "no common observable", "", "", "", ""])
+            classes.append("")
+            continue
+        rows.append([pair, n, passed, worst.observable, _label(worst_c.label),
+                     f"{worst.a.value:.4g} ± {worst.a.err:.2g} vs {worst.b.value:.4g} ± {worst.b.err:.2g}",
+                     f"{worst.z:+.2f}", f"{worst.relative:+.2%}"])
+        classes.append("pass" if passed == n else "fail")
+    if not rows:
+        return "<p>No spec was run by two engines: nothing to compare.</p>"
+    table = _table(["engine pair", "points", "passed", "worst observable", "at point", "a vs b", "z",
+                    "relative"], rows, classes)
+    details = [[c.pair, _label(c.label), "PASS" if c.passed else "FAIL", r.observable,
+                f"{r.a.value:.4g} ± {r.a.err:.2g}", f"{r.b.value:.4g} ± {r.b.err:.2g}",
+                f"{r.z:+.2f}", f"{r.relative:+.2%}", "pass" if r.passed else "FAIL"]
+               for c in comparisons for r in c.rows]
+    return (table + f"<p>{_e(thresholds_text())}</p>"
+            + "<details><summary>every comparison, every observable</summary>"
+            + _table(["pair", "point", "verdict", "observable", "a", "b", "z", "relative", ""], details)
+            + "</details>")
+
+
+def provenance_section(records, errors, manifests) -> str:
+    """Specs, grids, seeds, versions and run times of every sweep."""
+    parts = []
+    for m in manifests:
+        runs = [r for r in records if r.sweep == m["name"]]
+        total = sum(r.wall_seconds for r in runs)
+        parts.append(f"<h3>sweep {_e(m['name'])} ({_e(m['path'])})</h3>")
+        parts.append(f"<p>engines {_e(', '.join(m['engines']))}; replicas {m['replicas']}; base_seed "
+                     f"{m['base_seed']}; {len(m['points'])} points; {len(runs)} runs finished, "
+                     f"total run time {total:.1f} s.</p>")
+        parts.append("<p>versions: " + _e(", ".join(f"{k} {v}" for k, v in m["versions"].items())) + "</p>")
+        parts.append("<details><summary>sweep definition</summary><pre>"
+                     + _e(json.dumps(m["definition"], indent=1, default=str)) + "</pre></details>")
+        rows = [[r.spec_hash[:12], _label(r.label), r.engine, r.replica, r.seed, f"{r.wall_seconds:.2f}"]
+                for r in runs]
+        parts.append("<details><summary>runs: seeds and run times</summary>"
+                     + _table(["spec_hash", "point", "engine", "replica", "seed", "wall s"], rows)
+                     + "</details>")
+        specs = "".join(f"<h4>{_e(p['spec_hash'][:12])}: {_e(_label(p['label']))}</h4><pre>"
+                        + _e(json.dumps(p["spec"], indent=1)) + "</pre>" for p in m["points"])
+        parts.append(f"<details><summary>resolved specs</summary>{specs}</details>")
+    if errors:
+        rows = [[e["sweep"], e["spec_hash"][:12], _label(e["label"]), e["engine"], e["replica"], e["error"]]
+                for e in errors]
+        parts.insert(0, "<h3>failed runs</h3>" + _table(["sweep", "spec_hash", "point", "engine", "replica",
+                                                         "error"], rows))
+    return "\n".join(parts)
+
+
+def build_report(root, report_dir) -> Path:
+    """Write report_dir/index.html (and its PNG figures) from every run stored under `root`."""
+    root, report_dir = Path(root), Path(report_dir)
+    if not root.is_dir():
+        raise FileNotFoundError(f"no such run directory: {root}")
+    report_dir.mkdir(parents=True, exist_ok=True)
+    records, errors, manifests = load_runs(root)
+    masses = {p["spec_hash"]: p["spec"].get("object", {}).get("mass") for m in manifests for p in m["points"]}
+    comparisons = compare_records(records, object_masses=masses)
+
+    body = [f"<h1>granratchet validation report</h1><p>generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} "
+            f"from <code>{_e(root.resolve())}</code>; {len(records)} finished runs, {len(errors)} failed; "
+            f"engines available in this installation: {_e(', '.join(available_engines()) or 'none')}.</p>"]
+    body.append("<h2>Pass/fail per engine pair (every spec run by both engines)</h2>" + verdict_section(comparisons))
+
+    figs = []
+    f2 = figures.fig2_W(records, manifests, report_dir / "fig2_W.png")
+    figs.append(_figure("Fig. 2", f2, "W(V|V') sections: theory lines, simulation symbols; left column as a "
+                        "function of V' (alpha_2 = 0.9), right column as a function of V (alpha_2 = 0.3). "
+                        "No V_th is used."))
+    f3 = figures.fig3_mean_V(records, manifests, report_dir / "fig3_mean_V.png", v_th="caption")
+    figs.append(_figure("Fig. 3", f3, "<V>/V_th vs alpha_2 for each eps^2, V_th = sqrt(T_r/M) as in the "
+                        "paper's Fig. 3 caption (the text defines V_th = sqrt(2 T_r/M), which gives values "
+                        "smaller by sqrt(2)); theory lines, simulation symbols with one standard error."))
+    f3t = figures.fig3_mean_V(records, manifests, report_dir / "fig3_mean_V_text.png", v_th="text")
+    figs.append(_figure("Fig. 3 (text V_th)", f3t, "the same with V_th = sqrt(2 T_r/M), the paper's text definition."))
+    f4 = figures.fig4_eta(records, manifests, report_dir / "fig4_eta.png")
+    figs.append(_figure("Fig. 4", f4, "eta = T_r/T_g vs alpha_2 for each eps^2; no V_th is used."))
+    body.append("<h2>The paper's figures</h2>" + "\n".join(figs))
+
+    maps = regime_map.find_maps(root)
+    if maps:
+        body.append("<h2>Regime map</h2>")
+    for i, directory in enumerate(maps):
+        points, pairs, map_comparisons = regime_map.map_data(directory)
+        png = regime_map.plot_map(points, pairs, map_comparisons, report_dir / f"regime_map_{i}.png")
+        body.append(_figure(f"Regime map {directory.name}", png,
+                            "x = log10(tau_b/tau_dd), y = log10(tau_dr0/tau_b); lines: tau_b = tau_dd, "
+                            "tau_dr0 = tau_b ((ii)|(iii)), tau_dr0 = tau_dd ((i)|(ii)). Points at the predicted "
+                            "ratios (T_g from the stationary gas state, T_r = T_g); colour = verdict of the pair. "
+                            "No V_th other than the one inside tau_dr0 (sqrt(2 T_r/M)) is used."))
+        rows = regime_map.map_table(points, pairs, map_comparisons)
+        if rows:
+            body.append(_table(list(rows[0]), [list(r.values()) for r in rows]))
+        body.append("<details><summary>map comparisons, worst observable per point</summary><pre>"
+                    + _e(format_table(map_comparisons)) + "</pre></details>")
+
+    body.append("<h2>Provenance</h2>" + provenance_section(records, errors, manifests))
+    page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>granratchet validation</title>"
+            f"<style>{STYLE}</style></head><body>{''.join(body)}</body></html>")
+    index = report_dir / "index.html"
+    index.write_text(page)
+    return index

@@ -1,0 +1,102 @@
+"""`granratchet validate`: the embedded sweeps (Figs. 2-4), the regime map and the report.
+
+Presets:
+
+* ``quick``: small systems and short runs, every figure drawn, a few minutes on 2 cores with
+  all engines; its error bars are wide (it checks the machinery and gross disagreements).
+* ``paper``: the paper's systems (N = 2000, the equilateral triangle of side 10 at packing
+  fraction 0.032, alpha_dd = 0.9, tau_b/tau_dd = 137.5) and runs long enough for ~2 %
+  statistical error on <V>/V_th and eta; hours to days on a workstation, use a Dask cluster.
+
+Both run the theory engines on a fine alpha_2 grid (the lines of Figs. 3-4), the simulation
+engines on a coarse one (the symbols; a subset of the fine grid, so every symbol has a theory
+value at the same spec to be compared with), and a regime map with every engine.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from granratchet_md.engines import SIMULATION_ENGINES
+from granratchet_md.spec import load_spec
+
+from .figures import FIG3_MASS_RATIOS
+from .regime_map import run_map
+from .regimes import spec_with_tau_b_over_tau_dd
+from .report import build_report
+from .sweep import apply_overrides, load_sweep, run_sweep
+
+_THEORY_ALPHAS = [round(0.1 * k, 1) for k in range(1, 11)]
+_ENGINES = ["moments", "gc", "master", "dsmc", "edmd"]
+
+PRESETS = {
+    "quick": {
+        "engines": _ENGINES,
+        "base": "triangle",
+        "set": {"gas.n_disks": 400, "gas.box": [111.8, 111.8], "run.duration": 4.0e3,
+                "run.equilibration": 5.0e2, "run.sample_interval": 5.0},
+        "tau_b_over_tau_dd": 137.5,
+        "sim_alphas": [0.3, 0.6, 0.9],
+        "mass_ratios": list(FIG3_MASS_RATIOS),
+        "replicas": 1,
+        "map": {
+            "name": "regime_map",
+            "base": "triangle",
+            "set": {"object.side": 3.0, "object.mass_ratio": 1.0, "object.restitution_right": 0.5,
+                    "run.duration": 2.0e3, "run.equilibration": 3.0e2, "run.sample_interval": 5.0},
+            "keep": "packing_fraction",
+            "axes": {"log10_tau_b_over_tau_dd": [1.0, 2.0], "log10_tau_dr0_over_tau_b": [-0.5, 0.5]},
+            "replicas": 1,
+            "base_seed": 11,
+        },
+    },
+    "paper": {
+        "engines": _ENGINES,
+        "base": "triangle",
+        "set": {"run.duration": 2.0e5, "run.equilibration": 1.0e4, "run.sample_interval": 1.0},
+        "tau_b_over_tau_dd": 137.5,
+        "sim_alphas": [0.1, 0.3, 0.5, 0.7, 0.9, 1.0],
+        "mass_ratios": list(FIG3_MASS_RATIOS),
+        "replicas": 4,
+        "map": {
+            "name": "regime_map",
+            "base": "triangle",
+            "set": {"object.mass_ratio": 1.0, "object.restitution_right": 0.5,
+                    "run.duration": 5.0e4, "run.equilibration": 5.0e3},
+            "keep": "packing_fraction",
+            "axes": {"log10_tau_b_over_tau_dd": [0.5, 1.0, 1.5, 2.0, 2.5],
+                     "log10_tau_dr0_over_tau_b": [-1.0, -0.5, 0.0, 0.5, 1.0]},
+            "replicas": 2,
+            "base_seed": 11,
+        },
+    },
+}
+
+
+def fig_sweeps(preset: dict, engines) -> list:
+    """The Figs. 2-4 sweeps of a preset: theory engines on the fine alpha_2 grid, simulations on the coarse one."""
+    base = apply_overrides(load_spec(preset["base"]), preset["set"])
+    base = spec_with_tau_b_over_tau_dd(base, preset["tau_b_over_tau_dd"])
+    theory = [e for e in engines if e not in SIMULATION_ENGINES]
+    simulation = [e for e in engines if e in SIMULATION_ENGINES]
+    sweeps = []
+    for name, group, alphas, replicas in (("fig_theory", theory, _THEORY_ALPHAS, 1),
+                                          ("fig_simulation", simulation, preset["sim_alphas"], preset["replicas"])):
+        if group:
+            sweeps.append(load_sweep({
+                "name": name, "base": base.to_dict(), "engines": group, "replicas": replicas, "base_seed": 2012,
+                "grid": {"object.mass_ratio": preset["mass_ratios"], "object.restitution_right": alphas},
+            }))
+    return sweeps
+
+
+def validate(preset_name: str, out_dir, *, engines=None, **sweep_options) -> tuple:
+    """Run the preset's sweeps and map under out_dir, then write out_dir/report; (index, outcomes)."""
+    preset = PRESETS[preset_name]
+    engines = list(engines or preset["engines"])
+    out_dir = Path(out_dir)
+    outcomes = [run_sweep(sweep, out_dir / sweep.name, **sweep_options) for sweep in fig_sweeps(preset, engines)]
+    map_def = dict(preset["map"], engines=engines)
+    outcomes.append(run_map(map_def, out_dir / map_def["name"], **sweep_options))
+    index = build_report(out_dir, out_dir / "report")
+    return index, outcomes
