@@ -199,3 +199,8 @@ def test_sigkill_midway_then_rerun_loses_and_repeats_nothing(tmp_path):
     assert len(a) == 16 and a == b
     for record in load_runs(killed)[0]:  # every stored H5MD file is complete and readable
         assert record.load_result().summary["mean_V"] == record.summary["mean_V"]
+
+
+def seeded_engine2(spec, *, seed=None, progress=None, checkpoint=None):
+    """A second stand-in engine (for pair comparisons in mechanics tests)."""
+    return seeded_engine(spec, seed=None if seed is None else seed + 1, progress=progress)

@@ -69,7 +69,7 @@ def _ratio(summaries, engine, mass, v_th_factor):
     return value, err
 
 
-def _eta(summaries, engine, mass, _factor):
+def _eta(summaries, engine, _mass):
     est = combine(summaries, "eta", engine)
     return None if est is None else (est.value, est.err)
 
@@ -127,14 +127,14 @@ def fig3_mean_V(records, manifests, path, v_th: str = "caption") -> Path:
     series = alpha_series(records, manifests)
     return _alpha_figure(series, _masses(records, manifests),
                          lambda s, e, m: _ratio(s, e, m, factor), f"<V> / V_th,  {name}",
-                         f"Fig. 3: mean velocity of the object; {name}; each engine uses its own T_r", path)
+                         f"Fig. 3: mean velocity of the object\n{name}; each engine uses its own T_r", path)
 
 
 def fig4_eta(records, manifests, path) -> Path:
     """Paper Fig. 4: eta = T_r/T_g vs alpha_2 for each eps^2 (no V_th involved)."""
     series = alpha_series(records, manifests)
     return _alpha_figure(series, _masses(records, manifests), _eta, "eta = T_r / T_g",
-                         "Fig. 4: temperature ratio (no V_th used)", path)
+                         "Fig. 4: temperature ratio\n(no V_th used)", path)
 
 
 def _section(W, along: str):
@@ -202,7 +202,7 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
             ax.set_title(title, fontsize=9)
             ax.set_xlabel("V'" if along == "from" else "V")
             ax.set_ylabel("W(V|V')")
-    fig.suptitle("Fig. 2: transition rate W(V|V') sections (velocities in units of sqrt(T_b/m); no V_th used)",
+    fig.suptitle("Fig. 2: transition rate W(V|V') sections\n(velocities in units of sqrt(T_b/m); no V_th used)",
                  fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=100)

@@ -174,11 +174,11 @@ def plot_map(points, pairs, comparisons, path) -> Path:
         ax.set_ylim(*ylim)
         ax.set_xlabel("log10(tau_b / tau_dd)")
         ax.set_ylabel("log10(tau_dr0 / tau_b)")
-        ax.set_title(name, fontsize=10)
+        ax.set_title(name.replace(" vs ", "\nvs "), fontsize=9)
     for ax in list(axes.flat)[len(pairs or [1]):]:
         ax.set_visible(False)
-    fig.suptitle("Regime map: green pass, red fail, grey not run; numbers: worst z. "
-                 "Points at predicted ratios (T_r = T_g estimate)", fontsize=9)
+    fig.suptitle("Regime map: green pass, red fail, grey not run; label = worst z\n"
+                 "points at the predicted ratios (T_r = T_g estimate)", fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -90,9 +90,12 @@ def fig_sweeps(preset: dict, engines) -> list:
     return sweeps
 
 
-def validate(preset_name: str, out_dir, *, engines=None, **sweep_options) -> tuple:
-    """Run the preset's sweeps and map under out_dir, then write out_dir/report; (index, outcomes)."""
-    preset = PRESETS[preset_name]
+def validate(preset, out_dir, *, engines=None, **sweep_options) -> tuple:
+    """Run a preset's sweeps and map under out_dir, then write out_dir/report; (index, outcomes).
+
+    `preset`: a name of PRESETS or a dict of the same form.
+    """
+    preset = PRESETS[preset] if isinstance(preset, str) else preset
     engines = list(engines or preset["engines"])
     out_dir = Path(out_dir)
     outcomes = [run_sweep(sweep, out_dir / sweep.name, **sweep_options) for sweep in fig_sweeps(preset, engines)]

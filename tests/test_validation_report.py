@@ -1,0 +1,83 @@
+"""Report and CLI: the HTML references every figure, every figure is a valid PNG, exit codes."""
+
+import re
+import struct
+import zlib
+from pathlib import Path
+
+import pytest
+
+from granratchet_md.cli import main
+from granratchet_md.engines import available_engines
+from validation.validate import PRESETS, validate
+
+FAST = ("moments", "gc", "master", "dsmc")
+STAND_INS = ("test_validation_sweep:seeded_engine", "test_validation_sweep:seeded_engine2")
+
+
+def tiny_preset():
+    quick = PRESETS["quick"]
+    preset = dict(quick, sim_alphas=[0.3, 0.9], mass_ratios=[10.0, 1.0, 0.01])
+    preset["set"] = dict(quick["set"], **{"gas.n_disks": 100, "gas.box": [55.9, 55.9], "run.duration": 1.0e3,
+                                          "run.equilibration": 2.0e2})
+    preset["map"] = dict(quick["map"], axes={"log10_tau_b_over_tau_dd": [1.0, 1.5], "log10_tau_dr0_over_tau_b": [0.5]})
+    return preset
+
+
+def engines_for_tests():
+    """The fast real engines that have landed, else stand-ins (the report mechanics only)."""
+    return [e for e in FAST if e in available_engines()] or list(STAND_INS)
+
+
+def png_ok(path: Path) -> bool:
+    """A PNG signature, an IHDR chunk first, every chunk CRC correct, IEND last."""
+    data = path.read_bytes()
+    if data[:8] != b"\x89PNG\r\n\x1a\n":
+        return False
+    pos, names = 8, []
+    while pos < len(data):
+        length, name = struct.unpack(">I4s", data[pos:pos + 8])
+        chunk = data[pos + 4:pos + 8 + length]
+        (crc,) = struct.unpack(">I", data[pos + 8 + length:pos + 12 + length])
+        if zlib.crc32(chunk) != crc:
+            return False
+        names.append(name)
+        pos += 12 + length
+    return names[0] == b"IHDR" and names[-1] == b"IEND" and b"IDAT" in names
+
+
+@pytest.fixture(scope="module")
+def validated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("validate")
+    index, outcomes = validate(tiny_preset(), out, engines=engines_for_tests(), workers=2, progress=False)
+    return out, index, outcomes
+
+
+def test_report_references_every_figure_and_each_is_a_valid_png(validated):
+    out, index, outcomes = validated
+    assert all(o.ok for o in outcomes)
+    page = index.read_text()
+    referenced = set(re.findall(r'<img src="([^"]+)"', page))
+    on_disk = {p.name for p in index.parent.glob("*.png")}
+    assert referenced == on_disk
+    assert {"fig2_W.png", "fig3_mean_V.png", "fig4_eta.png", "regime_map_0.png"} <= referenced
+    for name in referenced:
+        assert png_ok(index.parent / name), name
+    for figure in ("Fig. 2", "Fig. 3", "Fig. 4", "Regime map"):
+        assert figure in page
+    assert "sqrt(T_r/M)" in page and "sqrt(2 T_r/M)" in page  # the V_th of each figure is stated
+    assert "Pass/fail per engine pair" in page and "Provenance" in page and "seed" in page
+
+
+def test_report_command_and_bad_input_exit_codes(validated, tmp_path, capsys):
+    out, _, _ = validated
+    assert main(["report", str(out), "-o", str(tmp_path / "r")]) == 0
+    assert (tmp_path / "r" / "index.html").is_file()
+    assert main(["report", str(tmp_path / "nothing"), "-o", str(tmp_path / "r2")]) == 2
+    bad = tmp_path / "bad.toml"
+    bad.write_text('base = "triangle"\nengines = ["moments"]\n[grid]\n"object.restitution_right" = [2.0]\n')
+    assert main(["sweep", str(bad), "-o", str(tmp_path / "s")]) == 2
+    bad.write_text('base = "triangle"\nengines = ["nonsense"]\n')
+    assert main(["sweep", str(bad), "-o", str(tmp_path / "s")]) == 2
+    err = capsys.readouterr().err
+    assert "restitution_right" in err and "unknown engine" in err and "Traceback" not in err
