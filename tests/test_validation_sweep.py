@@ -130,8 +130,16 @@ def dask_cluster(tmp_path):
             client.wait_for_workers(2, timeout=60)
         yield address
     finally:
+        try:  # a clean shutdown of scheduler and workers is much faster than SIGTERM
+            from distributed import Client
+
+            with Client(address, timeout=10) as client:
+                client.shutdown()
+        except OSError:
+            pass
         for p in reversed(procs):
-            p.terminate()
+            if p.poll() is None:
+                p.terminate()
         for p in procs:
             try:
                 p.wait(timeout=20)
