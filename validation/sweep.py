@@ -305,7 +305,8 @@ def _warm(sweep: Sweep, pending: list) -> None:
     for engine in dict.fromkeys(e for _, e, _ in pending):
         point = next(p for p, e, _ in pending if e == engine)
         try:
-            short = apply_overrides(point.spec, {"run.duration": 10 * point.spec.run.sample_interval})
+            short = apply_overrides(point.spec, {"run.duration": 10 * point.spec.run.sample_interval,
+                                                 "run.equilibration": 0.0})
             resolve_engine(engine)(short, seed=0, progress=False)
         except Exception as exc:  # the real runs record the error; warming is an optimisation
             print(f"warm-up of engine {engine!r} failed ({type(exc).__name__}: {exc})", file=sys.stderr)
