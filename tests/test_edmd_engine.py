@@ -40,6 +40,9 @@ CASES = {
     "dense_gas_elastic": spec_dict(n=400, phi=0.3),
     "triangle_inelastic_bath": spec_dict(obj=TRIANGLE, alpha_dd=0.5, tau_b=20.0),
     "piston_inelastic_bath": spec_dict(obj=PISTON, alpha_dd=0.5, tau_b=20.0),
+    # alpha_2 = 0: disks stop dead on the right faces and slide (round-off grazing contacts)
+    "triangle_sticky": spec_dict(obj=dict(TRIANGLE, restitution_right=0.0, mass_ratio=0.5),
+                                 alpha_dd=0.0, tau_b=20.0),
     "rounded_polygon_dense": spec_dict(n=400, phi=0.25, obj=POLYGON, alpha_dd=0.5, tau_b=20.0),
 }
 
@@ -146,7 +149,7 @@ def test_run_summary_is_consistent():
     res = run(spec, progress=False)
     s = res.summary
     assert s["engine"] == "edmd" and s["duration"] == 100.0
-    assert s["collision_rate"] * 100.0 == len(res.collision_log)
+    assert s["collision_rate"] * 100.0 == pytest.approx(len(res.collision_log), rel=1e-12)
     assert s["disk_collision_rate"] > 0 and 0 < s["T_g"] < 1.0
     d = res.diagnostics
     tau_dd = d["tc"] / 1e-5

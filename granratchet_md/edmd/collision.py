@@ -12,7 +12,8 @@ the vertex circles (quadratic); no angular range check is needed.
 
 Round-off policy: only approaching contacts are predicted; quadratics use the
 cancellation-free root ``c / (-b + sqrt(b^2 - a c))``; a pair that round-off left marginally
-overlapping while approaching collides at once (time 0); a returned time is never negative.
+overlapping while approaching collides at once (time 0), unless its normal speed is below
+``GRAZE`` times its relative speed (a grazing contact); a returned time is never negative.
 """
 
 from __future__ import annotations
@@ -27,6 +28,10 @@ from granratchet_md.geometry import FLAT_TOLERANCE
 INF = np.inf
 #: relative depth (units of r_e) below an offset edge that still counts as marginal contact
 MARGINAL = 1e-9
+#: a pair in contact approaches only if its normal speed exceeds GRAZE x its relative speed:
+#: slower approaches are round-off (the penetration they could cause is < GRAZE^2 sigma), and
+#: colliding on them would change no velocity beyond round-off and repeat forever
+GRAZE = 1e-12
 
 
 @njit(cache=True, _nrt=False)
@@ -40,9 +45,9 @@ def disk_disk_time(dx, dy, dvx, dvy, sigma2):
     if b >= 0.0:
         return INF
     c = dx * dx + dy * dy - sigma2
-    if c <= 0.0:
-        return 0.0
     a = dvx * dvx + dvy * dvy
+    if c <= 0.0:
+        return 0.0 if b * b > GRAZE * GRAZE * a * (c + sigma2) else INF
     det = b * b - a * c
     if det < 0.0:
         return INF
@@ -64,6 +69,7 @@ def object_time(rx, ry, ux, uy, vertices, normals, lengths, r_e):
     nv = vertices.shape[0]
     tol = MARGINAL * r_e
     r2 = r_e * r_e
+    graze = GRAZE * math.sqrt(ux * ux + uy * uy)
     for i in range(nv):
         ax = vertices[i, 0]
         ay = vertices[i, 1]
@@ -73,7 +79,7 @@ def object_time(rx, ry, ux, uy, vertices, normals, lengths, r_e):
         un = ux * nx + uy * ny
         if un < 0.0:
             d = (rx - ax) * nx + (ry - ay) * ny - r_e
-            if d >= -tol:
+            if d > 0.0 or (d >= -tol and un < -graze):
                 dt = d / (-un) if d > 0.0 else 0.0
                 if dt < best:
                     # position along the edge at contact: tangent = (-ny, nx) (CCW direction)
@@ -89,6 +95,8 @@ def object_time(rx, ry, ux, uy, vertices, normals, lengths, r_e):
         if b < 0.0:
             c = qx * qx + qy * qy - r2
             if c <= 0.0:
+                if b >= -graze * math.sqrt(c + r2):
+                    continue
                 dt = 0.0
             else:
                 a = ux * ux + uy * uy

@@ -10,7 +10,7 @@ import numpy as np
 from granratchet_md import rng
 from granratchet_md.edmd import layout as L
 from granratchet_md.edmd.cells import cell_grid, morton_order
-from granratchet_md.edmd.loop import LOG_FULL, REACHED, SAMPLES_FULL, advance, initialise
+from granratchet_md.edmd.loop import BUDGET, LOG_FULL, REACHED, SAMPLES_FULL, advance, initialise
 from granratchet_md.edmd.placement import maxwell_scale, maxwellian, object_mask, place_disks
 from granratchet_md.driver import drive
 from granratchet_md.geometry import Body
@@ -178,14 +178,15 @@ class Stepper:
                 raise OverlapError(f"overlap at t = {self.time}: min disk-disk gap {gap_dd:.3g}, "
                                    f"min disk-object gap {gap_obj:.3g}")
 
-    def _run_kernel(self, t_target: float) -> None:
+    def _run_kernel(self, t_target: float, max_events: int = 2 ** 62) -> int:
+        """Kernel calls until ``t_target`` (or the event budget) is reached; returns the status."""
         while True:
             status = advance(self.P, self.Q, self.head, self.O, self.par, self.ipar, self.cnt,
                              self.hkey, self.hid, self.hpos, self.roi_flag, self.roi_list,
                              self._scratch, self.verts, self.normals, self.lengths,
-                             self.rng_state, self.log, self.samples, t_target)
-            if status == REACHED:
-                return
+                             self.rng_state, self.log, self.samples, t_target, max_events)
+            if status == REACHED or status == BUDGET:
+                return status
             if status == LOG_FULL:
                 self.log = _grown(self.log)
             elif status == SAMPLES_FULL:
@@ -334,12 +335,15 @@ def run(spec, *, seed: int | None = None, progress=None, checkpoint=None):
     t_stop = min(stepper.time, t_end)
     if t_stop <= t_start:
         raise RuntimeError(f"run interrupted at t = {t_stop} before the measurement started (t = {t_start})")
+    samples = stepper.gas_samples()
+    samples = samples[(samples["time"] >= t_start) & (samples["time"] <= t_stop)]
+    if len(samples) < 2:
+        raise RuntimeError("EDMD run stopped before the measured window had two samples")
+    t_stop = float(samples["time"][-1])   # an interrupted run ends at its last sample
     log = stepper.collision_log()
     before = log["time"] < t_start
     V_start = float(log["V_after"][before][-1]) if before.any() else stepper.V0
-    log = log[~before]
-    samples = stepper.gas_samples()
-    samples = samples[(samples["time"] >= t_start) & (samples["time"] <= t_stop)]
+    log = log[~before & (log["time"] <= t_stop)]
     counters = stepper.counters()
     gap_dd, gap_obj = stepper.min_gaps()
     diagnostics = {"counters": counters, "bath_interval": k["bath_interval"], "tc": k["tc"],

@@ -35,8 +35,10 @@ from granratchet_md.edmd.layout import (ALPHA_DD, ALPHA_L, ALPHA_R, BATH_A, BATH
                                         WX, WY, X, Y)
 
 INF = np.inf
+#: a disk-object event whose contact lies further than this in time uses the nearest-point normal
+CONTACT_SLACK = 1e-9
 #: status codes of :func:`advance`
-REACHED, LOG_FULL, SAMPLES_FULL = 0, 1, 2
+REACHED, LOG_FULL, SAMPLES_FULL, BUDGET = 0, 1, 2, 3
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -291,14 +293,19 @@ def _object_collision(P, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_
     O[OT] = t
     rx = _wrap(P[i, X] - O[OX], par[LX])
     ry = _wrap(P[i, Y] - O[OY], par[LY])
-    nx, ny = contact_normal(rx, ry, verts)
-    alpha = surface_alpha(nx, par[ALPHA_L], par[ALPHA_R])
-    if alpha < 1.0 and t - P[i, TLAST] < par[TC]:
-        alpha = 1.0
-        cnt[TCACT] += 1
     v_before = O[OV]
-    g = object_impulse(P[i, VX] - v_before, P[i, VY], nx, ny, alpha, par[EPS2])
+    # the normal of the feature the prediction found (so an approaching contact always
+    # collides); the nearest-point normal if round-off left the disk short of the surface
+    dt, nx, ny = object_time(rx, ry, P[i, VX] - v_before, P[i, VY], verts, normals, lengths, par[R_E])
+    if dt > CONTACT_SLACK:
+        nx, ny = contact_normal(rx, ry, verts)
+    alpha = surface_alpha(nx, par[ALPHA_L], par[ALPHA_R])
+    g = object_impulse(P[i, VX] - v_before, P[i, VY], nx, ny, 1.0, par[EPS2])
     if g < 0.0:  # approaching (a grazing contact that round-off turned receding is skipped)
+        if alpha < 1.0 and t - P[i, TLAST] < par[TC]:
+            alpha = 1.0
+            cnt[TCACT] += 1
+        g *= 0.5 * (1.0 + alpha)
         P[i, VX] -= g * nx
         P[i, VY] -= g * ny
         O[OV] = v_before + par[EPS2] * g * nx
@@ -484,14 +491,15 @@ def _sample(P, O, cnt, samples):
 
 @njit(cache=True, _nrt=False)
 def advance(P, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_list, scratch,
-            verts, normals, lengths, rng_state, log, samples, t_stop):
+            verts, normals, lengths, rng_state, log, samples, t_stop, max_events):
     """Process every event before absolute time ``t_stop`` and every sample up to it.
 
     A sample at time ts is taken when no event before ts is pending (events at exactly ts
     come after it), whatever the chunking.
 
-    Returns REACHED, or LOG_FULL / SAMPLES_FULL when a log needs more room (the caller grows
-    it and calls again: the trajectory does not depend on where the kernel stopped).
+    Returns REACHED, LOG_FULL / SAMPLES_FULL when a log needs more room (the caller grows it
+    and calls again: the trajectory does not depend on where the kernel stopped), or BUDGET
+    once the event counter reaches ``max_events``.
     """
     n = P.shape[0]
     while True:
@@ -509,6 +517,8 @@ def advance(P, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_list, 
             return REACHED
         if cnt[NLOG] >= log.shape[0]:
             return LOG_FULL
+        if cnt[EVENTS] >= max_events:
+            return BUDGET
         cnt[EVENTS] += 1
         i = hid[0]
         if i == n:
