@@ -37,7 +37,7 @@ CHUNK_COLLISIONS = 5e5
 class OverlapError(RuntimeError):
     """The runtime overlap check (``edmd.check_overlap``) found overlapping bodies."""
 
-_STATE_ARRAYS = ("P", "Q", "head", "O", "cnt", "hkey", "hid", "hpos", "roi_flag", "roi_list",
+_STATE_ARRAYS = ("P", "R", "Q", "head", "O", "cnt", "hkey", "hid", "hpos", "roi_flag", "roi_list",
                  "rng_state")
 
 
@@ -119,19 +119,20 @@ class Stepper:
         if self.body is not None:
             O[L.OV] = maxwell_scale(bath.temperature, spec.object.mass) * rng.normal(init)
 
-        P = np.zeros((n, L.P_COLS))
+        P = _aligned_zeros((n, L.P_COLS))
         P[:, L.X], P[:, L.Y] = pos[:, 0], pos[:, 1]
         P[:, L.VX], P[:, L.VY] = vel[:, 0], vel[:, 1]
-        P[:, L.TLAST] = -np.inf
-        P[:, L.TKICK] = np.inf
+        R = np.zeros((n, L.R_COLS))
+        R[:, L.TLAST] = -np.inf
+        R[:, L.TKICK] = np.inf
         if k["bath_interval"] is not None:
             dt = k["bath_interval"]
             ipar[L.HAS_BATH] = 1
             par[L.BATH_DT] = dt
             par[L.BATH_A] = math.exp(-dt / bath.relaxation_time)
             par[L.BATH_B] = math.sqrt(bath.temperature / gas.mass * -math.expm1(-2.0 * dt / bath.relaxation_time))
-            P[:, L.TKICK] = dt * (np.arange(n) + 0.5) / n   # staggered kick phases
-        self.par, self.ipar, self.P, self.O = par, ipar, P, O
+            R[:, L.TKICK] = dt * (np.arange(n) + 0.5) / n   # staggered kick phases
+        self.par, self.ipar, self.P, self.R, self.O = par, ipar, P, R, O
         self.Q = np.zeros((n, L.Q_COLS), dtype=np.int32)
         ncells = k["ncx"] * k["ncy"]
         self.head = np.full(ncells, -1, dtype=np.int32)
@@ -152,7 +153,7 @@ class Stepper:
         self.frame_interval = spec.edmd.frame_interval
         self.frames = {"time": [], "disks": [], "object": []}
         self.next_frame = 0.0
-        initialise(self.P, self.Q, self.head, self.O, self.par, self.ipar, self.cnt, self.hkey,
+        initialise(self.P, self.R, self.Q, self.head, self.O, self.par, self.ipar, self.cnt, self.hkey,
                    self.hid, self.hpos, self.roi_flag, self.roi_list, self._scratch,
                    self.verts, self.normals, self.lengths, 0.0)
 
@@ -181,7 +182,7 @@ class Stepper:
     def _run_kernel(self, t_target: float, max_events: int = 2 ** 62) -> int:
         """Kernel calls until ``t_target`` (or the event budget) is reached; returns the status."""
         while True:
-            status = advance(self.P, self.Q, self.head, self.O, self.par, self.ipar, self.cnt,
+            status = advance(self.P, self.R, self.Q, self.head, self.O, self.par, self.ipar, self.cnt,
                              self.hkey, self.hid, self.hpos, self.roi_flag, self.roi_list,
                              self._scratch, self.verts, self.normals, self.lengths,
                              self.rng_state, self.log, self.samples, t_target, max_events)
@@ -300,6 +301,14 @@ class Stepper:
             rel -= box * np.round(rel / box)
             gap_obj = float(np.min(self.body.signed_distance(rel)))
         return gap_dd, gap_obj
+
+
+def _aligned_zeros(shape, align: int = 64) -> np.ndarray:
+    """Float64 zeros whose rows start on ``align``-byte boundaries (a P row is one cache line)."""
+    nbytes = int(np.prod(shape)) * 8
+    buf = np.zeros(nbytes + align, dtype=np.uint8)
+    offset = (-buf.ctypes.data) % align
+    return buf[offset: offset + nbytes].view(np.float64).reshape(shape)
 
 
 def _grown(buf: np.ndarray) -> np.ndarray:

@@ -1,7 +1,9 @@
 """Column layout of the engine's state arrays (module constants, compile-time in numba).
 
-``P`` (N, P_COLS) float64, one row per disk: position at its own clock ``t``, velocity, and the
-times of its candidate events (absolute internal times, ``inf`` = none).
+``P`` (N, P_COLS) float64, one row per disk (64 bytes, one cache line): position at its own
+clock ``t``, velocity, and the times of its candidate collision/crossing events (internal
+times, ``inf`` = none). ``R`` (N, R_COLS) float64: the rarely read times (next bath kick, last
+collision for the TC guard).
 ``Q`` (N, Q_COLS) int64, one row per disk: cell, collision counter, candidate partner and the
 partner's counter at prediction, cell-crossing direction, cell-list links.
 ``O`` float64: the object and the run's clocks. ``par`` float64 / ``ipar`` int64: constants.
@@ -9,8 +11,11 @@ partner's counter at prediction, cell-crossing direction, cell-list links.
 """
 
 # P columns
-X, Y, VX, VY, T, TCELL, TDISK, TOBJ, TKICK, TLAST = range(10)
-P_COLS = 10
+X, Y, VX, VY, T, TCELL, TDISK, TOBJ = range(8)
+P_COLS = 8
+# R columns
+TKICK, TLAST = range(2)
+R_COLS = 2
 # Q columns
 CX, CY, CNT, PART, PCNT, CDIR, NEXT, PREV = range(8)
 Q_COLS = 8

@@ -53,8 +53,8 @@ def _wrap(d, L):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _key(P, i):
-    return min(min(P[i, TCELL], P[i, TDISK]), min(P[i, TOBJ], P[i, TKICK]))
+def _key(P, R, i):
+    return min(min(P[i, TCELL], P[i, TDISK]), min(P[i, TOBJ], R[i, TKICK]))
 
 
 @njit(cache=True, _nrt=False, inline="always")
@@ -214,7 +214,7 @@ def _set_region(O, par, ipar, roi_flag, roi_list, cnt, scratch):
 
 # ----------------------------------------------------------------------------- set-up
 @njit(cache=True)
-def initialise(P, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_list, scratch,
+def initialise(P, R, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_list, scratch,
                verts, normals, lengths, t):
     """Cells, ROI, every disk's events and the heap, for disks whose clocks all read ``t``."""
     n = P.shape[0]
@@ -233,14 +233,14 @@ def initialise(P, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_lis
     keys = np.empty(n + 1)
     for i in range(n):
         _predict_all(P, Q, head, i, t, O, par, ipar, roi_flag, verts, normals, lengths)
-        keys[i] = _key(P, i)
+        keys[i] = _key(P, R, i)
     keys[n] = _region_time(O, t, par) if ipar[HAS_OBJ] else INF
     heap_build(hkey, hid, hpos, keys)
 
 
 # ----------------------------------------------------------------------------- events
 @njit(cache=True, _nrt=False, inline="always")
-def _disk_collision(P, Q, head, i, j, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
+def _disk_collision(P, R, Q, head, i, j, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                     verts, normals, lengths):
     """Eq. "rulesdd" between disks i and j at time t, with the TC guard."""
     _move(P, i, t)
@@ -251,7 +251,7 @@ def _disk_collision(P, Q, head, i, j, t, O, par, ipar, cnt, hkey, hid, hpos, roi
     nx = dx * inv
     ny = dy * inv
     alpha = par[ALPHA_DD]
-    if alpha < 1.0 and (t - P[i, TLAST] < par[TC] or t - P[j, TLAST] < par[TC]):
+    if alpha < 1.0 and (t - R[i, TLAST] < par[TC] or t - R[j, TLAST] < par[TC]):
         alpha = 1.0
         cnt[TCACT] += 1
     g = 0.5 * (1.0 + alpha) * ((P[i, VX] - P[j, VX]) * nx + (P[i, VY] - P[j, VY]) * ny)
@@ -259,19 +259,19 @@ def _disk_collision(P, Q, head, i, j, t, O, par, ipar, cnt, hkey, hid, hpos, roi
     P[i, VY] -= g * ny
     P[j, VX] += g * nx
     P[j, VY] += g * ny
-    P[i, TLAST] = t
-    P[j, TLAST] = t
+    R[i, TLAST] = t
+    R[j, TLAST] = t
     Q[i, CNT] += 1
     Q[j, CNT] += 1
     cnt[DD] += 1
     _predict_all(P, Q, head, i, t, O, par, ipar, roi_flag, verts, normals, lengths)
-    heap_update(hkey, hid, hpos, i, _key(P, i))
+    heap_update(hkey, hid, hpos, i, _key(P, R, i))
     _predict_all(P, Q, head, j, t, O, par, ipar, roi_flag, verts, normals, lengths)
-    heap_update(hkey, hid, hpos, j, _key(P, j))
+    heap_update(hkey, hid, hpos, j, _key(P, R, j))
 
 
 @njit(cache=True, _nrt=False)
-def _repredict_region(P, Q, head, skip, t, O, par, cnt, hkey, hid, hpos, roi_list,
+def _repredict_region(P, R, Q, head, skip, t, O, par, cnt, hkey, hid, hpos, roi_list,
                       verts, normals, lengths):
     """New object candidates for every disk of the ROI but ``skip`` (object velocity changed)."""
     for a in range(cnt[NROI]):
@@ -279,12 +279,12 @@ def _repredict_region(P, Q, head, skip, t, O, par, cnt, hkey, hid, hpos, roi_lis
         while k >= 0:
             if k != skip:
                 P[k, TOBJ] = _predict_object(P, k, t, O, par, verts, normals, lengths)
-                heap_update(hkey, hid, hpos, k, _key(P, k))
+                heap_update(hkey, hid, hpos, k, _key(P, R, k))
             k = Q[k, NEXT]
 
 
 @njit(cache=True, _nrt=False)
-def _object_collision(P, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
+def _object_collision(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                       roi_list, verts, normals, lengths, log):
     """Eq. "rules" between disk i and the object at time t: exact x-impulse on the object."""
     n = P.shape[0]
@@ -302,7 +302,7 @@ def _object_collision(P, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_
     alpha = surface_alpha(nx, par[ALPHA_L], par[ALPHA_R])
     g = object_impulse(P[i, VX] - v_before, P[i, VY], nx, ny, 1.0, par[EPS2])
     if g < 0.0:  # approaching (a grazing contact that round-off turned receding is skipped)
-        if alpha < 1.0 and t - P[i, TLAST] < par[TC]:
+        if alpha < 1.0 and t - R[i, TLAST] < par[TC]:
             alpha = 1.0
             cnt[TCACT] += 1
         g *= 0.5 * (1.0 + alpha)
@@ -317,17 +317,17 @@ def _object_collision(P, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_
         log[k, 4] = ny
         cnt[NLOG] = k + 1
         cnt[OBJC] += 1
-        P[i, TLAST] = t
-        _repredict_region(P, Q, head, i, t, O, par, cnt, hkey, hid, hpos, roi_list,
+        R[i, TLAST] = t
+        _repredict_region(P, R, Q, head, i, t, O, par, cnt, hkey, hid, hpos, roi_list,
                           verts, normals, lengths)
         heap_update(hkey, hid, hpos, n, _region_time(O, t, par))
     Q[i, CNT] += 1
     _predict_all(P, Q, head, i, t, O, par, ipar, roi_flag, verts, normals, lengths)
-    heap_update(hkey, hid, hpos, i, _key(P, i))
+    heap_update(hkey, hid, hpos, i, _key(P, R, i))
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _cell_crossing(P, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
+def _cell_crossing(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                    verts, normals, lengths):
     """Disk i leaves its cell: relink it, scan only the newly adjacent row of cells."""
     ncx = ipar[NCX]
@@ -403,26 +403,26 @@ def _cell_crossing(P, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_fla
             P[i, TOBJ] = _predict_object(P, i, t, O, par, verts, normals, lengths)
     else:
         P[i, TOBJ] = INF
-    heap_update(hkey, hid, hpos, i, _key(P, i))
+    heap_update(hkey, hid, hpos, i, _key(P, R, i))
 
 
 @njit(cache=True, _nrt=False)
-def _bath_kick(P, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
+def _bath_kick(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                verts, normals, lengths, rng_state):
     """Eq. "bath" over one interval: exact Ornstein-Uhlenbeck update of disk i's velocity."""
     _move(P, i, t)
     z1, z2 = rng.normal_pair(rng_state)
     P[i, VX] = par[BATH_A] * P[i, VX] + par[BATH_B] * z1
     P[i, VY] = par[BATH_A] * P[i, VY] + par[BATH_B] * z2
-    P[i, TKICK] += par[BATH_DT]
+    R[i, TKICK] += par[BATH_DT]
     Q[i, CNT] += 1
     cnt[KICK] += 1
     _predict_all(P, Q, head, i, t, O, par, ipar, roi_flag, verts, normals, lengths)
-    heap_update(hkey, hid, hpos, i, _key(P, i))
+    heap_update(hkey, hid, hpos, i, _key(P, R, i))
 
 
 @njit(cache=True, _nrt=False)
-def _region_update(P, Q, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_list,
+def _region_update(P, R, Q, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_list,
                    scratch, verts, normals, lengths):
     """The object moved MARGIN from the ROI reference: move the ROI with it."""
     n = P.shape[0]
@@ -441,26 +441,28 @@ def _region_update(P, Q, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, 
             k = head[c]
             while k >= 0:
                 P[k, TOBJ] = _predict_object(P, k, t, O, par, verts, normals, lengths)
-                heap_update(hkey, hid, hpos, k, _key(P, k))
+                heap_update(hkey, hid, hpos, k, _key(P, R, k))
                 k = Q[k, NEXT]
         roi_flag[c] = 1
     for a in range(n_left):
         k = head[scratch[n_new + a]]
         while k >= 0:
             P[k, TOBJ] = INF
-            heap_update(hkey, hid, hpos, k, _key(P, k))
+            heap_update(hkey, hid, hpos, k, _key(P, R, k))
             k = Q[k, NEXT]
     cnt[ROIEV] += 1
     heap_update(hkey, hid, hpos, n, _region_time(O, t, par))
 
 
 @njit(cache=True, _nrt=False)
-def _shift_clock(P, O, hkey):
+def _shift_clock(P, R, O, hkey):
     """Subtract SHIFT from every stored time (keeps the clock's precision over long runs)."""
     n = P.shape[0]
     for i in range(n):
-        for col in (T, TCELL, TDISK, TOBJ, TKICK, TLAST):
+        for col in (T, TCELL, TDISK, TOBJ):
             P[i, col] -= SHIFT
+        R[i, TKICK] -= SHIFT
+        R[i, TLAST] -= SHIFT
     for p in range(hkey.shape[0]):
         hkey[p] -= SHIFT
     O[OT] -= SHIFT
@@ -490,7 +492,7 @@ def _sample(P, O, cnt, samples):
 
 
 @njit(cache=True, _nrt=False)
-def advance(P, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_list, scratch,
+def advance(P, R, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_list, scratch,
             verts, normals, lengths, rng_state, log, samples, t_stop, max_events):
     """Process every event before absolute time ``t_stop`` and every sample up to it.
 
@@ -504,7 +506,7 @@ def advance(P, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_list, 
     n = P.shape[0]
     while True:
         if hkey[0] > 2.0 * SHIFT and hkey[0] < INF:
-            _shift_clock(P, O, hkey)
+            _shift_clock(P, R, O, hkey)
             cnt[SHIFTS] += 1
         t = hkey[0]
         t_target = t_stop - O[TOFF]
@@ -522,24 +524,24 @@ def advance(P, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_list, 
         cnt[EVENTS] += 1
         i = hid[0]
         if i == n:
-            _region_update(P, Q, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
+            _region_update(P, R, Q, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                            roi_list, scratch, verts, normals, lengths)
         elif P[i, TDISK] == t:
             j = Q[i, PART]
             if Q[j, CNT] == Q[i, PCNT]:
-                _disk_collision(P, Q, head, i, j, t, O, par, ipar, cnt, hkey, hid, hpos,
+                _disk_collision(P, R, Q, head, i, j, t, O, par, ipar, cnt, hkey, hid, hpos,
                                 roi_flag, verts, normals, lengths)
             else:
                 cnt[INVALID] += 1
                 _move(P, i, t)
                 _predict_disks(P, Q, head, i, t, par, ipar)
-                heap_update(hkey, hid, hpos, i, _key(P, i))
+                heap_update(hkey, hid, hpos, i, _key(P, R, i))
         elif P[i, TOBJ] == t:
-            _object_collision(P, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
+            _object_collision(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                               roi_list, verts, normals, lengths, log)
         elif P[i, TCELL] == t:
-            _cell_crossing(P, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
+            _cell_crossing(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                            verts, normals, lengths)
         else:
-            _bath_kick(P, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
+            _bath_kick(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                        verts, normals, lengths, rng_state)
