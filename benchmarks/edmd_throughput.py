@@ -20,9 +20,9 @@ from granratchet_md.edmd.engine import Stepper
 from granratchet_md.spec import load_spec
 
 
-def case_spec(case: str, cell_size=None):
+def case_spec(case: str, cell_size=None, phi=0.05):
     n = {"plain_N1000": 1000, "plain_N10000": 10_000, "plain_N100000": 100_000}.get(case, 2000)
-    d = {"gas": {"n_disks": n, "packing_fraction": 0.05, "restitution": 1.0},
+    d = {"gas": {"n_disks": n, "packing_fraction": phi, "restitution": 1.0},
          "bath": {"relaxation_time": "inf"}, "run": {"equilibration": 0.0, "duration": 1.0}}
     if case == "triangle_bath":
         d["gas"]["restitution"] = 0.9
@@ -34,10 +34,10 @@ def case_spec(case: str, cell_size=None):
     return load_spec(d)
 
 
-def measure(case: str, collisions: float, repeat: int, cell_size=None) -> dict:
-    spec = case_spec(case, cell_size)
+def measure(case: str, collisions: float, repeat: int, cell_size=None, phi=0.05) -> dict:
+    spec = case_spec(case, cell_size, phi)
     stepper = Stepper(spec, seed=1)
-    rate = spec.gas.n_disks * 2.0 * spec.gas.number_density * math.sqrt(math.pi) / 2.0
+    rate = spec.gas.n_disks / (2.0 * stepper.knobs["tau_dd"])
     span = collisions / rate      # simulated time for ~`collisions` collisions
     stepper.advance(0.2 * span)   # compile + warm up
     walls, cps, eps = [], [], []
@@ -69,12 +69,13 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--cell-size", type=float, nargs="+", default=[None],
                     help="cell side(s) to scan (default: the engine's density-dependent choice)")
+    ap.add_argument("--packing-fraction", type=float, default=0.05, help="phi of every case")
     ap.add_argument("--json", action="store_true", help="one JSON object per case per line")
     args = ap.parse_args(argv)
     rows = []
     for case in args.cases:
         for cs in args.cell_size:
-            row = measure(case, args.collisions, args.repeat, cs)
+            row = measure(case, args.collisions, args.repeat, cs, args.packing_fraction)
             rows.append(row)
             if args.json:
                 print(json.dumps(row), flush=True)

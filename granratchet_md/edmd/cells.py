@@ -16,8 +16,8 @@ from numba import njit
 from granratchet_md.edmd.layout import NEXT, PREV
 
 #: default cell side in units of the mean interparticle distance n^(-1/2), from the benchmark
-#: scan in docs/edmd.md (cheapest cost per collision at phi = 0.01 ... 0.1)
-CELL_SIDE_FACTOR = 0.65
+#: scan in docs/edmd.md (best between 0.5 and 0.7 at phi = 0.01, 0.05, 0.1)
+CELL_SIDE_FACTOR = 0.55
 
 
 def cell_grid(box, sigma: float, number_density: float, cell_size: float | None):
