@@ -96,6 +96,18 @@ def test_elastic_no_bath_conserves_energy_and_momentum():
     assert_no_overlap(stepper)
 
 
+def test_energy_ledger_balances():
+    """Bath input + collisional changes (disk-disk, disk-object) = change of kinetic energy."""
+    spec = load_spec(spec_dict(obj=TRIANGLE, alpha_dd=0.6, tau_b=10.0))
+    stepper = Stepper(spec)
+    e0 = stepper.kinetic_energy()
+    stepper.advance(150.0)
+    ledger = stepper.energy_ledger()
+    turnover = sum(abs(v) for v in ledger.values())
+    assert ledger["disk_collisions"] < 0 and ledger["object_collisions"] < 0 and ledger["bath"] > 0
+    assert stepper.kinetic_energy() - e0 == pytest.approx(sum(ledger.values()), abs=1e-11 * turnover)
+
+
 def _bath_object_spec():
     return load_spec(spec_dict(obj=TRIANGLE, alpha_dd=0.7, tau_b=10.0, duration=60.0,
                                bath_interval=0.5, frame_interval=7.0))

@@ -252,6 +252,13 @@ class Stepper:
             e += 0.5 * self.spec.object.mass * self.O[L.OV] ** 2
         return e
 
+    def energy_ledger(self) -> dict:
+        """Kinetic energy changes so far by disk-disk collisions, object collisions, bath kicks."""
+        half_m = 0.5 * self.spec.gas.mass
+        return {"disk_collisions": half_m * float(self.O[L.E_DD]),
+                "object_collisions": half_m * float(self.O[L.E_OBJ]),
+                "bath": half_m * float(self.O[L.E_BATH])}
+
     def momentum_x(self) -> float:
         """x-momentum of disks plus object."""
         p = self.spec.gas.mass * float(np.sum(self.P[:, L.VX]))
@@ -359,7 +366,7 @@ def run(spec, *, seed: int | None = None, progress=None, checkpoint=None):
                    "cell_size": list(k["cell_size"]), "min_gap_disks": gap_dd,
                    "min_gap_object": gap_obj if math.isfinite(gap_obj) else None,
                    "interrupted": outcome.interrupted, "resumed": outcome.resumed,
-                   "energy_final": stepper.kinetic_energy()}
+                   "kinetic_energy": stepper.kinetic_energy(), "energy_ledger": stepper.energy_ledger()}
     frames = None
     if stepper.frames["time"]:
         frames = {"time": np.array(stepper.frames["time"]), "disks": np.array(stepper.frames["disks"]),

@@ -19,9 +19,11 @@ R_COLS = 2
 # Q columns
 CX, CY, CNT, PART, PCNT, CDIR, NEXT, PREV = range(8)
 Q_COLS = 8
-# O entries: object position/velocity at its clock OT, ROI reference, next sample, clock offset
-OX, OY, OV, OT, OXREF, TSAMP, TOFF = range(7)
-O_LEN = 7
+# O entries: object position/velocity at its clock OT, ROI reference, next sample, clock offset,
+# and the energy ledger in units of m/2: change of kinetic energy by disk-disk collisions, by
+# object collisions (disk + object) and by bath kicks
+OX, OY, OV, OT, OXREF, TSAMP, TOFF, E_DD, E_OBJ, E_BATH = range(10)
+O_LEN = 10
 # par entries
 (LX, LY, WX, WY, SIGMA2, ALPHA_DD, EPS2, TC, BATH_DT, BATH_A, BATH_B, MARGIN, R_E,
  ALPHA_L, ALPHA_R, EXT_XMIN, EXT_XMAX, EXT_YMIN, EXT_YMAX, SAMPLE_DT) = range(20)

@@ -25,7 +25,7 @@ from granratchet_md.edmd.cells import cell_insert, cell_remove, region_cells
 from granratchet_md.edmd.collision import (contact_normal, disk_disk_time, object_impulse,
                                            object_time, surface_alpha)
 from granratchet_md.edmd.layout import (ALPHA_DD, ALPHA_L, ALPHA_R, BATH_A, BATH_B, BATH_DT,
-                                        CDIR, CNT, CROSS, CX, CY, DD, EPS2, EVENTS,
+                                        CDIR, CNT, CROSS, CX, CY, DD, E_BATH, E_DD, E_OBJ, EPS2, EVENTS,
                                         EXT_XMAX, EXT_XMIN, EXT_YMAX, EXT_YMIN, HAS_BATH,
                                         HAS_OBJ, INVALID, KICK, LX, LY, MARGIN, MINUS_X,
                                         MINUS_Y, NCX, NCY, NEXT, NLOG, NROI, NSAMP, OBJC, OT,
@@ -254,11 +254,13 @@ def _disk_collision(P, R, Q, head, i, j, t, O, par, ipar, cnt, hkey, hid, hpos, 
     if alpha < 1.0 and (t - R[i, TLAST] < par[TC] or t - R[j, TLAST] < par[TC]):
         alpha = 1.0
         cnt[TCACT] += 1
+    e0 = P[i, VX] ** 2 + P[i, VY] ** 2 + P[j, VX] ** 2 + P[j, VY] ** 2
     g = 0.5 * (1.0 + alpha) * ((P[i, VX] - P[j, VX]) * nx + (P[i, VY] - P[j, VY]) * ny)
     P[i, VX] -= g * nx
     P[i, VY] -= g * ny
     P[j, VX] += g * nx
     P[j, VY] += g * ny
+    O[E_DD] += P[i, VX] ** 2 + P[i, VY] ** 2 + P[j, VX] ** 2 + P[j, VY] ** 2 - e0
     R[i, TLAST] = t
     R[j, TLAST] = t
     Q[i, CNT] += 1
@@ -306,9 +308,11 @@ def _object_collision(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, r
             alpha = 1.0
             cnt[TCACT] += 1
         g *= 0.5 * (1.0 + alpha)
+        e0 = P[i, VX] ** 2 + P[i, VY] ** 2 + v_before ** 2 / par[EPS2]
         P[i, VX] -= g * nx
         P[i, VY] -= g * ny
         O[OV] = v_before + par[EPS2] * g * nx
+        O[E_OBJ] += P[i, VX] ** 2 + P[i, VY] ** 2 + O[OV] ** 2 / par[EPS2] - e0
         k = cnt[NLOG]
         log[k, 0] = t + O[TOFF]
         log[k, 1] = v_before
@@ -412,8 +416,10 @@ def _bath_kick(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag
     """Eq. "bath" over one interval: exact Ornstein-Uhlenbeck update of disk i's velocity."""
     _move(P, i, t)
     z1, z2 = rng.normal_pair(rng_state)
+    e0 = P[i, VX] ** 2 + P[i, VY] ** 2
     P[i, VX] = par[BATH_A] * P[i, VX] + par[BATH_B] * z1
     P[i, VY] = par[BATH_A] * P[i, VY] + par[BATH_B] * z2
+    O[E_BATH] += P[i, VX] ** 2 + P[i, VY] ** 2 - e0
     R[i, TKICK] += par[BATH_DT]
     Q[i, CNT] += 1
     cnt[KICK] += 1
