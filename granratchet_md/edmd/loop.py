@@ -368,40 +368,40 @@ def _cell_crossing(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_
     Q[i, CY] = cy
     cnt[CROSS] += 1
     _predict_cell(P, Q, i, t, par)
+    # Scan only the newly adjacent row of cells against the stored candidate, even a stale
+    # one: its time stays a valid lower bound for every unchanged old neighbour (all were
+    # later at the last full scan), and it triggers the full rescan when it pops.
     j = Q[i, PART]
-    if j >= 0 and Q[j, CNT] != Q[i, PCNT]:
-        _predict_disks(P, Q, head, i, t, par, ipar)   # stored candidate is stale: full scan
+    best_t = P[i, TDISK]
+    best_k = j
+    if d == PLUS_X or d == MINUS_X:
+        xx = cx + 1 if d == PLUS_X else cx - 1
+        if xx == ncx:
+            xx = 0
+        elif xx < 0:
+            xx = ncx - 1
+        for a in range(-1, 2):
+            yy = cy + a
+            if yy < 0:
+                yy += ncy
+            elif yy >= ncy:
+                yy -= ncy
+            best_t, best_k = _scan_cell(P, Q, head, i, xx + ncx * yy, t, par, best_t, best_k)
     else:
-        best_t = P[i, TDISK]
-        best_k = j
-        if d == PLUS_X or d == MINUS_X:
-            xx = cx + 1 if d == PLUS_X else cx - 1
-            if xx == ncx:
-                xx = 0
-            elif xx < 0:
-                xx = ncx - 1
-            for a in range(-1, 2):
-                yy = cy + a
-                if yy < 0:
-                    yy += ncy
-                elif yy >= ncy:
-                    yy -= ncy
-                best_t, best_k = _scan_cell(P, Q, head, i, xx + ncx * yy, t, par, best_t, best_k)
-        else:
-            yy = cy + 1 if d == PLUS_Y else cy - 1
-            if yy == ncy:
-                yy = 0
-            elif yy < 0:
-                yy = ncy - 1
-            for b in range(-1, 2):
-                xx = cx + b
-                if xx < 0:
-                    xx += ncx
-                elif xx >= ncx:
-                    xx -= ncx
-                best_t, best_k = _scan_cell(P, Q, head, i, xx + ncx * yy, t, par, best_t, best_k)
-        if best_k != j:
-            _store_partner(P, Q, i, best_t, best_k)
+        yy = cy + 1 if d == PLUS_Y else cy - 1
+        if yy == ncy:
+            yy = 0
+        elif yy < 0:
+            yy = ncy - 1
+        for b in range(-1, 2):
+            xx = cx + b
+            if xx < 0:
+                xx += ncx
+            elif xx >= ncx:
+                xx -= ncx
+            best_t, best_k = _scan_cell(P, Q, head, i, xx + ncx * yy, t, par, best_t, best_k)
+    if best_t < P[i, TDISK]:
+        _store_partner(P, Q, i, best_t, best_k)
     if roi_flag[new]:
         if not roi_flag[old]:
             P[i, TOBJ] = _predict_object(P, i, t, O, par, verts, normals, lengths)
