@@ -167,3 +167,12 @@ def test_run_summary_is_consistent():
     tau_dd = d["tc"] / 1e-5
     assert d["bath_interval"] == pytest.approx(min(math.sqrt(4e-3 * 10.0 * tau_dd), 0.05 * 10.0))
     assert d["min_gap_disks"] >= -1e-9 and d["min_gap_object"] >= -1e-9
+
+
+def test_engine_specific_limits_are_spec_errors():
+    from granratchet_md.spec import SpecError
+    with pytest.raises(SpecError, match="edmd.cell_size"):
+        Stepper(load_spec(spec_dict(cell_size=0.5)))
+    big = dict(TRIANGLE, side=50.0)
+    with pytest.raises(SpecError, match="object"):
+        Stepper(load_spec(spec_dict(n=100, phi=0.02, obj=big)))

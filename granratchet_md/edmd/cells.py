@@ -14,6 +14,7 @@ import numpy as np
 from numba import njit
 
 from granratchet_md.edmd.layout import NEXT, PREV
+from granratchet_md.spec import SpecError
 
 #: default cell side in units of the mean interparticle distance n^(-1/2), from the benchmark
 #: scan in docs/edmd.md (best between 0.5 and 0.7 at phi = 0.01, 0.05, 0.1)
@@ -28,11 +29,12 @@ def cell_grid(box, sigma: float, number_density: float, cell_size: float | None)
     """
     side = cell_size if cell_size is not None else max(sigma, CELL_SIDE_FACTOR / math.sqrt(number_density))
     if side < sigma:
-        raise ValueError(f"edmd.cell_size = {side} is below the disk diameter {sigma}")
+        raise SpecError("edmd.cell_size", f"{side} is below the disk diameter {sigma}")
     ncx = int(math.floor(box[0] / side))
     ncy = int(math.floor(box[1] / side))
     if ncx < 3 or ncy < 3:
-        raise ValueError(f"box {box} too small for cells of side {side}: need >= 3 cells per direction")
+        raise SpecError("edmd.cell_size" if cell_size is not None else "gas.box",
+                        f"box {tuple(box)} too small for cells of side {side}: EDMD needs >= 3 cells per direction")
     return ncx, ncy
 
 

@@ -16,7 +16,7 @@ from granratchet_md.driver import drive
 from granratchet_md.geometry import Body
 from granratchet_md.observables import SAMPLE_DTYPE, simulation_result
 from granratchet_md.results import COLLISION_LOG_DTYPE
-from granratchet_md.spec import load_spec
+from granratchet_md.spec import SpecError, load_spec
 from granratchet_md.timescales import timescales
 
 #: random streams of a run (rng.seed_state(seed, stream))
@@ -98,8 +98,8 @@ class Stepper:
             xmin, xmax, ymin, ymax = b.contact_extent
             if (xmax - xmin) + 2 * par[L.MARGIN] + 2 * par[L.WX] > Lx or \
                     (ymax - ymin) + 2 * par[L.MARGIN] + 2 * par[L.WY] > Ly:
-                raise ValueError("object too large for the box: its contact surface plus two "
-                                 "cells on each side must fit in one period")
+                raise SpecError("object", "too large for the box: EDMD needs its contact surface "
+                                "plus two cells on each side within one period")
             ipar[L.HAS_OBJ] = 1
             par[L.EPS2] = spec.mass_ratio
             par[L.R_E] = b.r_e
