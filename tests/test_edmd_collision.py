@@ -54,7 +54,7 @@ def test_object_time_matches_pymunk(name):
         else:
             u = rng.normal(size=2)
         dt, nx, ny = object_time(r[0], r[1], u[0], u[1], body.vertices, body.normals,
-                                 body.edge_lengths, body.r_e)
+                                 body.edge_lengths, body.r_e, 1e-12)
         end = r + u * horizon
         info = shape.segment_query(tuple(r), tuple(end), body.r_e)
         n_done += 1
@@ -78,20 +78,20 @@ def test_object_marginal_overlap_collides_now_and_receding_never():
     # centre just inside the left face (normal -x), moving in: collide at once
     x_face = body.vertices[0, 0] - body.r_e
     dt, nx, ny = object_time(x_face + 1e-12, 0.0, 1.0, 0.0, body.vertices, body.normals,
-                             body.edge_lengths, body.r_e)
+                             body.edge_lengths, body.r_e, 1e-12)
     assert dt == 0.0 and nx == pytest.approx(-1.0)
     # same place moving away: no event (never in the past)
     dt, _, _ = object_time(x_face + 1e-12, 0.0, -1.0, 0.0, body.vertices, body.normals,
-                           body.edge_lengths, body.r_e)
+                           body.edge_lengths, body.r_e, 1e-12)
     assert dt == math.inf
 
 
 def test_disk_disk_time():
     # head-on: gap 2 closing at speed 2 -> t = 1 (sigma = 1)
-    assert disk_disk_time(3.0, 0.0, -2.0, 0.0, 1.0) == pytest.approx(1.0, rel=1e-15)
-    assert disk_disk_time(3.0, 0.0, 2.0, 0.0, 1.0) == math.inf       # receding
-    assert disk_disk_time(0.0, 3.0, -1.0, 0.0, 1.0) == math.inf      # miss
-    assert disk_disk_time(1.0 - 1e-13, 0.0, -1.0, 0.0, 1.0) == 0.0   # overlap, approaching
+    assert disk_disk_time(3.0, 0.0, -2.0, 0.0, 1.0, 1e-12) == pytest.approx(1.0, rel=1e-15)
+    assert disk_disk_time(3.0, 0.0, 2.0, 0.0, 1.0, 1e-12) == math.inf       # receding
+    assert disk_disk_time(0.0, 3.0, -1.0, 0.0, 1.0, 1e-12) == math.inf      # miss
+    assert disk_disk_time(1.0 - 1e-13, 0.0, -1.0, 0.0, 1.0, 1e-12) == 0.0   # overlap, approaching
     # random pairs: contact distance exactly sigma at the predicted time
     rng = np.random.default_rng(3)
     for _ in range(2000):
@@ -99,7 +99,7 @@ def test_disk_disk_time():
         if dr @ dr <= 1.0:
             continue
         dv = rng.normal(size=2)
-        t = disk_disk_time(dr[0], dr[1], dv[0], dv[1], 1.0)
+        t = disk_disk_time(dr[0], dr[1], dv[0], dv[1], 1.0, 1e-12)
         if t < math.inf:
             assert np.linalg.norm(dr + dv * t) == pytest.approx(1.0, abs=1e-12)
 

@@ -13,7 +13,7 @@ the vertex circles (quadratic); no angular range check is needed.
 Round-off policy: only approaching contacts are predicted; quadratics use the
 cancellation-free root ``c / (-b + sqrt(b^2 - a c))``; a pair that round-off left marginally
 overlapping while approaching collides at once (time 0), unless its normal speed is below
-``GRAZE`` times its relative speed (a grazing contact); a returned time is never negative.
+``v_min`` (a grazing contact, see ``GRAZE``); a returned time is never negative.
 """
 
 from __future__ import annotations
@@ -28,14 +28,15 @@ from granratchet_md.geometry import FLAT_TOLERANCE
 INF = np.inf
 #: relative depth (units of r_e) below an offset edge that still counts as marginal contact
 MARGINAL = 1e-9
-#: a pair in contact approaches only if its normal speed exceeds GRAZE x its relative speed:
-#: slower approaches are round-off (the penetration they could cause is < GRAZE^2 sigma), and
-#: colliding on them would change no velocity beyond round-off and repeat forever
+#: a pair in contact approaches only if its normal speed exceeds ``v_min = GRAZE sqrt(T_b/m)``:
+#: slower approaches are round-off, and colliding on them would change no velocity beyond
+#: round-off and repeat forever (e.g. two disks stuck together by alpha_dd = 0); ignoring them
+#: lets a pair interpenetrate by at most v_min times the time until one of them has an event
 GRAZE = 1e-12
 
 
 @njit(cache=True, _nrt=False)
-def disk_disk_time(dx, dy, dvx, dvy, sigma2):
+def disk_disk_time(dx, dy, dvx, dvy, sigma2, v_min):
     """Time until two disks touch (inf if never), from relative position and velocity.
 
     ``dx, dy`` = r_j - r_i, ``dvx, dvy`` = v_j - v_i, ``sigma2`` = sigma^2. Approaching pairs
@@ -47,7 +48,7 @@ def disk_disk_time(dx, dy, dvx, dvy, sigma2):
     c = dx * dx + dy * dy - sigma2
     a = dvx * dvx + dvy * dvy
     if c <= 0.0:
-        return 0.0 if b * b > GRAZE * GRAZE * a * (c + sigma2) else INF
+        return 0.0 if b < -v_min * math.sqrt(c + sigma2) else INF
     det = b * b - a * c
     if det < 0.0:
         return INF
@@ -55,13 +56,13 @@ def disk_disk_time(dx, dy, dvx, dvy, sigma2):
 
 
 @njit(cache=True, _nrt=False)
-def object_time(rx, ry, ux, uy, vertices, normals, lengths, r_e):
+def object_time(rx, ry, ux, uy, vertices, normals, lengths, r_e, v_min):
     """First contact of a disk centre with the contact surface, in the object frame.
 
     ``(rx, ry)``: disk centre relative to the object's reference point; ``(ux, uy)``: disk
     velocity relative to the object (v - V e_x). Returns ``(dt, n_x, n_y)``: the time to
-    contact (inf if none; 0 for an approaching disk found marginally overlapping) and the
-    outward unit normal of the surface at the contact point.
+    contact (inf if none; 0 for a disk found marginally overlapping and approaching faster
+    than ``v_min``) and the outward unit normal of the surface at the contact point.
     """
     best = INF
     bnx = 0.0
@@ -69,7 +70,6 @@ def object_time(rx, ry, ux, uy, vertices, normals, lengths, r_e):
     nv = vertices.shape[0]
     tol = MARGINAL * r_e
     r2 = r_e * r_e
-    graze = GRAZE * math.sqrt(ux * ux + uy * uy)
     for i in range(nv):
         ax = vertices[i, 0]
         ay = vertices[i, 1]
@@ -79,7 +79,7 @@ def object_time(rx, ry, ux, uy, vertices, normals, lengths, r_e):
         un = ux * nx + uy * ny
         if un < 0.0:
             d = (rx - ax) * nx + (ry - ay) * ny - r_e
-            if d > 0.0 or (d >= -tol and un < -graze):
+            if d > 0.0 or (d >= -tol and un < -v_min):
                 dt = d / (-un) if d > 0.0 else 0.0
                 if dt < best:
                     # position along the edge at contact: tangent = (-ny, nx) (CCW direction)
@@ -95,7 +95,7 @@ def object_time(rx, ry, ux, uy, vertices, normals, lengths, r_e):
         if b < 0.0:
             c = qx * qx + qy * qy - r2
             if c <= 0.0:
-                if b >= -graze * math.sqrt(c + r2):
+                if b >= -v_min * math.sqrt(c + r2):
                     continue
                 dt = 0.0
             else:

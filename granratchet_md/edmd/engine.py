@@ -9,6 +9,7 @@ import numpy as np
 
 from granratchet_md import rng
 from granratchet_md.edmd import layout as L
+from granratchet_md.edmd.collision import GRAZE
 from granratchet_md.edmd.cells import cell_grid, morton_order
 from granratchet_md.edmd.loop import BUDGET, LOG_FULL, REACHED, SAMPLES_FULL, advance, initialise
 from granratchet_md.edmd.placement import maxwell_scale, maxwellian, object_mask, place_disks
@@ -88,6 +89,7 @@ class Stepper:
         par[L.ALPHA_DD] = gas.restitution
         par[L.TC] = k["tc"]
         par[L.SAMPLE_DT] = spec.run.sample_interval
+        par[L.V_MIN] = GRAZE * maxwell_scale(bath.temperature, gas.mass)
         par[L.MARGIN] = max(k["cell_size"])
         ipar[L.NCX], ipar[L.NCY] = k["ncx"], k["ncy"]
         O = np.zeros(L.O_LEN)

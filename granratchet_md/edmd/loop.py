@@ -31,7 +31,7 @@ from granratchet_md.edmd.layout import (ALPHA_DD, ALPHA_L, ALPHA_R, BATH_A, BATH
                                         MINUS_Y, NCX, NCY, NEXT, NLOG, NROI, NSAMP, OBJC, OT,
                                         OV, OX, OXREF, OY, PART, PCNT, PLUS_X, PLUS_Y, R_E,
                                         ROIEV, SAMPLE_DT, SHIFT, SHIFTS, SIGMA2, T, TC, TCACT,
-                                        TCELL, TDISK, TKICK, TLAST, TOBJ, TOFF, TSAMP, VX, VY,
+                                        TCELL, TDISK, TKICK, TLAST, TOBJ, TOFF, TSAMP, V_MIN, VX, VY,
                                         WX, WY, X, Y)
 
 INF = np.inf
@@ -79,7 +79,7 @@ def _scan_cell(P, Q, head, i, c, t, par, best_t, best_k):
             dtk = t - P[k, T]
             dx = _wrap(P[k, X] + P[k, VX] * dtk - xi, par[LX])
             dy = _wrap(P[k, Y] + P[k, VY] * dtk - yi, par[LY])
-            tt = t + disk_disk_time(dx, dy, P[k, VX] - vxi, P[k, VY] - vyi, par[SIGMA2])
+            tt = t + disk_disk_time(dx, dy, P[k, VX] - vxi, P[k, VY] - vyi, par[SIGMA2], par[V_MIN])
             if tt < best_t:
                 best_t = tt
                 best_k = k
@@ -157,7 +157,7 @@ def _predict_object(P, i, t, O, par, verts, normals, lengths):
     dtk = t - P[i, T]
     rx = _wrap(P[i, X] + P[i, VX] * dtk - _object_at(O, t), par[LX])
     ry = _wrap(P[i, Y] + P[i, VY] * dtk - O[OY], par[LY])
-    dt, _, _ = object_time(rx, ry, P[i, VX] - O[OV], P[i, VY], verts, normals, lengths, par[R_E])
+    dt, _, _ = object_time(rx, ry, P[i, VX] - O[OV], P[i, VY], verts, normals, lengths, par[R_E], par[V_MIN])
     return t + dt
 
 
@@ -298,7 +298,7 @@ def _object_collision(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, r
     v_before = O[OV]
     # the normal of the feature the prediction found (so an approaching contact always
     # collides); the nearest-point normal if round-off left the disk short of the surface
-    dt, nx, ny = object_time(rx, ry, P[i, VX] - v_before, P[i, VY], verts, normals, lengths, par[R_E])
+    dt, nx, ny = object_time(rx, ry, P[i, VX] - v_before, P[i, VY], verts, normals, lengths, par[R_E], par[V_MIN])
     if dt > CONTACT_SLACK:
         nx, ny = contact_normal(rx, ry, verts)
     alpha = surface_alpha(nx, par[ALPHA_L], par[ALPHA_R])
