@@ -57,7 +57,7 @@ def test_no_overlap_after_every_chunk(name):
     Lx, Ly = spec.gas.box
     stepper = Stepper(spec, object_position=(Lx - 1.0, Ly - 0.5))
     assert_no_overlap(stepper)
-    for k in range(1, 21):
+    for k in range(1, 41):
         stepper.advance(10.0 * k)
         assert_no_overlap(stepper)
     c = stepper.counters()
