@@ -11,13 +11,13 @@ from granratchet_md.cli import main
 from granratchet_md.engines import available_engines
 from validation.validate import PRESETS, validate
 
-FAST = ("moments", "gc", "master", "dsmc")
-STAND_INS = ("test_validation_sweep:seeded_engine", "test_validation_sweep:seeded_engine2")
+FAST = ("moments", "master", "dsmc")  # gc, the slowest, runs in `granratchet validate`
+STAND_INS = ("tests.test_validation_sweep:seeded_engine", "tests.test_validation_sweep:seeded_engine2")
 
 
 def tiny_preset():
     quick = PRESETS["quick"]
-    preset = dict(quick, sim_alphas=[0.3, 0.9], mass_ratios=[10.0, 1.0, 0.01])
+    preset = dict(quick, theory_alphas=[0.3, 0.9], sim_alphas=[0.3, 0.9], mass_ratios=[1.0, 0.01])
     preset["set"] = dict(quick["set"], **{"gas.n_disks": 100, "gas.box": [55.9, 55.9], "run.duration": 1.0e3,
                                           "run.equilibration": 2.0e2})
     preset["map"] = dict(quick["map"], axes={"log10_tau_b_over_tau_dd": [1.0, 1.5], "log10_tau_dr0_over_tau_b": [0.5]})

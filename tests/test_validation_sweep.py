@@ -8,48 +8,35 @@ import subprocess
 import sys
 import textwrap
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from granratchet_md.results import RunResult, empty_summary
 from granratchet_md.spec import SpecError, load_spec
 from validation.sweep import load_runs, load_sweep, run_seed, run_sweep
 
-TESTS_DIR = Path(__file__).resolve().parent
-ENGINE = "test_validation_sweep:seeded_engine"
+REPO = Path(__file__).resolve().parents[1]
 
 
-def seeded_engine(spec, *, seed=None, progress=None, checkpoint=None):
-    """Tiny stochastic stand-in for an engine: numbers depend on the spec and the seed only.
-
-    Used only to test the sweep mechanics (seeding, storage, kill/rerun); it sleeps
-    $SWEEP_TEST_SLEEP seconds so that a sweep can be killed midway. Fails on alpha_2 = 0.
-    """
-    time.sleep(float(os.environ.get("SWEEP_TEST_SLEEP", "0")))
-    if spec.object.restitution_right == 0.0:
-        raise RuntimeError("refusing alpha_2 = 0")
-    x = np.random.default_rng(seed).normal(size=200) * spec.object.restitution_right
-    summary = empty_summary("seeded", spec)
-    summary.update(mean_V=float(x.mean()), mean_V_err=float(x.std() / np.sqrt(x.size)),
-                   T_r=float((x ** 2).mean()), T_r_err=0.01)
-    return RunResult(engine="seeded", spec=spec, seed=seed, summary=summary,
-                     series={"time": np.arange(4.0), "V": x[:4]})
-
-
-def small_sweep(engines=(ENGINE,), alpha=(0.2, 0.4, 0.6, 0.8), replicas=2):
-    base = load_spec("triangle").replace({"gas.n_disks": 50, "gas.box": [60.0, 60.0]})
+def small_sweep(engines=("dsmc", "moments"), alpha=(0.3, 0.9), mass_ratios=(1.0,), replicas=2, duration=2.0e3,
+                n_disks=100):
+    """Small triangle systems (phi = 0.025); dsmc is seeded, moments deterministic."""
+    side = 250.0 * (n_disks / 2000) ** 0.5
+    base = load_spec("triangle").replace({"gas.n_disks": n_disks, "gas.box": [side, side]})
     return load_sweep({
-        "name": "t", "base": base.to_dict(), "set": {"run.duration": 100.0},
-        "grid": {"object.restitution_right": list(alpha), "object.mass_ratio": [0.1, 1.0]},
+        "name": "t", "base": base.to_dict(),
+        "set": {"run.duration": duration, "run.equilibration": 200.0, "run.sample_interval": 5.0},
+        "grid": {"object.restitution_right": list(alpha), "object.mass_ratio": list(mass_ratios)},
         "engines": list(engines), "replicas": replicas, "base_seed": 2024,
     })
 
 
 def numbers(out_dir):
+    """(spec_hash, engine, replica) -> (seed, every observable and its error), and the errors."""
     records, errors, _ = load_runs(out_dir)
-    return {(r.spec_hash, r.engine, r.replica): (r.seed, r.summary["mean_V"], r.summary["T_r"])
+    keys = ("mean_V", "mean_V_err", "T_r", "T_r_err", "xi", "T_g", "eta", "collision_rate", "events")
+    return {(r.spec_hash, r.engine, r.replica): (r.seed,) + tuple(r.summary[k] for k in keys)
             for r in records}, errors
 
 
@@ -58,8 +45,8 @@ def test_seed_depends_on_point_and_replica_only():
     assert s1 == run_seed(7, "abc", 0)
     assert len({s1, run_seed(7, "abc", 1), run_seed(7, "abd", 0), run_seed(8, "abc", 0)}) == 4
     # the same spec gets the same seed whatever its position in the grid
-    a = small_sweep(alpha=(0.2, 0.4))
-    b = small_sweep(alpha=(0.4, 0.2, 0.9))
+    a = small_sweep(alpha=(0.2, 0.4), mass_ratios=(0.1, 1.0))
+    b = small_sweep(alpha=(0.4, 0.2, 0.9), mass_ratios=(1.0, 0.1))
     seeds_a = {p.key: run_seed(a.base_seed, p.key, 1) for p in a.points}
     seeds_b = {p.key: run_seed(b.base_seed, p.key, 1) for p in b.points}
     assert all(seeds_b[k] == v for k, v in seeds_a.items())
@@ -93,14 +80,17 @@ def test_sweep_file_relative_base(tmp_path):
 
 
 def test_failures_recorded_and_others_finish(tmp_path):
-    sweep = small_sweep(alpha=(0.0, 0.5), replicas=1)
+    """moments fails without a bath (the inelastic gas cools forever); the other point runs."""
+    base = load_spec("triangle")
+    sweep = load_sweep({"name": "f", "base": base.to_dict(), "engines": ["moments"],
+                        "grid": {"bath.relaxation_time": ["inf", 137.5]}})
     outcome = run_sweep(sweep, tmp_path, workers=2, progress=False)
-    assert len(outcome.failed) == 2 and len(outcome.executed) == 2
+    assert len(outcome.failed) == 1 and len(outcome.executed) == 1
     found, errors = numbers(tmp_path)
-    assert len(found) == 2 and len(errors) == 2
-    assert all("refusing alpha_2 = 0" in e["error"] for e in errors)
+    assert len(found) == 1 and len(errors) == 1
+    assert "NoStationaryGas" in errors[0]["error"] and errors[0]["traceback"]
     again = run_sweep(sweep, tmp_path, workers=1, progress=False)
-    assert len(again.skipped) == 2 and len(again.failed) == 2  # failures are retried, successes not
+    assert len(again.skipped) == 1 and len(again.failed) == 1  # failures are retried, successes not
 
 
 def _free_port():
@@ -115,7 +105,7 @@ def dask_cluster(tmp_path):
     dask = Path(sys.executable).with_name("dask")
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(TESTS_DIR), os.environ.get("PYTHONPATH", "")]))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
     logs = [open(tmp_path / f"{n}.log", "w") for n in ("scheduler", "worker")]
     procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
                                "--dashboard-address", ":0"], stdout=logs[0], stderr=subprocess.STDOUT,
@@ -153,62 +143,58 @@ def test_dask_cluster_gives_the_same_numbers_as_local_pool(tmp_path, dask_cluste
     sweep = small_sweep()
     local = run_sweep(sweep, tmp_path / "local", workers=2, progress=False)
     remote = run_sweep(sweep, tmp_path / "dask", scheduler=dask_cluster, progress=False)
-    assert local.ok and remote.ok and len(local.executed) == len(remote.executed) == 16
+    assert local.ok and remote.ok and len(local.executed) == len(remote.executed) == 8
     a, _ = numbers(tmp_path / "local")
     b, _ = numbers(tmp_path / "dask")
-    assert len(a) == 16 and a == b
+    assert len(a) == 8 and a == b
+    point = sweep.points[0].key
+    assert a[(point, "dsmc", 0)] != a[(point, "dsmc", 1)]  # replicas have their own seeds
     hosts = {json.loads(p.read_text())["host"] for p in (tmp_path / "dask").rglob("r*.json")}
     assert hosts  # recorded where each run ran
 
 
 def test_sigkill_midway_then_rerun_loses_and_repeats_nothing(tmp_path):
     sweep_def = tmp_path / "sweep.toml"
-    base = load_spec("triangle").replace({"gas.n_disks": 50, "gas.box": [60.0, 60.0]})
+    base = load_spec("triangle").replace({"gas.n_disks": 200, "gas.box": [79.06, 79.06]})
     (tmp_path / "base.toml").write_text(base.to_toml())
-    sweep_def.write_text(textwrap.dedent(f"""
+    sweep_def.write_text(textwrap.dedent("""
         name = "killed"
         base = "base.toml"
-        engines = ["{ENGINE}"]
+        engines = ["dsmc"]
         replicas = 2
         base_seed = 99
+        [set]
+        "run.duration" = 1.0e5
+        "run.equilibration" = 1.0e3
+        "run.sample_interval" = 5.0
         [grid]
         "object.restitution_right" = [0.2, 0.4, 0.6, 0.8]
-        "object.mass_ratio" = [0.1, 1.0]
+        "object.mass_ratio" = [0.1]
     """))
     script = ("import sys; from validation.sweep import load_sweep, run_sweep; "
               "run_sweep(load_sweep(sys.argv[1]), sys.argv[2], workers=2, progress=False)")
-    env = dict(os.environ, SWEEP_TEST_SLEEP="0.4",
-               PYTHONPATH=os.pathsep.join([str(TESTS_DIR), os.environ.get("PYTHONPATH", "")]))
     killed = tmp_path / "killed"
-    proc = subprocess.Popen([sys.executable, "-c", script, str(sweep_def), str(killed)], env=env,
-                            start_new_session=True)
+    proc = subprocess.Popen([sys.executable, "-c", script, str(sweep_def), str(killed)], start_new_session=True)
     deadline = time.monotonic() + 60
-    while len(list(killed.rglob("r*.json"))) < 4 and time.monotonic() < deadline:
-        time.sleep(0.05)
+    while len(list(killed.rglob("r*.json"))) < 3 and time.monotonic() < deadline:
+        time.sleep(0.02)
     os.killpg(proc.pid, signal.SIGKILL)  # the sweep process and its pool workers
     proc.wait()
     finished = {p: (p.stat().st_ino, p.stat().st_mtime_ns) for p in killed.rglob("r*.json")}
     finished |= {p: (p.stat().st_ino, p.stat().st_mtime_ns) for p in killed.rglob("r*.h5")}
     n_done = len(list(killed.rglob("r*.json")))
-    assert 4 <= n_done < 16, "the kill must land midway"
+    assert 3 <= n_done < 8, "the kill must land midway"
 
-    os.environ["SWEEP_TEST_SLEEP"] = "0"
-    try:
-        sweep = load_sweep(sweep_def)
-        rerun = run_sweep(sweep, killed, workers=2, progress=False)
-        clean = run_sweep(sweep, tmp_path / "clean", workers=2, progress=False)
-    finally:
-        del os.environ["SWEEP_TEST_SLEEP"]
-    assert rerun.ok and len(rerun.skipped) == n_done and len(rerun.executed) == 16 - n_done
+    sweep = load_sweep(sweep_def)
+    rerun = run_sweep(sweep, killed, workers=2, progress=False)
+    with ThreadPoolExecutor(max_workers=1) as serial:  # any Executor: seeds do not depend on it
+        clean = run_sweep(sweep, tmp_path / "clean", executor=serial, progress=False)
+    assert rerun.ok and clean.ok
+    assert len(rerun.skipped) == n_done and len(rerun.executed) == 8 - n_done
     for path, stamp in finished.items():  # nothing that finished was rewritten
         assert (path.stat().st_ino, path.stat().st_mtime_ns) == stamp
     a, _ = numbers(killed)
     b, _ = numbers(tmp_path / "clean")
-    assert len(a) == 16 and a == b
+    assert len(a) == 8 and a == b
     for record in load_runs(killed)[0]:  # every stored H5MD file is complete and readable
         assert record.load_result().summary["mean_V"] == record.summary["mean_V"]
-
-
-def seeded_engine2(spec, *, seed=None, progress=None, checkpoint=None):
-    """A second stand-in engine (for pair comparisons in mechanics tests)."""
-    return seeded_engine(spec, seed=None if seed is None else seed + 1, progress=progress)

@@ -35,7 +35,10 @@ def gas_temperature(spec: Spec) -> float:
         from theory.gas import stationary_temperature
     except ImportError:
         stationary_temperature = stationary_gas_temperature
-    T_g = stationary_temperature(spec)
+    try:
+        T_g = stationary_temperature(spec)
+    except ValueError as exc:  # theory.gas.NoStationaryGas
+        raise SpecError("bath.relaxation_time", str(exc)) from None
     if T_g is None:
         raise SpecError("bath.relaxation_time", "an inelastic gas without bath has no stationary temperature")
     return float(T_g)

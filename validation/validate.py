@@ -24,9 +24,9 @@ from .figures import FIG3_MASS_RATIOS
 from .regime_map import run_map
 from .regimes import spec_with_tau_b_over_tau_dd
 from .report import build_report
-from .sweep import apply_overrides, load_sweep, run_sweep
+from .sweep import apply_overrides, load_sweep, open_executor, run_sweep
 
-_THEORY_ALPHAS = [round(0.1 * k, 1) for k in range(1, 11)]
+_THEORY_ALPHAS = [round(0.1 * k, 1) for k in range(0, 11)]
 _ENGINES = ["moments", "gc", "master", "dsmc", "edmd"]
 
 PRESETS = {
@@ -36,6 +36,7 @@ PRESETS = {
         "set": {"gas.n_disks": 400, "gas.box": [111.8, 111.8], "run.duration": 4.0e3,
                 "run.equilibration": 5.0e2, "run.sample_interval": 5.0},
         "tau_b_over_tau_dd": 137.5,
+        "theory_alphas": _THEORY_ALPHAS,
         "sim_alphas": [0.3, 0.6, 0.9],
         "mass_ratios": list(FIG3_MASS_RATIOS),
         "replicas": 1,
@@ -55,6 +56,7 @@ PRESETS = {
         "base": "triangle",
         "set": {"run.duration": 2.0e5, "run.equilibration": 1.0e4, "run.sample_interval": 1.0},
         "tau_b_over_tau_dd": 137.5,
+        "theory_alphas": _THEORY_ALPHAS,
         "sim_alphas": [0.1, 0.3, 0.5, 0.7, 0.9, 1.0],
         "mass_ratios": list(FIG3_MASS_RATIOS),
         "replicas": 4,
@@ -80,7 +82,7 @@ def fig_sweeps(preset: dict, engines) -> list:
     theory = [e for e in engines if e not in SIMULATION_ENGINES]
     simulation = [e for e in engines if e in SIMULATION_ENGINES]
     sweeps = []
-    for name, group, alphas, replicas in (("fig_theory", theory, _THEORY_ALPHAS, 1),
+    for name, group, alphas, replicas in (("fig_theory", theory, preset["theory_alphas"], 1),
                                           ("fig_simulation", simulation, preset["sim_alphas"], preset["replicas"])):
         if group:
             sweeps.append(load_sweep({
@@ -90,7 +92,7 @@ def fig_sweeps(preset: dict, engines) -> list:
     return sweeps
 
 
-def validate(preset, out_dir, *, engines=None, **sweep_options) -> tuple:
+def validate(preset, out_dir, *, engines=None, workers=None, scheduler=None, progress=None) -> tuple:
     """Run a preset's sweeps and map under out_dir, then write out_dir/report; (index, outcomes).
 
     `preset`: a name of PRESETS or a dict of the same form.
@@ -98,8 +100,10 @@ def validate(preset, out_dir, *, engines=None, **sweep_options) -> tuple:
     preset = PRESETS[preset] if isinstance(preset, str) else preset
     engines = list(engines or preset["engines"])
     out_dir = Path(out_dir)
-    outcomes = [run_sweep(sweep, out_dir / sweep.name, **sweep_options) for sweep in fig_sweeps(preset, engines)]
     map_def = dict(preset["map"], engines=engines)
-    outcomes.append(run_map(map_def, out_dir / map_def["name"], **sweep_options))
+    with open_executor(workers, scheduler) as executor:  # one pool (or Dask client) for everything
+        outcomes = [run_sweep(sweep, out_dir / sweep.name, executor=executor, progress=progress)
+                    for sweep in fig_sweeps(preset, engines)]
+        outcomes.append(run_map(map_def, out_dir / map_def["name"], executor=executor, progress=progress))
     index = build_report(out_dir, out_dir / "report")
     return index, outcomes
