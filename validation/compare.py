@@ -63,9 +63,9 @@ class Row:
 
 @dataclass(frozen=True)
 class Comparison:
-    """Engines `engine_a` and `engine_b` on one spec (`spec_hash`, `label`)."""
+    """Engines `engine_a` and `engine_b` on one system (`point`: its physics key; `label`)."""
 
-    spec_hash: str
+    point: str
     label: dict
     engine_a: str
     engine_b: str
@@ -118,7 +118,7 @@ def scale(observable: str, estimates: dict, object_mass: float | None) -> float:
 
 
 def compare(summaries_a: list, summaries_b: list, engine_a: str, engine_b: str, *,
-            spec_hash: str = "", label: dict | None = None, object_mass: float | None = None,
+            point: str = "", label: dict | None = None, object_mass: float | None = None,
             observables=OBSERVABLES) -> Comparison:
     """Compare two engines on one spec from their replica summaries (module docstring rule)."""
     est_a = {k: e for k in observables if (e := combine(summaries_a, k, engine_a)) is not None}
@@ -143,7 +143,7 @@ def compare(summaries_a: list, summaries_b: list, engine_a: str, engine_b: str, 
             z = 0.0 if difference == 0 else math.copysign(math.inf, difference)
         relative = difference / size if size > 0 else (0.0 if difference == 0 else math.inf)
         rows.append(Row(key, a, b, difference, sigma, z, relative, abs(z) <= Z_MAX))
-    return Comparison(spec_hash=spec_hash, label=dict(label or {}), engine_a=engine_a,
+    return Comparison(point=point, label=dict(label or {}), engine_a=engine_a,
                       engine_b=engine_b, rows=tuple(rows))
 
 
@@ -154,26 +154,28 @@ def engine_pairs(engines) -> list:
     return list(combinations(ordered, 2))
 
 
-def compare_records(records, pairs=None, object_masses: dict | None = None) -> list:
-    """Comparisons for every spec run by both engines of each pair.
+def compare_records(records, pairs=None) -> list:
+    """Comparisons for every system run by both engines of each pair.
 
-    `records`: validation.sweep.RunRecord objects; `pairs`: list of (engine_a, engine_b)
-    (default: every pair of the engines present); `object_masses`: spec_hash -> M.
+    `records`: validation.sweep.RunRecord objects, grouped by their physics key (runs of any
+    length or seed on the same system are compared); `pairs`: list of (engine_a, engine_b)
+    (default: every pair of the engines present).
     """
     by_point = {}
-    labels = {}
+    labels, masses = {}, {}
     for record in records:
-        by_point.setdefault(record.spec_hash, {}).setdefault(record.engine, []).append(record.summary)
-        labels[record.spec_hash] = record.label
+        by_point.setdefault(record.physics_key, {}).setdefault(record.engine, []).append(record.summary)
+        labels.setdefault(record.physics_key, record.label)
+        masses[record.physics_key] = record.object_mass
     if pairs is None:
         pairs = engine_pairs({r.engine for r in records})
     comparisons = []
-    for spec_hash, engines in by_point.items():
+    for point, engines in by_point.items():
         for engine_a, engine_b in pairs:
             if engine_a in engines and engine_b in engines:
                 comparisons.append(compare(
-                    engines[engine_a], engines[engine_b], engine_a, engine_b, spec_hash=spec_hash,
-                    label=labels[spec_hash], object_mass=(object_masses or {}).get(spec_hash)))
+                    engines[engine_a], engines[engine_b], engine_a, engine_b, point=point,
+                    label=labels[point], object_mass=masses[point]))
     return comparisons
 
 

@@ -35,7 +35,7 @@ from granratchet_md.spec import SpecError
 
 from .compare import compare_records, engine_pairs, thresholds_text
 from .regimes import KEEP, RATIOS, predict, ratios, spec_for_ratios
-from .sweep import Point, Sweep, write_json, apply_overrides, load_base, load_runs, run_sweep
+from .sweep import Point, Sweep, apply_overrides, load_base, load_runs, physics_key, run_sweep, write_json
 
 MAP_KEYS = ("name", "base", "set", "axes", "engines", "replicas", "base_seed", "keep", "T_r_over_T_g", "pairs")
 MAP_FILE = "regime_map.json"
@@ -102,7 +102,7 @@ def place(sweep: Sweep, eta: float = 1.0) -> list:
         ts = predict(point.spec, T_g=T_g, T_r=eta * T_g)
         r = ratios(ts)
         out.append({
-            "spec_hash": point.key, "label": point.label,
+            "spec_hash": point.key, "physics_key": physics_key(point.spec), "label": point.label,
             "x": math.log10(r["tau_b_over_tau_dd"]), "y": math.log10(r["tau_dr0_over_tau_b"]),
             "regime": ts.regime, "n_disks": point.spec.gas.n_disks, "box": list(point.spec.gas.box),
             "tau_b": ts.tau_b, "tau_dd": ts.tau_dd, "tau_dr0": ts.tau_dr0, "T_g": ts.T_g,
@@ -126,9 +126,8 @@ def run_map(source, out_dir, *, engines=None, **sweep_options):
 def map_data(out_dir) -> tuple:
     """(points, pairs, comparisons) of the regime map stored in `out_dir`."""
     stored = json.loads((Path(out_dir) / MAP_FILE).read_text())
-    records, _, manifests = load_runs(out_dir)
-    masses = {p["spec_hash"]: p["spec"]["object"]["mass"] for m in manifests for p in m["points"]}
-    comparisons = compare_records(records, [tuple(p) for p in stored["pairs"]], masses)
+    records, _, _ = load_runs(out_dir)
+    comparisons = compare_records(records, [tuple(p) for p in stored["pairs"]])
     return stored["points"], [tuple(p) for p in stored["pairs"]], comparisons
 
 
@@ -144,7 +143,7 @@ def plot_map(points, pairs, comparisons, path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    verdict = {(c.spec_hash, c.pair): c for c in comparisons}
+    verdict = {(c.point, c.pair): c for c in comparisons}
     n = max(1, len(pairs))
     cols = min(n, 3)
     rows = math.ceil(n / cols)
@@ -164,7 +163,7 @@ def plot_map(points, pairs, comparisons, path) -> Path:
         ax.text(0.1, ylim[0] + 0.1, "(i)", ha="left", va="bottom")
         ax.text(xlim[0] + 0.1, ylim[1] - 0.1, "tau_b < tau_dd", ha="left", va="top", fontsize=8)
         for p in points:
-            c = verdict.get((p["spec_hash"], name))
+            c = verdict.get((p["physics_key"], name))
             colour = "0.6" if c is None or not c.rows else ("tab:green" if c.passed else "tab:red")
             ax.scatter(p["x"], p["y"], s=70, color=colour, edgecolor="k", zorder=3)
             if c is not None and c.worst is not None:
@@ -187,13 +186,13 @@ def plot_map(points, pairs, comparisons, path) -> Path:
 
 def map_table(points, pairs, comparisons) -> list:
     """Rows (dicts) of the map table: position, regime, size and the verdict of every pair."""
-    verdict = {(c.spec_hash, c.pair): c for c in comparisons}
+    verdict = {(c.point, c.pair): c for c in comparisons}
     rows = []
     for p in points:
         row = {"log10 tau_b/tau_dd": p["x"], "log10 tau_dr0/tau_b": p["y"], "regime": p["regime"],
                "N": p["n_disks"], "tau_b": p["tau_b"]}
         for a, b in pairs:
-            c = verdict.get((p["spec_hash"], f"{a} vs {b}"))
+            c = verdict.get((p["physics_key"], f"{a} vs {b}"))
             if c is None or c.worst is None:
                 row[f"{a} vs {b}"] = "not run"
             else:

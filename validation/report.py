@@ -120,8 +120,7 @@ def build_report(root, report_dir) -> Path:
         raise FileNotFoundError(f"no such run directory: {root}")
     report_dir.mkdir(parents=True, exist_ok=True)
     records, errors, manifests = load_runs(root)
-    masses = {p["spec_hash"]: p["spec"].get("object", {}).get("mass") for m in manifests for p in m["points"]}
-    comparisons = compare_records(records, object_masses=masses)
+    comparisons = compare_records(records)
 
     body = [f"<h1>granratchet validation report</h1><p>generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} "
             f"from <code>{_e(root.resolve())}</code>; {len(records)} finished runs, {len(errors)} failed; "

@@ -180,6 +180,16 @@ def load_sweep(source, *, engines=None) -> Sweep:
     )
 
 
+def physics_key(spec: Spec) -> str:
+    """Hash of the physics of a spec: its spec_hash with [run], [edmd], [dsmc] at their defaults.
+
+    Runs of different length, seed or engine knobs on the same system share it, so they are
+    compared with each other.
+    """
+    data = {k: v for k, v in spec.to_dict().items() if k not in ("run", "edmd", "dsmc")}
+    return load_spec(data).spec_hash
+
+
 def resolve_engine(name: str):
     """Run function of an engine: a name of granratchet_md.engines, or 'module:function'."""
     if ":" in name:
@@ -409,6 +419,8 @@ class RunRecord:
 
     sweep: str
     spec_hash: str
+    physics_key: str
+    object_mass: float | None
     label: dict
     engine: str
     replica: int
@@ -434,6 +446,9 @@ def load_runs(out_dir) -> tuple:
         manifests.append(manifest)
         base = manifest_path.parent
         for point in manifest["points"]:
+            spec = load_spec(point["spec"])
+            physics = physics_key(spec)
+            object_mass = None if spec.object is None else spec.object.mass
             for engine in manifest["engines"]:
                 for replica in range(manifest["replicas"]):
                     directory = run_dir(base, point["spec_hash"], engine)
@@ -448,6 +463,8 @@ def load_runs(out_dir) -> tuple:
                             RunRecord(
                                 sweep=manifest["name"],
                                 spec_hash=point["spec_hash"],
+                                physics_key=physics,
+                                object_mass=object_mass,
                                 label=point["label"],
                                 engine=engine,
                                 replica=replica,

@@ -33,8 +33,9 @@ PRESETS = {
     "quick": {
         "engines": _ENGINES,
         "base": "triangle",
-        "set": {"gas.n_disks": 400, "gas.box": [111.8, 111.8], "run.duration": 4.0e3,
-                "run.equilibration": 5.0e2, "run.sample_interval": 5.0},
+        "set": {"gas.n_disks": 400, "gas.box": [111.8, 111.8], "run.duration": 1.0e5,
+                "run.equilibration": 1.0e4, "run.sample_interval": 5.0},
+        "sim_run": {"dsmc": {"run.duration": 1.0e6}, "edmd": {"run.duration": 1.0e5}},
         "tau_b_over_tau_dd": 137.5,
         "theory_alphas": _THEORY_ALPHAS,
         "sim_alphas": [0.3, 0.6, 0.9],
@@ -44,7 +45,7 @@ PRESETS = {
             "name": "regime_map",
             "base": "triangle",
             "set": {"object.side": 3.0, "object.mass_ratio": 1.0, "object.restitution_right": 0.5,
-                    "run.duration": 2.0e3, "run.equilibration": 3.0e2, "run.sample_interval": 5.0},
+                    "run.duration": 2.0e4, "run.equilibration": 2.0e3, "run.sample_interval": 5.0},
             "keep": "packing_fraction",
             "axes": {"log10_tau_b_over_tau_dd": [1.0, 2.0], "log10_tau_dr0_over_tau_b": [-0.5, 0.5]},
             "replicas": 1,
@@ -54,7 +55,8 @@ PRESETS = {
     "paper": {
         "engines": _ENGINES,
         "base": "triangle",
-        "set": {"run.duration": 2.0e5, "run.equilibration": 1.0e4, "run.sample_interval": 1.0},
+        "set": {"run.duration": 1.0e6, "run.equilibration": 2.0e4, "run.sample_interval": 1.0},
+        "sim_run": {"dsmc": {"run.duration": 1.0e7}, "edmd": {"run.duration": 2.0e6}},
         "tau_b_over_tau_dd": 137.5,
         "theory_alphas": _THEORY_ALPHAS,
         "sim_alphas": [0.1, 0.3, 0.5, 0.7, 0.9, 1.0],
@@ -63,10 +65,10 @@ PRESETS = {
         "map": {
             "name": "regime_map",
             "base": "triangle",
-            "set": {"object.mass_ratio": 1.0, "object.restitution_right": 0.5,
-                    "run.duration": 5.0e4, "run.equilibration": 5.0e3},
+            "set": {"object.side": 3.0, "object.mass_ratio": 1.0, "object.restitution_right": 0.5,
+                    "run.duration": 5.0e5, "run.equilibration": 2.0e4},
             "keep": "packing_fraction",
-            "axes": {"log10_tau_b_over_tau_dd": [0.5, 1.0, 1.5, 2.0, 2.5],
+            "axes": {"log10_tau_b_over_tau_dd": [0.5, 1.0, 1.5, 2.0],
                      "log10_tau_dr0_over_tau_b": [-1.0, -0.5, 0.0, 0.5, 1.0]},
             "replicas": 2,
             "base_seed": 11,
@@ -76,19 +78,22 @@ PRESETS = {
 
 
 def fig_sweeps(preset: dict, engines) -> list:
-    """The Figs. 2-4 sweeps of a preset: theory engines on the fine alpha_2 grid, simulations on the coarse one."""
+    """The Figs. 2-4 sweeps of a preset: theory engines on the fine alpha_2 grid, each simulation
+    engine on the coarse one with its own run length (``sim_run``: engine -> [run] overrides)."""
     base = apply_overrides(load_spec(preset["base"]), preset["set"])
     base = spec_with_tau_b_over_tau_dd(base, preset["tau_b_over_tau_dd"])
-    theory = [e for e in engines if e not in SIMULATION_ENGINES]
-    simulation = [e for e in engines if e in SIMULATION_ENGINES]
+    grid = {"object.mass_ratio": preset["mass_ratios"]}
     sweeps = []
-    for name, group, alphas, replicas in (("fig_theory", theory, preset["theory_alphas"], 1),
-                                          ("fig_simulation", simulation, preset["sim_alphas"], preset["replicas"])):
-        if group:
-            sweeps.append(load_sweep({
-                "name": name, "base": base.to_dict(), "engines": group, "replicas": replicas, "base_seed": 2012,
-                "grid": {"object.mass_ratio": preset["mass_ratios"], "object.restitution_right": alphas},
-            }))
+    theory = [e for e in engines if e not in SIMULATION_ENGINES]
+    if theory:
+        sweeps.append(load_sweep({"name": "fig_theory", "base": base.to_dict(), "engines": theory,
+                                  "base_seed": 2012,
+                                  "grid": dict(grid, **{"object.restitution_right": preset["theory_alphas"]})}))
+    for engine in (e for e in engines if e in SIMULATION_ENGINES):
+        sweeps.append(load_sweep({"name": f"fig_{engine}", "base": base.to_dict(), "engines": [engine],
+                                  "set": preset.get("sim_run", {}).get(engine, {}),
+                                  "replicas": preset["replicas"], "base_seed": 2012,
+                                  "grid": dict(grid, **{"object.restitution_right": preset["sim_alphas"]})}))
     return sweeps
 
 
