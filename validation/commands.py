@@ -85,7 +85,11 @@ def cmd_validate(args) -> int:
 
     preset = PRESETS[args.preset]
     engines = usable_engines(_requested(args, preset["engines"]))
+    from .compare import compare_records, format_pair_summary
+    from .sweep import load_runs
+
     index, outcomes = validate(args.preset, args.out, engines=engines, **_sweep_kwargs(args))
+    print(format_pair_summary(compare_records(load_runs(args.out)[0])))
     print(index)
     failed = sum(len(o.failed) for o in outcomes)
     print(f"validate: report {index}; {failed} failed runs", file=sys.stderr)

@@ -198,6 +198,20 @@ def pair_summary(comparisons) -> list:
     return out
 
 
+def format_pair_summary(comparisons) -> str:
+    """Markdown table: per engine pair, points passed and the worst deviation, then the rule."""
+    lines = ["| pair | passed / points | worst observable | at point | a | b | z | relative |",
+             "|---|---|---|---|---|---|---|---|"]
+    for pair, n, passed, worst_c, w in pair_summary(comparisons):
+        if w is None:
+            lines.append(f"| {pair} | {passed} / {n} | - | | | | | |")
+            continue
+        lines.append(f"| {pair} | {passed} / {n} | {w.observable} | {_format_label(worst_c.label)} "
+                     f"| {w.a.value:.4g} ± {w.a.err:.2g} | {w.b.value:.4g} ± {w.b.err:.2g} | {w.z:+.2f} "
+                     f"| {w.relative:+.2%} |")
+    return "\n".join(lines + ["", thresholds_text()])
+
+
 def format_table(comparisons) -> str:
     """Markdown table: one line per comparison with verdict and worst observable, then thresholds."""
     lines = ["| pair | point | verdict | worst observable | a | b | z | relative |",

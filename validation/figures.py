@@ -176,7 +176,7 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
             ax = axes[row, col]
             letter = "abcdef"[2 * row + col]
             candidates = [k for k in by_key if math.isclose(k[0], eps2_target, rel_tol=1e-6)]
-            drawn = False
+            drawn, sim_x = False, []
             if candidates:
                 key = min(candidates, key=lambda k: abs(k[1] - alpha_target))
                 for r in sorted(by_key[key], key=lambda r: _engine_rank(r.engine)):
@@ -191,6 +191,7 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
                     else:
                         ax.errorbar(x, rate, yerr=err, fmt=MARKERS.get(r.engine, "^"), ms=3, capsize=1,
                                     label=label)
+                        sim_x.extend(x)
                     drawn = True
                 title = f"({letter}) eps^2={key[0]:g}, alpha_2={key[1]:g}"
             else:
@@ -199,6 +200,9 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
                 ax.text(0.5, 0.5, "no W(V|V') in the runs", ha="center", transform=ax.transAxes)
             else:
                 ax.legend(fontsize=6)
+            if len(sim_x) > 1:  # the theory grid is wider than what the simulations visit
+                lo, hi = min(sim_x), max(sim_x)
+                ax.set_xlim(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo))
             ax.set_title(title, fontsize=9)
             ax.set_xlabel("V'" if along == "from" else "V")
             ax.set_ylabel("W(V|V')")
