@@ -13,10 +13,12 @@ import json
 import time
 from pathlib import Path
 
+import numpy as np
+
 from granratchet_md.engines import available_engines
 
 from . import figures, regime_map
-from .compare import compare_records, format_table, pair_summary, thresholds_text
+from .compare import THEORY_ENGINES, compare_records, format_table, pair_summary, thresholds_text
 from .sweep import load_runs
 
 STYLE = """
@@ -82,6 +84,33 @@ def verdict_section(comparisons) -> str:
             + "<details><summary>every comparison, every observable</summary>"
             + _table(["pair", "point", "verdict", "observable", "a", "b", "z", "relative", ""], details)
             + "</details>")
+
+
+COM_NOTE = ("Disk-disk collisions conserve momentum, so the bath alone sets the gas's mean velocity "
+            "<v_x>(t): Var(<v_x>) = T_b/(N m) in a bath-driven gas. The theory takes the gas at rest; "
+            "an object slower than <v_x>(t) follows it, which adds up to M Var(<v_x>) to its lab-frame T_r.")
+
+
+def centre_of_mass_section(records) -> str:
+    """Finite-N diagnostic: the gas centre-of-mass velocity noise a heavy object follows (COM_NOTE)."""
+    rows = []
+    for r in records:
+        if r.engine in THEORY_ENGINES or r.object_mass is None:
+            continue
+        result = r.load_result()
+        u = np.asarray(result.series.get("mean_vx", []), dtype=float)
+        if u.size < 2 or r.summary.get("T_r") is None:
+            continue
+        n, m = result.spec.gas.n_disks, result.spec.gas.mass
+        var = float(np.var(u))
+        rows.append([r.sweep, _label(r.label), r.engine, n, f"{r.object_mass:.4g}", f"{r.summary['T_r']:.4g}",
+                     f"{n * m * var / result.spec.bath.temperature:.3g}", f"{r.object_mass * var:.3g}",
+                     f"{r.object_mass * var / r.summary['T_r']:.2f}"])
+    if not rows:
+        return ""
+    return ("<h2>Finite-N diagnostic: gas centre-of-mass motion</h2><p>"
+            + _e(COM_NOTE) + "</p>" + _table(["sweep", "point", "engine", "N", "M", "T_r", "N m Var(<v_x>) / T_b",
+                               "M Var(<v_x>)", "M Var(<v_x>) / T_r"], rows))
 
 
 def provenance_section(records, errors, manifests) -> str:
@@ -159,6 +188,7 @@ def build_report(root, report_dir) -> Path:
         body.append("<details><summary>map comparisons, worst observable per point</summary><pre>"
                     + _e(format_table(map_comparisons)) + "</pre></details>")
 
+    body.append(centre_of_mass_section(records))
     body.append("<h2>Provenance</h2>" + provenance_section(records, errors, manifests))
     page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>granratchet validation</title>"
             f"<style>{STYLE}</style></head><body>{''.join(body)}</body></html>")

@@ -30,6 +30,7 @@ import multiprocessing
 import os
 import platform
 import socket
+import subprocess
 import sys
 import time
 import tomllib
@@ -252,8 +253,14 @@ def versions() -> dict:
     import numba
     import scipy
 
+    source = Path(granratchet_md.__file__).resolve().parents[1]
+    commit = None
+    if (source / ".git").exists():  # a source checkout (an installed wheel has no commit)
+        commit = subprocess.run(["git", "-C", str(source), "describe", "--always", "--dirty"],
+                                capture_output=True, text=True, timeout=10).stdout.strip() or None
     return {
         "granratchet": granratchet_md.__version__,
+        "git": commit,
         "python": platform.python_version(),
         "numpy": np.__version__,
         "scipy": scipy.__version__,
