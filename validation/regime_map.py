@@ -31,6 +31,7 @@ import math
 import tomllib
 from pathlib import Path
 
+from granratchet_md.engines import SIMULATION_ENGINES
 from granratchet_md.spec import SpecError
 
 from .compare import compare_records, engine_pairs, thresholds_text
@@ -123,12 +124,29 @@ def run_map(source, out_dir, *, engines=None, **sweep_options):
     return outcome
 
 
+def _measured(summary):
+    """(x, y, regime) from the time scales an engine reports at its measured temperatures."""
+    tau_dd, tau_b, tau_dr0 = (summary.get(k) for k in ("tau_dd", "tau_b", "tau_dr0"))
+    if not (tau_dd and tau_b and tau_dr0) or not math.isfinite(tau_b):
+        return None
+    return [math.log10(tau_b / tau_dd), math.log10(tau_dr0 / tau_b), summary.get("regime")]
+
+
 def map_data(out_dir) -> tuple:
-    """(points, pairs, comparisons) of the regime map stored in `out_dir`."""
+    """(points, pairs, comparisons) of the regime map stored in `out_dir`.
+
+    Each point gains "measured": simulation engine -> [x, y, regime] at the temperatures the
+    run measured (replica 0), to check the placement predicted before the run.
+    """
     stored = json.loads((Path(out_dir) / MAP_FILE).read_text())
     records, _, _ = load_runs(out_dir)
     comparisons = compare_records(records, [tuple(p) for p in stored["pairs"]])
-    return stored["points"], [tuple(p) for p in stored["pairs"]], comparisons
+    points = stored["points"]
+    for p in points:
+        p["measured"] = {r.engine: m for r in records
+                         if r.physics_key == p["physics_key"] and r.replica == 0 and r.engine in SIMULATION_ENGINES
+                         and (m := _measured(r.summary)) is not None}
+    return points, [tuple(p) for p in stored["pairs"]], comparisons
 
 
 def find_maps(root) -> list:
@@ -166,6 +184,10 @@ def plot_map(points, pairs, comparisons, path) -> Path:
             c = verdict.get((p["physics_key"], name))
             colour = "0.6" if c is None or not c.rows else ("tab:green" if c.passed else "tab:red")
             ax.scatter(p["x"], p["y"], s=70, color=colour, edgecolor="k", zorder=3)
+            for engine in pair:
+                if engine in p.get("measured", {}):
+                    mx, my, _ = p["measured"][engine]
+                    ax.scatter(mx, my, s=18, marker="x", color="k", zorder=4)
             if c is not None and c.worst is not None:
                 ax.annotate(f"{c.worst.z:+.1f}", (p["x"], p["y"]), textcoords="offset points",
                             xytext=(6, 4), fontsize=7)
@@ -177,7 +199,8 @@ def plot_map(points, pairs, comparisons, path) -> Path:
     for ax in list(axes.flat)[len(pairs or [1]):]:
         ax.set_visible(False)
     fig.suptitle("Regime map: green pass, red fail, grey not run; label = worst z\n"
-                 "points at the predicted ratios (T_r = T_g estimate)", fontsize=9)
+                 "circles at the predicted ratios (T_r = T_g estimate), x at those measured by the simulations",
+                 fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -190,6 +213,8 @@ def map_table(points, pairs, comparisons) -> list:
     rows = []
     for p in points:
         row = {"log10 tau_b/tau_dd": p["x"], "log10 tau_dr0/tau_b": p["y"], "regime": p["regime"],
+               "measured (x, y, regime)": "; ".join(f"{e} {m[0]:.2f}, {m[1]:.2f}, {m[2]}"
+                                                    for e, m in p.get("measured", {}).items()) or "-",
                "N": p["n_disks"], "tau_b": p["tau_b"]}
         for a, b in pairs:
             c = verdict.get((p["physics_key"], f"{a} vs {b}"))
