@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from granratchet_md.spec import SpecError, load_spec
-from validation.sweep import load_runs, load_sweep, run_seed, run_sweep
+from validation.sweep import load_runs, load_sweep, physics_key, run_seed, run_sweep
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -198,3 +198,11 @@ def test_sigkill_midway_then_rerun_loses_and_repeats_nothing(tmp_path):
     assert len(a) == 8 and a == b
     for record in load_runs(killed)[0]:  # every stored H5MD file is complete and readable
         assert record.load_result().summary["mean_V"] == record.summary["mean_V"]
+
+
+def test_physics_key_ignores_run_and_engine_knobs_only():
+    spec = load_spec("triangle")
+    same = spec.replace({"run.duration": 5.0e5, "run.seed": 9, "dsmc.enskog": True})
+    assert same.spec_hash != spec.spec_hash and physics_key(same) == physics_key(spec)
+    assert physics_key(spec.replace("gas.restitution", 0.8)) != physics_key(spec)
+    assert physics_key(spec.replace("object.restitution_right", 0.6)) != physics_key(spec)
