@@ -206,7 +206,9 @@ def execute_run(spec: Spec, engine: str, seed: int):
     start = time.perf_counter()
     try:
         result = resolve_engine(engine)(spec, seed=seed, progress=False)
-    except Exception as exc:  # recorded, so that one failing point does not stop the others
+        if result.diagnostics.get("interrupted"):
+            raise KeyboardInterrupt("the run was interrupted: its partial result is not stored")
+    except (Exception, KeyboardInterrupt) as exc:  # recorded: one failing point does not stop the others
         return {
             "status": "error",
             "error": f"{type(exc).__name__}: {exc}",
@@ -396,28 +398,38 @@ def run_sweep(
                 seed = run_seed(sweep.base_seed, point.key, replica)
                 future = executor.submit(execute_run, point.spec, engine, seed)
                 futures[future] = (point, engine, replica, seed)
-            for future in cf.as_completed(futures):
-                point, engine, replica, seed = futures[future]
-                try:
-                    result = future.result()
-                except Exception as exc:  # the executor itself failed (e.g. a worker died)
-                    result = {
-                        "status": "error",
-                        "error": f"{type(exc).__name__}: {exc}",
-                        "traceback": traceback.format_exc(),
-                        "host": "",
-                        "wall_seconds": float("nan"),
-                    }
-                task = (point, engine, replica)
-                if _store(out_dir, point, engine, replica, seed, result):
-                    outcome.executed.append(task)
-                else:
-                    outcome.failed.append(task)
-                    bar.write(f"{sweep.name}: {engine} failed on {point.label or point.key}: {result['error']}")
-                left[point.key] -= 1
-                if left[point.key] == 0:
-                    bar.update(1)
+            try:
+                _collect(sweep, futures, out_dir, outcome, left, bar)
+            except KeyboardInterrupt:  # finished runs are on disk; drop what has not started
+                for future in futures:
+                    future.cancel()
+                raise
     return outcome
+
+
+def _collect(sweep: Sweep, futures: dict, out_dir: Path, outcome: SweepOutcome, left: dict, bar) -> None:
+    """Store every task's result as it completes; count a point on the bar when all its runs are done."""
+    for future in cf.as_completed(futures):
+        point, engine, replica, seed = futures[future]
+        try:
+            result = future.result()
+        except Exception as exc:  # the executor itself failed (e.g. a worker died)
+            result = {
+                "status": "error",
+                "error": f"{type(exc).__name__}: {exc}",
+                "traceback": traceback.format_exc(),
+                "host": "",
+                "wall_seconds": float("nan"),
+            }
+        task = (point, engine, replica)
+        if _store(out_dir, point, engine, replica, seed, result):
+            outcome.executed.append(task)
+        else:
+            outcome.failed.append(task)
+            bar.write(f"{sweep.name}: {engine} failed on {point.label or point.key}: {result['error']}")
+        left[point.key] -= 1
+        if left[point.key] == 0:
+            bar.update(1)
 
 
 @dataclass(frozen=True)
