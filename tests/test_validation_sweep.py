@@ -84,12 +84,14 @@ def test_failures_recorded_and_others_finish(tmp_path):
     base = load_spec("triangle")
     sweep = load_sweep({"name": "f", "base": base.to_dict(), "engines": ["moments"],
                         "grid": {"bath.relaxation_time": ["inf", 137.5]}})
-    outcome = run_sweep(sweep, tmp_path, workers=2, progress=False)
+    with ThreadPoolExecutor(max_workers=2) as threads:
+        outcome = run_sweep(sweep, tmp_path, executor=threads, progress=False)
     assert len(outcome.failed) == 1 and len(outcome.executed) == 1
     found, errors = numbers(tmp_path)
     assert len(found) == 1 and len(errors) == 1
     assert "NoStationaryGas" in errors[0]["error"] and errors[0]["traceback"]
-    again = run_sweep(sweep, tmp_path, workers=1, progress=False)
+    with ThreadPoolExecutor(max_workers=1) as threads:
+        again = run_sweep(sweep, tmp_path, executor=threads, progress=False)
     assert len(again.skipped) == 1 and len(again.failed) == 1  # failures are retried, successes not
 
 
