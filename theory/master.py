@@ -7,12 +7,13 @@ Hence (eq. "trate", generalising eqs. tr-rate, gm, gm1, gm2 to any body)
 
     W(V|V') = n C~ sum_theta F(theta) (1/|a|) (-g) phi(g; -V' sin, T_g/m) Theta(-g),  g = (V-V')/a.
 
-The stationary P(V) of eq. "boleq" is solved by finite volumes on a uniform V grid: the rate
-from cell j (at its centre V'_j) into cell i is the exact integral of W over cell i, a closed
-form in erfc and exp (kicks smaller than a cell stay in their cell, so grazing elements are
-handled exactly). The generator conserves probability; its null vector is P. The
-discretisation error is O(h^2); two nested grids and Richardson extrapolation give <V>, T_r,
-xi, omega_c to O(h^4), and a third grid estimates the remaining error.
+The stationary P(V) of eq. "boleq" is solved on a uniform grid of V points c_k: a jump from
+c_j lands at x with density W(x|c_j) and is shared linearly between the two grid points
+around x ("cloud in cell"), using the exact mass and first moment of W between grid points
+(closed forms in erfc and exp). The discrete drift is then exact for any kick size, including
+grazing kicks smaller than a cell, and the error is O(h^2) with a clean expansion. The
+generator conserves probability; its null vector is P (sparse LU). Three nested grids and
+Richardson extrapolation give <V>, T_r, xi, omega_c to O(h^4) with an error estimate.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ import time
 
 import numpy as np
 from numba import njit
+from scipy import sparse
+from scipy.sparse.linalg import spsolve
 
 from granratchet_md.results import Histogram, RunResult, TransitionRates, empty_summary
 from granratchet_md.timescales import disk_collision_frequency, timescales
@@ -48,48 +51,82 @@ def transition_rate(model: CollisionModel, T_g: float, V, V_prime) -> np.ndarray
 
 
 @njit(cache=True)
-def _antiderivative(g, mu, sigma):
-    """G(g) with dG/dg = (-g) phi(g; mu, sigma)."""
+def _antiderivatives(g, mu, sigma):
+    """(G, K) with dG/dg = (-g) phi(g; mu, sigma) and dK/dg = g (-g) phi(g; mu, sigma)."""
     t = (g - mu) / sigma
-    return sigma * math.exp(-0.5 * t * t) / SQRT2PI - mu * 0.5 * math.erfc(-t / SQRT2)
+    pdf = math.exp(-0.5 * t * t) / SQRT2PI
+    cdf = 0.5 * math.erfc(-t / SQRT2)
+    return sigma * pdf - mu * cdf, (2.0 * mu * sigma + sigma * sigma * t) * pdf - (mu * mu + sigma * sigma) * cdf
 
 
 @njit(cache=True)
-def _cell_rates(edges, kick, sin, weight, sigma, prefactor):
-    """Q[i, j]: rate (1/time) of jumps from the centre of cell j into cell i (i may equal j).
+def _cell_rates(centres, kick, sin, weight, sigma, prefactor):
+    """Rates (1/time) of jumps from grid point j to grid point i, as COO triplets.
 
-    Only edges where the relative velocity g = (V - V'_j)/a lies in [mu - 12 sigma, 0] are
-    evaluated: outside, G(g) is constant to 1e-30 and the cells receive nothing.
+    A jump from V'_j lands at x with density W(x|V'_j) (eq. "trate"); landing between the
+    grid points c_k and c_{k+1} it is shared linearly between them (cloud in cell), using the
+    exact mass and first moment of W over [c_k, c_{k+1}] (closed forms G, K). The discrete
+    drift is then exact for any kick size (grazing kicks smaller than a cell included) and
+    the second moment is off by O(h^2). Only g = (x - V'_j)/a in [mu - 9 sigma, 0] is
+    evaluated (G, K constant to 1e-17 outside). First sweep counts, second fills.
     """
-    n = edges.size - 1
-    Q = np.zeros((n, n))
-    for k in range(kick.size):
-        a = kick[k]
-        if abs(a) < 1e-14 or weight[k] == 0.0:
-            continue
-        wk = prefactor * weight[k]
-        for j in range(n):
-            Vp = 0.5 * (edges[j] + edges[j + 1])
-            mu = -Vp * sin[k]
-            g_lo = mu - 12.0 * sigma
-            g_hi = min(mu + 12.0 * sigma, 0.0)
-            if g_hi <= g_lo:
+    n = centres.size
+    h = centres[1] - centres[0]
+    count = 0
+    rows = np.empty(0, np.int64)
+    cols = np.empty(0, np.int64)
+    vals = np.empty(0)
+    for sweep in range(2):
+        if sweep == 1:
+            rows = np.empty(count, np.int64)
+            cols = np.empty(count, np.int64)
+            vals = np.empty(count)
+            count = 0
+        for k in range(kick.size):
+            a = kick[k]
+            if abs(a) < 1e-14 or weight[k] == 0.0:
                 continue
-            V_a, V_b = Vp + a * g_lo, Vp + a * g_hi
-            i0 = max(np.searchsorted(edges, min(V_a, V_b)) - 1, 0)
-            i1 = min(np.searchsorted(edges, max(V_a, V_b)) + 1, n)
-            G_prev = _antiderivative(min((edges[i0] - Vp) / a, 0.0), mu, sigma)
-            for i in range(i0, i1):
-                G_next = _antiderivative(min((edges[i + 1] - Vp) / a, 0.0), mu, sigma)
-                Q[i, j] += wk * abs(G_next - G_prev)
-                G_prev = G_next
-    return Q
+            wk = prefactor * weight[k]
+            sgn = 1.0 if a > 0.0 else -1.0
+            for j in range(n):
+                Vp = centres[j]
+                mu = -Vp * sin[k]
+                g_lo = mu - 9.0 * sigma
+                g_hi = min(mu + 9.0 * sigma, 0.0)
+                if g_hi <= g_lo:
+                    continue
+                x_a, x_b = Vp + a * g_lo, Vp + a * g_hi
+                i0 = max(int(math.floor((min(x_a, x_b) - centres[0]) / h)) - 1, 0)
+                i1 = min(int(math.ceil((max(x_a, x_b) - centres[0]) / h)) + 1, n - 1)
+                if i1 <= i0:
+                    continue
+                if sweep == 0:
+                    count += 2 * (i1 - i0)
+                    continue
+                G1, K1 = _antiderivatives(min((centres[i0] - Vp) / a, 0.0), mu, sigma)
+                for i in range(i0, i1):
+                    G2, K2 = _antiderivatives(min((centres[i + 1] - Vp) / a, 0.0), mu, sigma)
+                    mass = sgn * (G2 - G1)
+                    moment = sgn * ((Vp - centres[i]) * (G2 - G1) + a * (K2 - K1))
+                    rows[count] = i
+                    cols[count] = j
+                    vals[count] = wk * (mass - moment / h)
+                    rows[count + 1] = i + 1
+                    cols[count + 1] = j
+                    vals[count + 1] = wk * moment / h
+                    count += 2
+                    G1, K1 = G2, K2
+    return rows, cols, vals
 
 
-def cell_rates(model: CollisionModel, T_g: float, edges) -> np.ndarray:
-    """Cell-integrated transition rates Q[i, j] (from cell j to cell i) on ``edges``."""
-    return _cell_rates(np.asarray(edges, float), model.object_kick, model.sin, model.weight,
-                       math.sqrt(T_g / model.m), model.density * model.perimeter)
+def cell_rates(model: CollisionModel, T_g: float, edges) -> sparse.csc_matrix:
+    """Transition rates Q[i, j] (1/time) between the cells (centres) of a uniform grid, sparse."""
+    edges = np.asarray(edges, float)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    rows, cols, vals = _cell_rates(centres, model.object_kick, model.sin, model.weight,
+                                   math.sqrt(T_g / model.m), model.density * model.perimeter)
+    n = len(centres)
+    return sparse.coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsc()
 
 
 def escape_rate(model: CollisionModel, T_g: float, V) -> np.ndarray:
@@ -100,13 +137,20 @@ def escape_rate(model: CollisionModel, T_g: float, V) -> np.ndarray:
 
 
 def stationary_cells(model: CollisionModel, T_g: float, edges):
-    """Stationary cell probabilities p (sum 1) of the discretised eq. "boleq", and Q."""
+    """Stationary cell probabilities p (sum 1) of the discretised eq. "boleq", and Q.
+
+    The generator L = Q - diag(sum_i Q[i, j]) conserves probability; p solves L p = 0 with
+    p fixed to 1 in the middle cell (that equation dropped), then normalised.
+    """
     Q = cell_rates(model, T_g, edges)
-    L = Q - np.diag(Q.sum(axis=0))
-    L[-1, :] = 1.0
-    rhs = np.zeros(len(L))
-    rhs[-1] = 1.0
-    return np.linalg.solve(L, rhs), Q
+    n = Q.shape[0]
+    L = (Q - sparse.diags(np.asarray(Q.sum(axis=0)).ravel())).tocsc()
+    k = n // 2
+    keep = np.r_[0:k, k + 1:n]
+    p = np.empty(n)
+    p[keep] = spsolve(L[keep][:, keep].tocsc(), -L[keep][:, [k]].toarray().ravel())
+    p[k] = 1.0
+    return p / p.sum(), Q
 
 
 def _observables(model, T_g, edges, p):
@@ -129,24 +173,32 @@ def _richardson(model, T_g, lo, hi, n_cells):
     return r2, np.abs(r2 - r1) / 15.0 + 1e-15 * np.abs(r2), grids[-1], np.array(levels)
 
 
-def solve(model: CollisionModel, T_g: float, *, tol: float = 1e-5, n_cells: int = 48,
-          width: float = 10.0, max_cells: int = 1024) -> dict:
+def solve(model: CollisionModel, T_g: float, *, tol: float = 2e-5, n_cells: int = 48,
+          width: float = 10.0, cells_per_kick: float = 0.5, max_cells: int = 8192) -> dict:
     """Stationary P(V) of the master equation, extrapolated to zero cell size.
 
-    A coarse pass fixes the window <V> +- ``width`` std. Grids of n, 2n and 4n cells give two
+    A coarse pass fixes the window <V> +- ``width`` std. The cells must resolve the kicks
+    (a heavy object moves by ~ a sigma_g per collision, much less than its spread): n is at
+    least ``cells_per_kick`` cells per rms kick. Grids of n, 2n and 4n cells give two
     O(h^4) Richardson extrapolations, from (n, 2n) and (2n, 4n); the latter is returned and
     their difference (/15) is the error estimate. n doubles until the estimated errors of
     <V>/V_th and eta are below ``tol``. Returns ``mean_V``, ``T_r``, ``xi``, ``omega_c``
     (each with ``*_err``), ``eta``, ``edges``/``p``/``Q`` of the finest grid, ``tail_mass``.
     """
     scale = math.sqrt(T_g / model.M)
+    kick = math.sqrt(float(np.sum(model.weight * model.object_kick ** 2)) * T_g / model.m)
+
+    def cells(lo, hi, factor):
+        return max(n_cells, math.ceil(factor * (hi - lo) / kick))
+
     lo, hi = -12.0 * scale, 12.0 * scale
     for _ in range(2):                                  # locate the window
-        edges = np.linspace(lo, hi, n_cells + 1)
+        edges = np.linspace(lo, hi, cells(lo, hi, 1.0) + 1)
         p, _ = stationary_cells(model, T_g, edges)
         mean, T_r = _observables(model, T_g, edges, p)[:2]
         std = math.sqrt(T_r / model.M)
         lo, hi = mean - width * std, mean + width * std
+    n_cells = cells(lo, hi, cells_per_kick)
     while True:
         value, err, (edges, p, Q), levels = _richardson(model, T_g, lo, hi, n_cells)
         V_th = math.sqrt(2.0 * value[1] / model.M)
