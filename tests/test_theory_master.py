@@ -1,0 +1,113 @@
+"""Exact master equation: flat-face eta, equilibrium for elastic bodies, W against the integrals."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from granratchet_md.engines import get_engine
+from granratchet_md.geometry import Body
+from granratchet_md.results import SUMMARY_KEYS
+from granratchet_md.spec import load_spec
+from theory.collision_integrals import CollisionModel, rates
+from theory.limits import flat_face_eta
+from theory.master import cell_rates, escape_rate, solve, stationary_cells, transition_rate
+
+T_G = 0.7
+
+
+def flat(alpha, e2):
+    body = Body(np.array([[0.0, -5.0], [0.0, 5.0]]), 0.0, alpha, alpha)    # r_e = 0: faces only
+    return CollisionModel.from_body(body, M=1.0 / e2, m=1.0, density=0.03, n_disks=500)
+
+
+@pytest.mark.parametrize("alpha,e2", [(0.5, 0.02), (0.3, 1.0), (0.8, 10.0), (0.0, 0.3)])
+def test_flat_face_eta_exact(alpha, e2):
+    sol = solve(flat(alpha, e2), T_G, tol=1e-7)
+    assert sol["converged"]
+    assert sol["eta"] == pytest.approx(flat_face_eta(alpha, e2), abs=1e-6)
+    std = math.sqrt(sol["T_r"] * e2)
+    assert abs(sol["mean_V"]) < 1e-10 * std and abs(sol["xi"]) < 1e-10 * std ** 3
+
+
+def test_flat_face_distribution_is_gaussian():
+    """P(V) converges to the Gaussian of temperature eta T_g (deviation falls as h^2)."""
+    alpha, e2 = 0.4, 2.0
+    mod = flat(alpha, e2)
+    std = math.sqrt(flat_face_eta(alpha, e2) * T_G / mod.M)
+    dev = []
+    for n in (100, 200, 400):
+        edges = np.linspace(-10 * std, 10 * std, n + 1)
+        p, _ = stationary_cells(mod, T_G, edges)
+        c = 0.5 * (edges[1:] + edges[:-1])
+        gauss = np.exp(-0.5 * (c / std) ** 2) / (std * math.sqrt(2 * math.pi))
+        dev.append(np.max(np.abs(p / np.diff(edges) - gauss)) / gauss.max())
+        x = c / std
+        assert abs(np.sum(p * x ** 4) / np.sum(p * x ** 2) ** 2 - 3.0) < 20 * dev[-1]
+    assert dev[-1] < 1e-4
+    assert 3.5 < dev[0] / dev[1] < 4.5 and 3.5 < dev[1] / dev[2] < 4.5
+
+
+@pytest.mark.parametrize("shape", ["triangle", "polygon"])
+def test_elastic_body_reaches_equilibrium(shape):
+    """alpha = 1 everywhere: P(V) is the Maxwellian at T_r = T_g, no drift (detailed balance)."""
+    if shape == "triangle":
+        spec = load_spec("triangle").replace({"object.restitution_right": 1.0, "object.mass_ratio": 3.0})
+    else:
+        d = load_spec("triangle").to_dict()
+        d["object"] = {"shape": "polygon", "vertices": [[0, 0], [4, -2], [6, 1], [1, 4]], "vertex_radius": 0.3,
+                       "mass_ratio": 0.5, "restitution_left": 1.0, "restitution_right": 1.0}
+        spec = load_spec(d)
+    sol = solve(CollisionModel.from_spec(spec, n_theta=12), T_G, tol=1e-6)
+    assert sol["eta"] == pytest.approx(1.0, abs=1e-5)
+    assert abs(sol["mean_V"]) < 1e-6 * math.sqrt(T_G * spec.mass_ratio)
+
+
+def test_transition_rate_against_collision_integrals():
+    """int W(V|V') dV = omega(V') and int (V - V') W dV = d<V>/dt of an object sharp at V'."""
+    spec = load_spec("triangle").replace({"object.mass_ratio": 1.0, "object.vertex_radius": 0.5})
+    mod = CollisionModel.from_spec(spec, n_theta=12)
+    for Vp in (-0.4, 0.3):
+        total = quad(lambda V: transition_rate(mod, T_G, V, Vp), -8, 8, points=[Vp], limit=400, epsrel=1e-10)[0]
+        drift = quad(lambda V: (V - Vp) * transition_rate(mod, T_G, V, Vp), -8, 8, points=[Vp], limit=400,
+                     epsrel=1e-10)[0]
+        assert total == pytest.approx(escape_rate(mod, T_G, np.array([Vp]))[0], rel=1e-8)
+        sharp = rates(mod, (Vp, 1e-16 * mod.M, 0.0, 0.0, 0.0, T_G), n_V=4)
+        assert total == pytest.approx(sharp["omega_c"], rel=1e-7)
+        assert drift == pytest.approx(sharp["dV"], rel=1e-6)
+
+
+def test_grid_rates_conserve_and_keep_the_drift_exact():
+    spec = load_spec("triangle").replace({"object.mass_ratio": 0.05})
+    mod = CollisionModel.from_spec(spec, n_theta=12)
+    edges = np.linspace(-2.4, 2.4, 481)       # 0.01-wide cells: wider than the kicks near sin = 0
+    c = 0.5 * (edges[1:] + edges[:-1])
+    Q = cell_rates(mod, T_G, edges).toarray()
+    inner = slice(200, 280)                   # |V'| < 0.4: no kick reaches the grid's ends
+    np.testing.assert_allclose(Q.sum(axis=0)[inner], escape_rate(mod, T_G, c[inner]), rtol=1e-10)
+    drift = ((c[:, None] - c[None, :]) * Q).sum(axis=0)[inner]
+    exact = [rates(mod, (v, 1e-16 * mod.M, 0, 0, 0, T_G), n_V=4)["dV"] for v in c[inner]]
+    np.testing.assert_allclose(drift, exact, rtol=1e-8, atol=1e-12 * np.max(np.abs(exact)))
+
+
+def test_tolerance_is_met():
+    """Default accuracy (2e-5 target) against a much finer solution: <V>/V_th and eta to 1e-4."""
+    spec = load_spec("triangle").replace({"object.mass_ratio": 1.0, "object.restitution_right": 0.3})
+    mod = CollisionModel.from_spec(spec, n_theta=16)
+    coarse, fine = solve(mod, T_G), solve(mod, T_G, tol=1e-6)
+    V_th = math.sqrt(2 * fine["T_r"] / mod.M)
+    assert abs(coarse["mean_V"] - fine["mean_V"]) / V_th < 1e-4
+    assert abs(coarse["eta"] - fine["eta"]) < 1e-4
+    assert abs(coarse["eta"] - fine["eta"]) < 5 * coarse["eta_err"] + 1e-7
+
+
+def test_engine_master_result():
+    spec = load_spec("triangle").replace({"object.mass_ratio": 1.0})
+    res = get_engine("master")(spec)
+    assert set(SUMMARY_KEYS) <= set(res.summary)
+    assert res.summary["eta"] == pytest.approx(res.summary["T_r"] / res.summary["T_g"])
+    assert res.summary["mean_V_err"] is None and res.summary["regime"] is not None
+    assert np.sum(res.p_V.density * np.diff(res.p_V.edges)) == pytest.approx(1.0, rel=1e-12)
+    assert res.W.rate.shape == (len(res.p_V.edges) - 1,) * 2
+    res.to_json()
