@@ -134,7 +134,7 @@ class MomentEquations:
             with np.errstate(all="ignore"):
                 try:
                     f = self.rhs(to_x(y))
-                except (ValueError, OverflowError):
+                except (ValueError, OverflowError, ZeroDivisionError):
                     return np.full(6, 1e10)
             return np.where(np.isfinite(f), f * weight, 1e10)
 
