@@ -146,7 +146,7 @@ def _pe2(s, c, a, e2, z):
     return (3 * A ** 2 * s * s + z * (2 * D ** 2 + A * (3 * a - 1 - 4 * x))) / D ** 2
 
 
-PRINTED = {
+_PRINTED_SCALAR = {
     "b1": lambda s, c, a, e2, z: (1 + a) * e2 ** 2 * s * s / (1 + e2 * s * s) ** 2 * np.sqrt(z + s * s)
     * (z * (1 + a) + s * s * (a - 1) - 2),
     "b2": lambda s, c, a, e2, z: s * _pb2(s, c, a, e2, z),
@@ -167,6 +167,8 @@ PRINTED = {
     "e2": lambda s, c, a, e2, z: s * _pe2(s, c, a, e2, z),
     "e3": lambda s, c, a, e2, z: c * _pe2(s, c, a, e2, z),
 }
+#: the printed forms as integrands of the element quantities q (theory.coefficients.nodes)
+PRINTED = {name: (lambda f: lambda q: f(q.s, q.c, q.al, q.e2, q.z))(f) for name, f in _PRINTED_SCALAR.items()}
 #: printed forms that are wrong (docs/errata.md); the others differ by sin or cos only
 WRONG = ("b1", "c2", "c3", "c5", "c6", "e1")
 

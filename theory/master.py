@@ -12,8 +12,8 @@ c_j lands at x with density W(x|c_j) and is shared linearly between the two grid
 around x ("cloud in cell"), using the exact mass and first moment of W between grid points
 (closed forms in erfc and exp). The discrete drift is then exact for any kick size, including
 grazing kicks smaller than a cell, and the error is O(h^2) with a clean expansion. The
-generator conserves probability; its null vector is P (sparse LU). Three nested grids and
-Richardson extrapolation give <V>, T_r, xi, omega_c to O(h^4) with an error estimate.
+generator conserves probability; its null vector is P (sparse LU). Three grids (n, 2n, 3n cells)
+and Richardson extrapolation give <V>, T_r, xi, omega_c to O(h^4) with an error estimate.
 """
 
 from __future__ import annotations
@@ -119,12 +119,24 @@ def _cell_rates(centres, kick, sin, weight, sigma, prefactor):
     return rows, cols, vals
 
 
+def _merged_nodes(model: CollisionModel):
+    """(kick, sin, weight) with the nodes of equal (sin, alpha) merged: with the gas at rest W
+    depends on theta only through them (halves the work for bodies symmetric under y -> -y)."""
+    key = np.round(np.column_stack([model.sin, model.alpha]), 12)
+    uniq, inverse = np.unique(key, axis=0, return_inverse=True)
+    weight = np.bincount(inverse.ravel(), weights=model.weight)
+    e2 = model.eps2
+    kick = (1.0 + uniq[:, 1]) * e2 * uniq[:, 0] / (1.0 + e2 * uniq[:, 0] ** 2)
+    return kick, np.ascontiguousarray(uniq[:, 0]), weight
+
+
 def cell_rates(model: CollisionModel, T_g: float, edges) -> sparse.csc_matrix:
     """Transition rates Q[i, j] (1/time) between the cells (centres) of a uniform grid, sparse."""
     edges = np.asarray(edges, float)
     centres = 0.5 * (edges[1:] + edges[:-1])
-    rows, cols, vals = _cell_rates(centres, model.object_kick, model.sin, model.weight,
-                                   math.sqrt(T_g / model.m), model.density * model.perimeter)
+    kick, sin, weight = _merged_nodes(model)
+    rows, cols, vals = _cell_rates(centres, kick, sin, weight, math.sqrt(T_g / model.m),
+                                   model.density * model.perimeter)
     n = len(centres)
     return sparse.coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsc()
 
@@ -161,16 +173,30 @@ def _observables(model, T_g, edges, p):
     return np.array([mean, T_r, float(np.sum(d ** 3 * p)), float(np.sum(escape_rate(model, T_g, c) * p))])
 
 
+LEVELS = (2, 4, 6)      #: grids of n, 2n, 3n cells (in units of n/2)
+
+
 def _richardson(model, T_g, lo, hi, n_cells):
+    """Two h^2-Richardson extrapolations, from grids (n, 2n) and (2n, 3n).
+
+    With X(h) = X + a h^2 + b h^4, the extrapolation from (h_c, h_f) has the error
+    -b h_c^2 h_f^2, so the difference of the two estimates measures b and hence the error
+    of the finer one.
+    """
     levels, grids = [], []
-    for k in (1, 2, 4):
-        edges = np.linspace(lo, hi, k * n_cells + 1)
+    for k in LEVELS:
+        edges = np.linspace(lo, hi, k * n_cells // 2 + 1)
         p, Q = stationary_cells(model, T_g, edges)
         levels.append(_observables(model, T_g, edges, p))
         grids.append((edges, p, Q))
-    r1 = (4.0 * levels[1] - levels[0]) / 3.0
-    r2 = (4.0 * levels[2] - levels[1]) / 3.0
-    return r2, np.abs(r2 - r1) / 15.0 + 1e-15 * np.abs(r2), grids[-1], np.array(levels)
+    h = [1.0 / k for k in LEVELS]
+    ext, prod = [], []
+    for (hc, Xc), (hf, Xf) in zip(zip(h, levels), zip(h[1:], levels[1:])):
+        r2 = (hc / hf) ** 2
+        ext.append((r2 * Xf - Xc) / (r2 - 1.0))
+        prod.append((hc * hf) ** 2)
+    err = np.abs(ext[1] - ext[0]) * prod[1] / (prod[0] - prod[1]) + 1e-15 * np.abs(ext[1])
+    return ext[1], err, grids[-1], np.array(levels)
 
 
 def solve(model: CollisionModel, T_g: float, *, tol: float = 2e-5, n_cells: int = 48,
@@ -179,9 +205,9 @@ def solve(model: CollisionModel, T_g: float, *, tol: float = 2e-5, n_cells: int 
 
     A coarse pass fixes the window <V> +- ``width`` std. The cells must resolve the kicks
     (a heavy object moves by ~ a sigma_g per collision, much less than its spread): n is at
-    least ``cells_per_kick`` cells per rms kick. Grids of n, 2n and 4n cells give two
-    O(h^4) Richardson extrapolations, from (n, 2n) and (2n, 4n); the latter is returned and
-    their difference (/15) is the error estimate. n doubles until the estimated errors of
+    least ``cells_per_kick`` cells per rms kick. Grids of n, 2n and 3n cells give two
+    O(h^4) Richardson extrapolations, from (n, 2n) and (2n, 3n); the latter is returned, with
+    an error estimate from their difference (:func:`_richardson`). n doubles until the estimated errors of
     <V>/V_th and eta are below ``tol``. Returns ``mean_V``, ``T_r``, ``xi``, ``omega_c``
     (each with ``*_err``), ``eta``, ``edges``/``p``/``Q`` of the finest grid, ``tail_mass``.
     """
@@ -203,7 +229,7 @@ def solve(model: CollisionModel, T_g: float, *, tol: float = 2e-5, n_cells: int 
         value, err, (edges, p, Q), levels = _richardson(model, T_g, lo, hi, n_cells)
         V_th = math.sqrt(2.0 * value[1] / model.M)
         converged = err[0] / V_th < tol and err[1] / T_g < tol
-        if converged or 8 * n_cells > max_cells:
+        if converged or 6 * n_cells > max_cells:
             break
         n_cells *= 2
     names = ("mean_V", "T_r", "xi", "omega_c")

@@ -126,7 +126,8 @@ class MomentEquations:
 
         y0 = np.array([guess[0] / sc[0], 0.0, guess[2] / sc[2], guess[3] / sc[3], guess[4] / sc[4], 0.0])
         dXdy = np.array([sc[0], guess[1], sc[2], sc[3], sc[4], guess[5]])
-        diag = np.abs(np.diag(self.jacobian(guess))) * dXdy
+        f0, steps = self.rhs(guess), 1e-5 * sc
+        diag = np.abs([(self.rhs(guess + steps[i] * np.eye(6)[i])[i] - f0[i]) / steps[i] for i in range(6)]) * dXdy
         diag[diag == 0.0] = 1.0
         weight = 1.0 / diag
 

@@ -1,0 +1,66 @@
+"""Speed of the theory engines: a `moments` / `gc` stationary point and a `master` solution.
+
+    python benchmarks/theory_speed.py [--json] [--repeat 7]
+
+Each case is timed `repeat` times after one warm-up call (numba compilation, caches) in this
+process; the median wall time is reported, and its ratio to the `moments` case measured in the
+same process. Targets (issue 3): moments stationary point <= 20 ms, master at 1e-4 <= 1 s.
+Run under `flock /tmp/granratchet-bench.lock` so benchmarks do not overlap.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import time
+
+from granratchet_md.spec import load_spec
+from theory.collision_integrals import CollisionModel
+from theory.gas import stationary_temperature
+from theory.master import solve
+from theory.moments import MomentEquations
+
+
+def cases():
+    for e2 in (1.0, 0.01, 10.0):
+        spec = load_spec("triangle").replace({"object.mass_ratio": e2, "object.restitution_right": 0.3})
+        for closure in ("moments", "gc"):
+            yield f"{closure} stationary eps2={e2}", spec, (lambda s=spec, c=closure: MomentEquations(s, c).stationary())
+        T_g = stationary_temperature(spec)
+        yield (f"master tol=2e-5 eps2={e2}", spec,
+               lambda s=spec, T=T_g: solve(CollisionModel.from_spec(s, n_theta=16), T))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", action="store_true", help="one JSON object per line per case")
+    parser.add_argument("--repeat", type=int, default=7)
+    args = parser.parse_args(argv)
+    rows = []
+    for name, spec, func in cases():
+        func()                                           # warm-up
+        times = []
+        for _ in range(args.repeat):
+            t0 = time.perf_counter()
+            func()
+            times.append(time.perf_counter() - t0)
+        rows.append({"case": name, "n_disks": spec.gas.n_disks, "packing_fraction": spec.gas.packing_fraction,
+                     "collisions_per_s": None, "events_per_s": None,
+                     "wall_seconds": statistics.median(times), "min_seconds": min(times), "repeat": args.repeat})
+    base = rows[0]["wall_seconds"]
+    for r in rows:
+        r["ratio_to_moments"] = r["wall_seconds"] / base
+    if args.json:
+        for r in rows:
+            print(json.dumps(r))
+    else:
+        print(f"{'case':34s} {'median s':>10s} {'min s':>10s} {'x moments':>10s}")
+        for r in rows:
+            print(f"{r['case']:34s} {r['wall_seconds']:10.4f} {r['min_seconds']:10.4f} {r['ratio_to_moments']:10.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
