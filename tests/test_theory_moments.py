@@ -130,3 +130,11 @@ def test_engine_results(name):
     assert np.sum(res.p_V.density * np.diff(res.p_V.edges)) == pytest.approx(1.0, abs=1e-6)
     assert len(res.series["time"]) == len(res.series["mean_V"])
     res.to_json()
+
+
+@pytest.mark.parametrize("name", ["moments", "gc", "master"])
+def test_gas_only_spec(name):
+    spec = load_spec("triangle").replace("object", None)
+    res = get_engine(name)(spec)
+    assert res.summary["T_g"] == pytest.approx(stationary_gas_temperature(spec), rel=1e-12)
+    assert res.summary["mean_V"] is None and res.summary["eta"] is None

@@ -15,13 +15,20 @@ equation (docs/errata.md, E11).
 
 from __future__ import annotations
 
+import time
+
 from scipy.optimize import brentq
 
-from granratchet_md.timescales import disk_collision_frequency
+from granratchet_md.results import RunResult, empty_summary
+from granratchet_md.spec import SpecError
+from granratchet_md.timescales import disk_collision_frequency, timescales
 
 
-class NoStationaryGas(ValueError):
+class NoStationaryGas(SpecError):
     """The driven gas has no stationary temperature (inelastic gas with the bath off)."""
+
+    def __init__(self, message: str):
+        super().__init__("bath.relaxation_time", message)
 
 
 def gas_rates(spec, T_g: float, mean_vx: float, mean_vy: float) -> tuple[float, float, float]:
@@ -41,9 +48,20 @@ def stationary_temperature(spec) -> float:
     if spec.gas.restitution == 1.0 and spec.bath.gamma == 0.0:
         return T_b
     if spec.bath.gamma == 0.0:
-        raise NoStationaryGas("the bath is off (relaxation_time = inf) and alpha_dd < 1: "
-                              "the gas cools forever, no stationary T_g")
+        raise NoStationaryGas("the bath is off and alpha_dd < 1: the gas cools forever, "
+                              "there is no stationary T_g")
     if spec.gas.restitution == 1.0:
         return T_b
     return brentq(lambda T: gas_rates(spec, T, 0.0, 0.0)[2], 1e-300, T_b, xtol=1e-15 * T_b,
                   rtol=1e-15)
+
+
+def gas_only_result(spec, engine: str) -> RunResult:
+    """Result of a theory engine for a spec without object: the stationary driven gas."""
+    start = time.perf_counter()
+    T_g = stationary_temperature(spec)
+    ts = timescales(spec, T_g=T_g)
+    summary = empty_summary(engine, spec)
+    summary.update(T_g=T_g, mean_vx=0.0, mean_vy=0.0, disk_collision_rate=disk_collision_frequency(spec, T_g),
+                   tau_dd=ts.tau_dd, tau_b=ts.tau_b, wall_seconds=time.perf_counter() - start)
+    return RunResult(engine, spec, None, summary, diagnostics={"gas_only": True})

@@ -30,7 +30,7 @@ from granratchet_md.results import Histogram, RunResult, TransitionRates, empty_
 from granratchet_md.timescales import disk_collision_frequency, timescales
 
 from .collision_integrals import CollisionModel, half_moments
-from .gas import stationary_temperature
+from .gas import gas_only_result, stationary_temperature
 
 SQRT2 = math.sqrt(2.0)
 SQRT2PI = math.sqrt(2.0 * math.pi)
@@ -249,6 +249,8 @@ def run(spec, *, seed=None, progress=None, checkpoint=None) -> RunResult:
     at rest. Errors are null (a deterministic solution); the discretisation error estimates
     are in ``diagnostics``.
     """
+    if spec.object is None:
+        return gas_only_result(spec, "master")
     start = time.perf_counter()
     T_g = stationary_temperature(spec)
     model = CollisionModel.from_spec(spec, n_theta=16)

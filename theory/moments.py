@@ -25,18 +25,23 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import root
 
 from granratchet_md.results import Histogram, RunResult, empty_summary
+from granratchet_md.spec import SpecError
 from granratchet_md.timescales import disk_collision_frequency, timescales
 
 from .coefficients import coefficients
 from .collision_integrals import STATE, CollisionModel, rates
-from .gas import gas_rates, stationary_temperature
+from .gas import gas_only_result, gas_rates, stationary_temperature
 
 SQRT_PI = math.sqrt(math.pi)
 CLOSURES = ("moments", "gc")
 
 
-class NoStationaryState(RuntimeError):
-    """The moment equations have no physical fixed point for this spec."""
+class NoStationaryState(SpecError):
+    """The moment equations have no physical fixed point for this spec (a SpecError so the CLI
+    reports it as one clear message, exit status 2)."""
+
+    def __init__(self, message: str):
+        super().__init__("object", message)
 
 
 def linearised_rates(model: CollisionModel, state, integrands: dict | None = None) -> dict:
@@ -181,6 +186,8 @@ def gram_charlier_density(mean_V: float, T_r: float, xi: float, M: float, edges)
 
 
 def _run(spec, closure: str) -> RunResult:
+    if spec.object is None:
+        return gas_only_result(spec, closure)
     start = time.perf_counter()
     eqs = MomentEquations(spec, closure)
     X = eqs.stationary()
