@@ -102,9 +102,11 @@ def test_tolerance_is_met():
     assert abs(coarse["eta"] - fine["eta"]) < 5 * coarse["eta_err"] + 1e-7
 
 
-def test_engine_master_result():
+def test_engine_master_result(tmp_path):
     spec = load_spec("triangle").replace({"object.mass_ratio": 1.0})
     res = get_engine("master")(spec)
+    back = type(res).read_h5md(res.write_h5md(tmp_path / "master.h5"))
+    np.testing.assert_array_equal(back.W.rate, res.W.rate)
     assert set(SUMMARY_KEYS) <= set(res.summary)
     assert res.summary["eta"] == pytest.approx(res.summary["T_r"] / res.summary["T_g"])
     assert res.summary["mean_V_err"] is None and res.summary["regime"] is not None

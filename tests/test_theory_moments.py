@@ -121,8 +121,10 @@ def test_disk_cooling_from_the_collision_integral():
 
 # ---------------------------------------------------------------- engines
 @pytest.mark.parametrize("name", ["moments", "gc"])
-def test_engine_results(name):
+def test_engine_results(name, tmp_path):
     res = get_engine(name)(triangle(1.0))
+    back = type(res).read_h5md(res.write_h5md(tmp_path / "r.h5"))
+    assert back.summary["T_r"] == res.summary["T_r"]
     s = res.summary
     assert s["engine"] == name and s["mean_V_err"] is None
     assert s["eta"] == pytest.approx(s["T_r"] / s["T_g"])

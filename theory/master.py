@@ -269,4 +269,4 @@ def run(spec, *, seed=None, progress=None, checkpoint=None) -> RunResult:
     V_th = math.sqrt(2.0 * sol["T_r"] / model.M)
     diagnostics.update(mean_V_over_V_th=sol["mean_V"] / V_th, n_cells=len(p))
     return RunResult("master", spec, None, summary, p_V=Histogram(edges, p / h),
-                     W=TransitionRates(edges, edges, (Q / h[:, None]).T), diagnostics=diagnostics)
+                     W=TransitionRates(edges, edges, (Q.toarray() / h[:, None]).T), diagnostics=diagnostics)
