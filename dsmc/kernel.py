@@ -15,7 +15,8 @@ Bath, exact and lazy: every disk row stores its velocity at the time it was last
 velocity is first advanced with the exact OU transition
 ``v <- a v + sqrt(T_b/m (1 - a^2)) zeta``, ``a = w_i / W(t)``. Sampling the OU at the candidate
 times composes exactly (Markov property), so thinning with state-dependent acceptance stays
-exact. Why not splitting: with the paper's parameters (alpha_dd = 0.9, tau_b/tau_dd = 137.5) the
+exact; a rejected candidate keeps the velocities it sampled (discarding them would resample
+from the prior instead of the posterior given the rejection). Why not splitting: with the paper's parameters (alpha_dd = 0.9, tau_b/tau_dd = 137.5) the
 gas cools on a few tau_dd, so a bath step must be << tau_dd to keep the splitting bias below 1%,
 which would cost several normal deviates per collision for every disk at every step, plus a
 convergence study; the lazy exact update costs nothing when the bath is off and touches only the
@@ -29,7 +30,12 @@ samples and the majorants never advance every disk. The majorants follow the gas
 pair exceeds it with probability exp(-k^2/2)) and ``w_max = k sqrt(T_est/m) + |u - V x|``
 (u = mean gas velocity); they are refreshed every few candidates and after every object
 collision, between candidates, so the thinning stays exact; a candidate that exceeds its bound is
-accepted and counted as a violation (reported in the diagnostics).
+accepted and counted as a violation (reported in the diagnostics). For a Maxwellian gas at the
+default k = 5 violations occur at 4e-6 per candidate and cut the rate by 2 Q(k) = 6e-7 (Q the
+normal tail); the measured fraction is in ``RunResult.diagnostics``.
+
+Cost: a disk-disk candidate costs one exponential (its time), three uniforms and, with the bath
+on, two normal pairs for the OU updates; the acceptance is <|g|>/g_max = sqrt(pi/2)/k = 25%.
 """
 
 from __future__ import annotations
