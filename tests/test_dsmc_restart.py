@@ -60,3 +60,20 @@ def test_checkpoint_resume_is_bit_identical(spec, tmp_path):
     for key in ["mean_V", "T_r", "eta", "T_g", "collision_rate", "events"]:
         assert resumed.summary[key] == full.summary[key], key
     np.testing.assert_array_equal(resumed.collision_log, full.collision_log)
+
+
+def test_interrupted_run_returns_the_partial_window(spec, monkeypatch):
+    """Ctrl-C (simulated: the driver stops mid-run) gives a result up to the last gas sample."""
+    from granratchet_md.driver import DriveOutcome
+    import dsmc.engine
+
+    def stopped_drive(stepper, t_end, **kwargs):
+        stepper.advance(1000.3)
+        return DriveOutcome(interrupted=True, wall_seconds=0.1, resumed=False)
+
+    monkeypatch.setattr(dsmc.engine, "drive", stopped_drive)
+    result = dsmc.run(spec, progress=False)
+    assert result.diagnostics["interrupted"]
+    assert result.summary["duration"] == 1000.0 - spec.run.equilibration
+    assert np.all(result.collision_log["time"] <= 1000.0)
+    assert result.summary["T_g"] > 0
