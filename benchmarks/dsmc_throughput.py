@@ -60,15 +60,16 @@ def spec_for(n: int, bath: bool):
                       "run": {"duration": 1e9, "equilibration": 0.0, "sample_interval": 1e8}})
 
 
-def time_dsmc(n: int, bath: bool, collisions: float) -> tuple[float, float]:
-    """(collisions per second, wall seconds) of one timed stretch on a fresh stepper."""
+def time_dsmc(n: int, bath: bool, collisions: float) -> tuple[float, float, int]:
+    """(collisions per second, wall seconds, state bytes) of one timed stretch on a fresh stepper."""
     stepper = DsmcStepper(spec_for(n, bath), seed=1)
     t_span = collisions / (0.5 * n * 2 * 0.05 * 4 / math.pi * math.sqrt(math.pi))  # ~ at T = T_b
     c0 = stepper.counters()["disk_collisions"]
     t0 = time.perf_counter()
     stepper.advance(t_span)
     wall = time.perf_counter() - t0
-    return (stepper.counters()["disk_collisions"] - c0) / wall, wall
+    state_bytes = sum(a.nbytes for a in stepper.get_state().values())
+    return (stepper.counters()["disk_collisions"] - c0) / wall, wall, state_bytes
 
 
 def time_baseline(n: int, collisions: float) -> float:
@@ -98,16 +99,17 @@ def main(argv=None):
                          "packing_fraction": PHI, "bath": bath, "collisions_per_s": rate,
                          "wall_seconds": statistics.median(r[1] for r in runs),
                          "baseline_ntc_collisions_per_s": base, "ratio_to_baseline": rate / base,
+                         "state_bytes_per_disk": runs[0][2] / n,
                          "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024})
     if args.json:
         for row in rows:
             print(json.dumps(row))
         return
-    print(f"{'case':<22}{'N':>9}{'coll/s':>12}{'NTC ref/s':>12}{'ratio':>7}{'wall s':>8}{'RSS MB':>8}")
+    print(f"{'case':<22}{'N':>9}{'coll/s':>12}{'NTC ref/s':>12}{'ratio':>7}{'wall s':>8}{'B/disk':>8}{'RSS MB':>8}")
     for r in rows:
         print(f"{r['case']:<22}{r['n_disks']:>9}{r['collisions_per_s']:>12.3e}"
               f"{r['baseline_ntc_collisions_per_s']:>12.3e}{r['ratio_to_baseline']:>7.2f}"
-              f"{r['wall_seconds']:>8.2f}{r['max_rss_mb']:>8.0f}")
+              f"{r['wall_seconds']:>8.2f}{r['state_bytes_per_disk']:>8.1f}{r['max_rss_mb']:>8.0f}")
 
 
 if __name__ == "__main__":

@@ -334,6 +334,16 @@ def synchronise(gas, sc, par, rs):
     resum(gas, sc, par, sc[S_T_REF])
 
 
+@njit(cache=True)
+def fill_maxwellian(gas, rs, scale):
+    """Disk rows with Gaussian velocities of standard deviation ``scale`` per component, w = 1."""
+    for i in range(gas.shape[0]):
+        z1, z2 = normal_pair(rs)
+        gas[i, 0] = scale * z1
+        gas[i, 1] = scale * z2
+        gas[i, 2] = 1.0
+
+
 def new_arrays(n: int):
     """Zeroed ``sc``, ``cnt`` and ``par`` arrays (numpy) of the slot layouts above."""
     return np.zeros(N_SC), np.zeros(N_CNT, dtype=np.int64), np.zeros(N_PAR)

@@ -83,10 +83,8 @@ class DsmcStepper:
         """Maxwellian gas at T_b (and V Maxwellian at T_b / M), first candidate time drawn."""
         spec, n = self.spec, int(self.par[K.P_N])
         init = rng.seed_state(self.seed, STREAM_INIT)
-        z = np.array([rng.normal_pair(init) for _ in range(n)])
         self.gas = np.empty((n, 3))
-        self.gas[:, :2] = z * math.sqrt(self.par[K.P_TB_M])
-        self.gas[:, 2] = 1.0
+        K.fill_maxwellian(self.gas, init, math.sqrt(self.par[K.P_TB_M]))
         self.sc[:] = 0.0
         self.sc[K.S_V] = rng.normal(init) * math.sqrt(spec.bath.temperature / spec.object.mass) \
             if self.body is not None else 0.0
