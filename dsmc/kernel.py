@@ -73,10 +73,10 @@ S_V_START = 3      # V at t_start (NaN until then)
 S_G_MAX = 4        # disk-disk majorant of |g|
 S_W_MAX = 5        # object majorant of the approach speed
 S_T_REF = 6        # reference time of the OU weights w_i
-S_S1X = 7
-S_S1Y = 8
-S_S2 = 9
-S_S0 = 10
+S_S1X = 7          # sum_i w_i v_x,i   (gas sums of the lazy state, see the module docstring)
+S_S1Y = 8          # sum_i w_i v_y,i
+S_S2 = 9           # sum_i w_i^2 |v_i|^2
+S_S0 = 10          # sum_i w_i^2
 N_SC = 11
 
 # ------------------------------------------------------------------ counters (cnt)
@@ -344,6 +344,6 @@ def fill_maxwellian(gas, rs, scale):
         gas[i, 2] = 1.0
 
 
-def new_arrays(n: int):
+def new_arrays():
     """Zeroed ``sc``, ``cnt`` and ``par`` arrays (numpy) of the slot layouts above."""
     return np.zeros(N_SC), np.zeros(N_CNT, dtype=np.int64), np.zeros(N_PAR)

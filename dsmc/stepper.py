@@ -58,7 +58,7 @@ class DsmcStepper:
         self.chi_wall = wall_contact(phi) if spec.dsmc.enskog else 1.0
         self.t_start = run.equilibration
         self.t_end = run.equilibration + run.duration
-        self.sc, self.cnt, self.par = K.new_arrays(n)
+        self.sc, self.cnt, self.par = K.new_arrays()
         p = self.par
         p[K.P_N] = n
         p[K.P_MASS] = gas.mass

@@ -112,3 +112,21 @@ def test_elastic_gas_is_maxwellian_at_bath_temperature():
     T_mean, T_err = block_average(np.array(temp))
     assert abs(k_mean - 3.0) < 3 * k_err and k_err < 0.05
     assert abs(T_mean - 1.0 * (1 - 1 / 1000)) < 3 * T_err and T_err < 0.01
+
+
+def test_results_do_not_depend_on_the_majorant():
+    """The majorant is a computational device: k = 4 and k = 7 give the same T_g and rate."""
+    out = []
+    for k in (4.0, 7.0):
+        spec = gas_spec(0.7, 137.5, duration=4000.0).replace("dsmc.majorant_factor", k)
+        stepper, samples = run_gas(spec)
+        n = spec.gas.n_disks
+        T, T_err = gas_temperature(spec, samples)
+        rate, rate_err = block_average(2.0 * np.diff(samples["n_dd"]) / (n * np.diff(samples["time"])))
+        c = stepper.counters()
+        out.append((T, T_err, rate, rate_err, c["disk_collisions"] / c["disk_candidates"]))
+        assert c["disk_violations"] < 1e-3 * c["disk_candidates"]
+    (T4, e4, r4, re4, acc4), (T7, e7, r7, re7, acc7) = out
+    assert abs(T4 - T7) < 3 * math.hypot(e4, e7)
+    assert abs(r4 - r7) < 3 * math.hypot(re4, re7)
+    assert acc4 / acc7 == pytest.approx(7.0 / 4.0, rel=0.02)   # acceptance = <|g|> / g_max
