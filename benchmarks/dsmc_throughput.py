@@ -1,9 +1,10 @@
 """DSMC disk-disk collision throughput (one core) for N = 2000, 1e5, 1e6.
 
-Gas only at packing fraction 0.05, two cases: the paper's bath (alpha_dd = 0.9,
-tau_b = 137.5, exact lazy OU updates of every disk touched by a candidate) and the bath off
-(elastic, so the gas does not freeze during a long timing; the kernel's cost does not depend on
-alpha_dd). Every case is timed ``--repeats`` times on a fresh stepper after a compilation
+Gas only at packing fraction 0.05, three cases: the paper's bath (alpha_dd = 0.9,
+tau_b = 137.5) with the default exact lazy OU updates of every disk touched by a candidate
+("bath"), the same with the optional Strang-split bath at h = tau_dd(T_b)/2 ("split"), and the
+bath off (elastic, so the gas does not freeze during a long timing; the kernel's cost does not
+depend on alpha_dd). Every case is timed ``--repeats`` times on a fresh stepper after a compilation
 warm-up and the median is reported, together with the ratio to a plain numba no-time-counter
 kernel (``baseline``: fixed-majorant NTC over a time step, no bath) timed in the same process.
 
@@ -54,15 +55,20 @@ def ntc_baseline(v, rs, n_candidates, g_max, alpha):
     return hits
 
 
-def spec_for(n: int, bath: bool):
+#: case -> (bath on, [dsmc] bath_step); tau_dd(T_b) = 4.43 at phi = 0.05
+CASES = {"bath": (True, "auto"), "split": (True, 2.2), "nobath": (False, "auto")}
+
+
+def spec_for(n: int, case: str):
+    bath, step = CASES[case]
     return load_spec({"gas": {"n_disks": n, "packing_fraction": PHI, "restitution": 0.9 if bath else 1.0},
-                      "bath": {"relaxation_time": 137.5 if bath else "inf"},
+                      "bath": {"relaxation_time": 137.5 if bath else "inf"}, "dsmc": {"bath_step": step},
                       "run": {"duration": 1e9, "equilibration": 0.0, "sample_interval": 1e8}})
 
 
-def time_dsmc(n: int, bath: bool, collisions: float) -> tuple[float, float, int]:
+def time_dsmc(n: int, case: str, collisions: float) -> tuple[float, float, int]:
     """(collisions per second, wall seconds, state bytes) of one timed stretch on a fresh stepper."""
-    stepper = DsmcStepper(spec_for(n, bath), seed=1)
+    stepper = DsmcStepper(spec_for(n, case), seed=1)
     t_span = collisions / (0.5 * n * 2 * 0.05 * 4 / math.pi * math.sqrt(math.pi))  # ~ at T = T_b
     c0 = stepper.counters()["disk_collisions"]
     t0 = time.perf_counter()
@@ -88,15 +94,17 @@ def main(argv=None):
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--collisions", type=float, default=5e6, help="disk-disk collisions per timing")
     args = ap.parse_args(argv)
-    time_dsmc(2000, True, 1e4), time_dsmc(2000, False, 1e4), time_baseline(2000, 1e4)  # compile
+    for case in CASES:                                   # compile
+        time_dsmc(2000, case, 1e4)
+    time_baseline(2000, 1e4)
     rows = []
     for n in SIZES:
         base = statistics.median(time_baseline(n, args.collisions) for _ in range(args.repeats))
-        for bath in (True, False):
-            runs = [time_dsmc(n, bath, args.collisions) for _ in range(args.repeats)]
+        for case in CASES:
+            runs = [time_dsmc(n, case, args.collisions) for _ in range(args.repeats)]
             rate = statistics.median(r[0] for r in runs)
-            rows.append({"case": f"gas_{'bath' if bath else 'nobath'}_N{n}", "n_disks": n,
-                         "packing_fraction": PHI, "bath": bath, "collisions_per_s": rate,
+            rows.append({"case": f"gas_{case}_N{n}", "n_disks": n, "packing_fraction": PHI,
+                         "bath": CASES[case][0], "bath_step": CASES[case][1], "collisions_per_s": rate,
                          "wall_seconds": statistics.median(r[1] for r in runs),
                          "baseline_ntc_collisions_per_s": base, "ratio_to_baseline": rate / base,
                          "state_bytes_per_disk": runs[0][2] / n,

@@ -31,7 +31,9 @@ def diagnostics(stepper: DsmcStepper, interrupted: bool, resumed: bool) -> dict:
     v = stepper.velocities()          # after the run: advances every disk to the final time
     u = v - v.mean(axis=0)
     kurtosis = float(np.mean(u[:, :] ** 4) / np.mean(u ** 2) ** 2)
-    return {**c, "time_scheme": "exact: uniformisation + lazy exact Ornstein-Uhlenbeck bath",
+    scheme = ("exact: uniformisation + lazy exact Ornstein-Uhlenbeck bath" if stepper.bath_step is None
+              else f"Strang splitting of the bath, step {stepper.bath_step}")
+    return {**c, "time_scheme": scheme,
             "disk_acceptance": c["disk_collisions"] / cand_dd,
             "object_acceptance": c["object_collisions"] / cand_obj,
             "disk_violation_fraction": c["disk_violations"] / cand_dd,

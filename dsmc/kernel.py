@@ -63,7 +63,10 @@ P_T_END = 10       # end of the measured window
 P_DT_SAMPLE = 11   # sample interval
 P_REBASE = 12      # rebase the OU weights when Gamma (t - t_ref) exceeds this
 P_N_INTERVALS = 13 # K: samples at t_start + k dt for k < K and at t_end for k = K
-N_PAR = 14
+P_KICK_H = 14      # split bath: OU(h) kick of every disk at (k + 1/2) h (0: exact lazy bath)
+P_KICK_A = 15      # split bath: exp(-Gamma h)
+P_KICK_S = 16      # split bath: sqrt(T_b/m (1 - exp(-2 Gamma h)))
+N_PAR = 17
 
 # ------------------------------------------------------------------ scalar state slots (sc)
 S_TIME = 0         # current time (all events before it are done)
@@ -88,7 +91,8 @@ C_VIOL_DD = 4      # disk-disk candidates above g_max
 C_VIOL_OBJ = 5     # object candidates above w_max
 C_SAMPLE = 6       # index k of the next sample (time t_start + k dt)
 C_REBASES = 7      # recomputations of the gas sums
-N_CNT = 8
+C_KICK = 8         # index k of the next split-bath kick (time (k + 1/2) h)
+N_CNT = 9
 
 REFRESH_EVERY = 16          # candidates between refreshes of the majorants
 RESUM_EVERY = 1 << 24       # candidates between exact recomputations of the gas sums
@@ -194,13 +198,15 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
     s1x, s1y, s2, s0 = sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0]
     cand_dd, coll_dd, cand_obj, coll_obj = cnt[C_CAND_DD], cnt[C_COLL_DD], cnt[C_CAND_OBJ], cnt[C_COLL_OBJ]
     viol_dd, viol_obj, k_sample = cnt[C_VIOL_DD], cnt[C_VIOL_OBJ], cnt[C_SAMPLE]
+    kick_h, kick_a, kick_s = par[P_KICK_H], par[P_KICK_A], par[P_KICK_S]
+    t_kick = (cnt[C_KICK] + 0.5) * kick_h if kick_h > 0.0 else math.inf
     t = sc[S_TIME]
     n_log = 0
     n_samples = 0
     done = False
     t_sample = t_start + k_sample * dt_sample if k_sample < n_intervals else t_end
     while True:
-        if k_sample <= n_intervals and t_sample <= t_next and t_sample <= t_target:
+        if k_sample <= n_intervals and t_sample <= t_next and t_sample <= t_target and t_sample < t_kick:
             if n_samples == samples.shape[0]:
                 break
             if k_sample == 0:
@@ -214,6 +220,38 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
             n_samples += 1
             k_sample += 1
             t_sample = t_start + k_sample * dt_sample if k_sample < n_intervals else t_end
+            continue
+        if t_kick <= t_next and t_kick <= t_target:
+            # split bath (Strang: C(h/2) OU(h) C(h/2) per step): exact OU(h) for every disk.
+            # A sample at the kick time takes the mean of the values just before and after it
+            # (T_g jumps there), so grids commensurate with h stay symmetric.
+            tie = k_sample <= n_intervals and t_sample == t_kick
+            if tie and n_samples == samples.shape[0]:
+                break
+            t = t_kick
+            sx0, sy0, sv20 = s1x, s1y, s2
+            for i in range(n):
+                z1, z2 = normal_pair(rs)
+                gas[i, 0] = kick_a * gas[i, 0] + kick_s * z1
+                gas[i, 1] = kick_a * gas[i, 1] + kick_s * z2
+            sc[S_T_REF] = t_ref
+            resum(gas, sc, par, t)
+            s1x, s1y, s2, s0 = sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0]
+            g_max, w_max = _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, nf, k_major)
+            t_next = t + exponential(rs) / (rate_dd * g_max + rate_obj * w_max)
+            if tie:
+                if k_sample == 0:
+                    sc[S_V_START] = V
+                samples[n_samples, 0] = t
+                samples[n_samples, 1] = 0.5 * (sx0 + s1x)
+                samples[n_samples, 2] = 0.5 * (sy0 + s1y)
+                samples[n_samples, 3] = 0.5 * (sv20 + s2)
+                samples[n_samples, 4] = coll_dd
+                n_samples += 1
+                k_sample += 1
+                t_sample = t_start + k_sample * dt_sample if k_sample < n_intervals else t_end
+            cnt[C_KICK] += 1
+            t_kick = (cnt[C_KICK] + 0.5) * kick_h
             continue
         if t_next > t_target:
             t = t_target

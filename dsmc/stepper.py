@@ -64,7 +64,14 @@ class DsmcStepper:
         p[K.P_MASS] = gas.mass
         p[K.P_ALPHA_DD] = gas.restitution
         p[K.P_TB_M] = bath.temperature / gas.mass
-        p[K.P_GAMMA] = bath.gamma
+        self.bath_step = spec.dsmc.bath_step if bath.enabled else None
+        if self.bath_step is None:
+            p[K.P_GAMMA] = bath.gamma          # exact lazy OU (0: bath off)
+        else:                                  # Strang splitting: OU(h) kicks of every disk
+            h = self.bath_step
+            p[K.P_KICK_H] = h
+            p[K.P_KICK_A] = math.exp(-bath.gamma * h)
+            p[K.P_KICK_S] = math.sqrt(p[K.P_TB_M] * -math.expm1(-2.0 * bath.gamma * h))
         p[K.P_EPS2] = spec.mass_ratio if body is not None else 0.0
         p[K.P_RATE_DD] = gas.diameter * n * (n - 1) * self.chi_dd / gas.area
         p[K.P_RATE_OBJ] = body.perimeter * n * self.chi_wall / gas.area if body is not None else 0.0
@@ -124,7 +131,7 @@ class DsmcStepper:
                 "disk_collisions": int(c[K.C_COLL_DD]), "object_collisions": int(c[K.C_COLL_OBJ]),
                 "disk_candidates": int(c[K.C_CAND_DD]), "object_candidates": int(c[K.C_CAND_OBJ]),
                 "disk_violations": int(c[K.C_VIOL_DD]), "object_violations": int(c[K.C_VIOL_OBJ]),
-                "resums": int(c[K.C_REBASES])}
+                "resums": int(c[K.C_REBASES]), "bath_kicks": int(c[K.C_KICK])}
 
     def get_state(self) -> dict:
         return {"gas": self.gas.copy(), "sc": self.sc.copy(), "cnt": self.cnt.copy(),

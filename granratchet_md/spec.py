@@ -234,14 +234,18 @@ def majorant_bound(name, x):
 class DsmcSpec:
     """``[dsmc]``: knobs of the DSMC engine (owned by the dsmc package).
 
-    Time is exact in the DSMC engine (uniformisation with a lazy exact OU bath), so there is no
-    time step; ``majorant_factor`` k sets the candidate bounds g_max = k sqrt(2 T_g/m) and
+    By default (``bath_step = "auto"``) time is exact (uniformisation with a lazy exact OU
+    bath): no time step. ``bath_step = h`` instead kicks every disk with the exact OU(h) at (k + 1/2) h (Strang
+    splitting, O(h^2) bias, faster; see docs/dsmc.md for the convergence study).
+    ``majorant_factor`` k sets the candidate bounds g_max = k sqrt(2 T_g/m) and
     w_max = k sqrt(T_g/m) + |u - V| (a Maxwellian exceeds them with probability exp(-k^2/2)).
     """
 
     enskog: bool = _f(boolean, False, "scale collision rates by Enskog contact values")
     majorant_factor: float = _f(majorant_bound, 5.0,
                                 "k of the majorants (>= 3; violations are counted)")
+    bath_step: float | None = _f(auto_or_positive, None,
+                                 '"auto" = exact lazy OU bath; a number = Strang splitting step h')
 
 
 _SECTIONS = {"gas": GasSpec, "bath": BathSpec, "object": ObjectSpec, "run": RunSpec,
