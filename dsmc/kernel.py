@@ -34,6 +34,12 @@ accepted and counted as a violation (reported in the diagnostics). For a Maxwell
 default k = 5 violations occur at 4e-6 per candidate and cut the rate by 2 Q(k) = 6e-7 (Q the
 normal tail); the measured fraction is in ``RunResult.diagnostics``.
 
+Optional split bath (``[dsmc] bath_step = h``, off by default): the lazy OU is switched off and
+every disk gets the exact OU(h) at the times (k + 1/2) h (Strang splitting C(h/2) OU(h) C(h/2));
+a sample falling on a kick takes the mean of the values before and after it. The bias is O(h^2)
+and measured against the exact default in ``tests/test_dsmc_splitting.py``; it trades N normal
+pairs per step for two per candidate.
+
 Cost: a disk-disk candidate costs one exponential (its time), three uniforms and, with the bath
 on, two normal pairs for the OU updates; the acceptance is <|g|>/g_max = sqrt(pi/2)/k = 25%.
 """
