@@ -6,7 +6,9 @@ tau_b = 137.5) with the default exact lazy OU updates of every disk touched by a
 bath off (elastic, so the gas does not freeze during a long timing; the kernel's cost does not
 depend on alpha_dd). Every case is timed ``--repeats`` times on a fresh stepper after a compilation
 warm-up and the median is reported, together with the ratio to a plain numba no-time-counter
-kernel (``baseline``: fixed-majorant NTC over a time step, no bath) timed in the same process.
+kernel (``baseline``: fixed-majorant NTC over a time step, no bath) timed in the same process. Rates are per CPU second of the (single-threaded) process, which
+equals wall time on an idle core and is robust when the shared machine is loaded;
+``wall_seconds`` is reported as well.
 
     flock /tmp/granratchet-bench.lock python benchmarks/dsmc_throughput.py [--json]
 """
@@ -71,11 +73,11 @@ def time_dsmc(n: int, case: str, collisions: float) -> tuple[float, float, int]:
     stepper = DsmcStepper(spec_for(n, case), seed=1)
     t_span = collisions / (0.5 * n * 2 * 0.05 * 4 / math.pi * math.sqrt(math.pi))  # ~ at T = T_b
     c0 = stepper.counters()["disk_collisions"]
-    t0 = time.perf_counter()
+    t0, c0_cpu = time.perf_counter(), time.process_time()
     stepper.advance(t_span)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0_cpu
     state_bytes = sum(a.nbytes for a in stepper.get_state().values())
-    return (stepper.counters()["disk_collisions"] - c0) / wall, wall, state_bytes
+    return (stepper.counters()["disk_collisions"] - c0) / cpu, wall, state_bytes
 
 
 def time_baseline(n: int, collisions: float) -> float:
@@ -83,9 +85,9 @@ def time_baseline(n: int, collisions: float) -> float:
     v = np.random.default_rng(7).normal(size=(n, 2))
     g_max = 5.0 * math.sqrt(2.0)
     k = int(collisions * g_max / math.sqrt(math.pi))
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     hits = ntc_baseline(v, rs, k, g_max, 1.0)  # elastic: the gas must not cool
-    return hits / (time.perf_counter() - t0)
+    return hits / (time.process_time() - t0)
 
 
 def main(argv=None):
