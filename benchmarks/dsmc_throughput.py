@@ -6,9 +6,9 @@ tau_b = 137.5) with the default exact lazy OU updates of every disk touched by a
 bath off (elastic, so the gas does not freeze during a long timing; the kernel's cost does not
 depend on alpha_dd). Every case is timed ``--repeats`` times on a fresh stepper after a compilation
 warm-up and the median is reported, together with the ratio to a plain numba no-time-counter
-kernel (``baseline``: fixed-majorant NTC over a time step, no bath) timed in the same process. Rates are per CPU second of the (single-threaded) process, which
-equals wall time on an idle core and is robust when the shared machine is loaded;
-``wall_seconds`` is reported as well.
+kernel (``baseline``: fixed-majorant NTC over a time step, no bath) timed in the same process.
+Rates are per CPU second of the (single-threaded) process, which equals wall time on an idle
+core and is robust when the shared machine is loaded; ``wall_seconds`` is reported as well.
 
     flock /tmp/granratchet-bench.lock python benchmarks/dsmc_throughput.py [--json]
 """
