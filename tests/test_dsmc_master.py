@@ -29,7 +29,7 @@ def test_regime_is_iii(comparison):
     assert comparison[1].summary["regime"] == "iii"
 
 
-@pytest.mark.parametrize("key, exact", [("mean_V", "mean_V"), ("eta", "eta"), ("T_r", "T_r"),
+@pytest.mark.parametrize("key, exact", [("mean_V", "mean_V"), ("eta", "eta"), ("T_r", "T_r"), ("xi", "xi"),
                                         ("collision_rate", "omega_c")])
 def test_moments_agree_with_master(comparison, key, exact):
     _, result, _, sol = comparison
