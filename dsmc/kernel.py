@@ -15,7 +15,8 @@ Bath, exact and lazy: every disk row stores its velocity at the time it was last
 velocity is first advanced with the exact OU transition
 ``v <- a v + sqrt(T_b/m (1 - a^2)) zeta``, ``a = w_i / W(t)``. Sampling the OU at the candidate
 times composes exactly (Markov property), so thinning with state-dependent acceptance stays
-exact. Why not splitting: with the paper's parameters (alpha_dd = 0.9, tau_b/tau_dd = 137.5) the
+exact; a rejected candidate keeps the velocities it sampled (discarding them would resample
+from the prior instead of the posterior given the rejection). Why not splitting: with the paper's parameters (alpha_dd = 0.9, tau_b/tau_dd = 137.5) the
 gas cools on a few tau_dd, so a bath step must be << tau_dd to keep the splitting bias below 1%,
 which would cost several normal deviates per collision for every disk at every step, plus a
 convergence study; the lazy exact update costs nothing when the bath is off and touches only the
@@ -29,7 +30,18 @@ samples and the majorants never advance every disk. The majorants follow the gas
 pair exceeds it with probability exp(-k^2/2)) and ``w_max = k sqrt(T_est/m) + |u - V x|``
 (u = mean gas velocity); they are refreshed every few candidates and after every object
 collision, between candidates, so the thinning stays exact; a candidate that exceeds its bound is
-accepted and counted as a violation (reported in the diagnostics).
+accepted and counted as a violation (reported in the diagnostics). For a Maxwellian gas at the
+default k = 5 violations occur at 4e-6 per candidate and cut the rate by 2 Q(k) = 6e-7 (Q the
+normal tail); the measured fraction is in ``RunResult.diagnostics``.
+
+Optional split bath (``[dsmc] bath_step = h``, off by default): the lazy OU is switched off and
+every disk gets the exact OU(h) at the times (k + 1/2) h (Strang splitting C(h/2) OU(h) C(h/2));
+a sample falling on a kick takes the mean of the values before and after it. The bias is O(h^2)
+and measured against the exact default in ``tests/test_dsmc_splitting.py``; it trades N normal
+pairs per step for two per candidate.
+
+Cost: a disk-disk candidate costs one exponential (its time), three uniforms and, with the bath
+on, two normal pairs for the OU updates; the acceptance is <|g|>/g_max = sqrt(pi/2)/k = 25%.
 """
 
 from __future__ import annotations
@@ -57,7 +69,10 @@ P_T_END = 10       # end of the measured window
 P_DT_SAMPLE = 11   # sample interval
 P_REBASE = 12      # rebase the OU weights when Gamma (t - t_ref) exceeds this
 P_N_INTERVALS = 13 # K: samples at t_start + k dt for k < K and at t_end for k = K
-N_PAR = 14
+P_KICK_H = 14      # split bath: OU(h) kick of every disk at (k + 1/2) h (0: exact lazy bath)
+P_KICK_A = 15      # split bath: exp(-Gamma h)
+P_KICK_S = 16      # split bath: sqrt(T_b/m (1 - exp(-2 Gamma h)))
+N_PAR = 17
 
 # ------------------------------------------------------------------ scalar state slots (sc)
 S_TIME = 0         # current time (all events before it are done)
@@ -67,10 +82,10 @@ S_V_START = 3      # V at t_start (NaN until then)
 S_G_MAX = 4        # disk-disk majorant of |g|
 S_W_MAX = 5        # object majorant of the approach speed
 S_T_REF = 6        # reference time of the OU weights w_i
-S_S1X = 7
-S_S1Y = 8
-S_S2 = 9
-S_S0 = 10
+S_S1X = 7          # sum_i w_i v_x,i   (gas sums of the lazy state, see the module docstring)
+S_S1Y = 8          # sum_i w_i v_y,i
+S_S2 = 9           # sum_i w_i^2 |v_i|^2
+S_S0 = 10          # sum_i w_i^2
 N_SC = 11
 
 # ------------------------------------------------------------------ counters (cnt)
@@ -82,7 +97,8 @@ C_VIOL_DD = 4      # disk-disk candidates above g_max
 C_VIOL_OBJ = 5     # object candidates above w_max
 C_SAMPLE = 6       # index k of the next sample (time t_start + k dt)
 C_REBASES = 7      # recomputations of the gas sums
-N_CNT = 8
+C_KICK = 8         # index k of the next split-bath kick (time (k + 1/2) h)
+N_CNT = 9
 
 REFRESH_EVERY = 16          # candidates between refreshes of the majorants
 RESUM_EVERY = 1 << 24       # candidates between exact recomputations of the gas sums
@@ -188,13 +204,15 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
     s1x, s1y, s2, s0 = sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0]
     cand_dd, coll_dd, cand_obj, coll_obj = cnt[C_CAND_DD], cnt[C_COLL_DD], cnt[C_CAND_OBJ], cnt[C_COLL_OBJ]
     viol_dd, viol_obj, k_sample = cnt[C_VIOL_DD], cnt[C_VIOL_OBJ], cnt[C_SAMPLE]
+    kick_h, kick_a, kick_s = par[P_KICK_H], par[P_KICK_A], par[P_KICK_S]
+    t_kick = (cnt[C_KICK] + 0.5) * kick_h if kick_h > 0.0 else math.inf
     t = sc[S_TIME]
     n_log = 0
     n_samples = 0
     done = False
     t_sample = t_start + k_sample * dt_sample if k_sample < n_intervals else t_end
     while True:
-        if k_sample <= n_intervals and t_sample <= t_next and t_sample <= t_target:
+        if k_sample <= n_intervals and t_sample <= t_next and t_sample <= t_target and t_sample < t_kick:
             if n_samples == samples.shape[0]:
                 break
             if k_sample == 0:
@@ -208,6 +226,38 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
             n_samples += 1
             k_sample += 1
             t_sample = t_start + k_sample * dt_sample if k_sample < n_intervals else t_end
+            continue
+        if t_kick <= t_next and t_kick <= t_target:
+            # split bath (Strang: C(h/2) OU(h) C(h/2) per step): exact OU(h) for every disk.
+            # A sample at the kick time takes the mean of the values just before and after it
+            # (T_g jumps there), so grids commensurate with h stay symmetric.
+            tie = k_sample <= n_intervals and t_sample == t_kick
+            if tie and n_samples == samples.shape[0]:
+                break
+            t = t_kick
+            sx0, sy0, sv20 = s1x, s1y, s2
+            for i in range(n):
+                z1, z2 = normal_pair(rs)
+                gas[i, 0] = kick_a * gas[i, 0] + kick_s * z1
+                gas[i, 1] = kick_a * gas[i, 1] + kick_s * z2
+            sc[S_T_REF] = t_ref
+            resum(gas, sc, par, t)
+            s1x, s1y, s2, s0 = sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0]
+            g_max, w_max = _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, nf, k_major)
+            t_next = t + exponential(rs) / (rate_dd * g_max + rate_obj * w_max)
+            if tie:
+                if k_sample == 0:
+                    sc[S_V_START] = V
+                samples[n_samples, 0] = t
+                samples[n_samples, 1] = 0.5 * (sx0 + s1x)
+                samples[n_samples, 2] = 0.5 * (sy0 + s1y)
+                samples[n_samples, 3] = 0.5 * (sv20 + s2)
+                samples[n_samples, 4] = coll_dd
+                n_samples += 1
+                k_sample += 1
+                t_sample = t_start + k_sample * dt_sample if k_sample < n_intervals else t_end
+            cnt[C_KICK] += 1
+            t_kick = (cnt[C_KICK] + 0.5) * kick_h
             continue
         if t_next > t_target:
             t = t_target
@@ -328,6 +378,16 @@ def synchronise(gas, sc, par, rs):
     resum(gas, sc, par, sc[S_T_REF])
 
 
-def new_arrays(n: int):
+@njit(cache=True)
+def fill_maxwellian(gas, rs, scale):
+    """Disk rows with Gaussian velocities of standard deviation ``scale`` per component, w = 1."""
+    for i in range(gas.shape[0]):
+        z1, z2 = normal_pair(rs)
+        gas[i, 0] = scale * z1
+        gas[i, 1] = scale * z2
+        gas[i, 2] = 1.0
+
+
+def new_arrays():
     """Zeroed ``sc``, ``cnt`` and ``par`` arrays (numpy) of the slot layouts above."""
     return np.zeros(N_SC), np.zeros(N_CNT, dtype=np.int64), np.zeros(N_PAR)
