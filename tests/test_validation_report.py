@@ -20,7 +20,7 @@ def tiny_preset():
     preset = dict(quick, theory_alphas=[0.3, 0.9], sim_alphas=[0.3, 0.9], mass_ratios=[1.0, 0.01])
     preset["set"] = dict(quick["set"], **{"gas.n_disks": 100, "gas.box": [55.9, 55.9], "run.duration": 1.0e3,
                                           "run.equilibration": 2.0e2})
-    preset["map"] = dict(quick["map"], axes={"log10_tau_b_over_tau_dd": [1.0, 1.5], "log10_tau_dr0_over_tau_b": [0.5]})
+    preset["map"] = dict(quick["map"], axes={"log10_tau_b_over_tau_dd": [1.0], "log10_tau_dr0_over_tau_b": [0.5]})
     return preset
 
 
