@@ -75,7 +75,7 @@ def _eta(summaries, engine, _mass):
 
 
 def _alpha_figure(series, masses, quantity, ylabel, title, path):
-    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    fig, ax = plt.subplots(figsize=(8.6, 4.8))
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     eps2_all = sorted(series, reverse=True)
     plotted = False
@@ -104,7 +104,7 @@ def _alpha_figure(series, masses, quantity, ylabel, title, path):
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=9)
     if plotted:
-        ax.legend(fontsize=6, ncol=2)
+        ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
