@@ -81,3 +81,18 @@ def test_report_command_and_bad_input_exit_codes(validated, tmp_path, capsys):
     assert main(["sweep", str(bad), "-o", str(tmp_path / "s")]) == 2
     err = capsys.readouterr().err
     assert "restitution_right" in err and "unknown engine" in err and "Traceback" not in err
+
+
+def test_sweep_and_regime_map_commands(tmp_path, capsys):
+    (tmp_path / "s.toml").write_text('name = "cli"\nbase = "triangle"\nengines = ["moments"]\n'
+                                     '[grid]\n"object.restitution_right" = [0.4, 0.8]\n')
+    assert main(["sweep", str(tmp_path / "s.toml"), "-o", str(tmp_path / "s"), "--workers", "1", "--quiet"]) == 0
+    assert main(["sweep", str(tmp_path / "s.toml"), "-o", str(tmp_path / "s"), "--quiet"]) == 0
+    assert "0 runs done, 2 already on disk, 0 failed" in capsys.readouterr().err
+    (tmp_path / "m.toml").write_text('name = "m"\nbase = "triangle"\nengines = ["moments", "master"]\n'
+                                     '[set]\n"object.side" = 3.0\n"object.mass_ratio" = 1.0\n'
+                                     '[axes]\nlog10_tau_b_over_tau_dd = [1.0]\nlog10_tau_dr0_over_tau_b = [0.5]\n')
+    assert main(["regime-map", str(tmp_path / "m.toml"), "-o", str(tmp_path / "m"), "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "moments vs master" in out and "iii" in out
+    assert png_ok(tmp_path / "m" / "regime_map.png")
