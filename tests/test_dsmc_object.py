@@ -36,19 +36,22 @@ def test_flat_piston_temperature_ratio(eps2):
     """Uniform alpha on a flat piston: eta = (1 + alpha) / (2 + eps^2 (1 - alpha)) ([epl]).
 
     L = 100 makes the end arcs 1.5% of C~ (their correction to eta is O(1e-4)); a strong bath
-    keeps the gas Maxwellian; the eps^2 term (2.5% at eps^2 = 0.1) is resolved.
+    keeps the gas Maxwellian; the eps^2 term (2.5% at eps^2 = 0.1) is resolved. The error is
+    the spread of 8 independent replicas (it does not rely on the blocking estimate).
     """
     alpha = 0.5
-    spec = (load_spec("piston").replace("gas.n_disks", 200).replace("gas.box", [150.0, 150.0])
+    base = (load_spec("piston").replace("gas.n_disks", 200).replace("gas.box", [150.0, 150.0])
             .replace("gas.restitution", 1.0).replace("object.side", 100.0).replace("object.mass", 1.0 / eps2)
             .replace("object.restitution_left", alpha).replace("object.restitution_right", alpha)
-            .replace("bath.relaxation_time", 10.0).replace("run.duration", 4e5)
+            .replace("bath.relaxation_time", 10.0).replace("run.duration", 1e5)
             .replace("run.equilibration", 500.0).replace("run.sample_interval", 10.0))
-    s = dsmc.run(spec, progress=False).summary
-    eta = (1 + alpha) / (2 + eps2 * (1 - alpha))
-    assert abs(s["eta"] - eta) < 3 * s["eta_err"]
-    assert abs(s["eta"] - (1 + alpha) / 2) > 3 * s["eta_err"]
-    assert abs(s["mean_V"]) < 3 * s["mean_V_err"]          # symmetric piston: no drift
+    runs = [dsmc.run(base, seed=seed, progress=False).summary for seed in range(8)]
+    etas = np.array([s["eta"] for s in runs])
+    mean_V = np.array([s["mean_V"] for s in runs])
+    eta, eta_err = etas.mean(), etas.std(ddof=1) / math.sqrt(len(etas))
+    assert abs(eta - (1 + alpha) / (2 + eps2 * (1 - alpha))) < 3 * eta_err
+    assert abs(eta - (1 + alpha) / 2) > 3 * eta_err
+    assert abs(mean_V.mean()) < 3 * mean_V.std(ddof=1) / math.sqrt(len(mean_V))   # no drift
 
 
 @pytest.mark.parametrize("alpha_dd, alpha_2", [(1.0, 1.0), (0.8, 0.3)])
