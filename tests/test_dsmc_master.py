@@ -37,12 +37,27 @@ def test_moments_agree_with_master(comparison, key, exact):
     assert abs(s[key] - sol[exact]) < 3 * s[f"{key}_err"]
 
 
+def expected_jumps(model, T_g, edges, time_at, n_points=6):
+    """Expected jump counts from V' bin i to V bin j: time_at[i] x the average over V' in bin i
+    of the integral of W(V|V') (eq. "trate", ``theory.master.transition_rate``) over bin j."""
+    x, w = np.polynomial.legendre.leggauss(n_points)
+    lo, hi = edges[:-1], edges[1:]
+    nodes = 0.5 * (lo + hi)[:, None] + 0.5 * (hi - lo)[:, None] * x[None, :]   # (bins, points)
+    weights = 0.5 * (hi - lo)[:, None] * w[None, :]
+    V = nodes.reshape(-1)
+    out = np.zeros((len(lo), len(lo)))
+    for a in range(n_points):                          # V' nodes, averaged over the from-bin
+        Vp = nodes[:, a]
+        rate = master.transition_rate(model, T_g, V[None, :], Vp[:, None])   # (from, to nodes)
+        out += 0.5 * w[a] * (rate.reshape(len(lo), len(lo), n_points) * weights[None, :, :]).sum(axis=2)
+    return out * time_at[:, None]
+
+
 def test_measured_transition_rates_agree_with_master(comparison):
-    """Jump counts V' -> V per bin pair against the master's cell-integrated rates (Poisson chi^2)."""
+    """Jump counts V' -> V per bin pair against eq. "trate" integrated over the bins (Poisson chi^2)."""
     _, result, model, _ = comparison
     W = result.W
-    Q = master.cell_rates(model, result.summary["T_g"], W.edges_from)     # Q[to, from]
-    expected = Q.T * W.time_at[:, None]
+    expected = expected_jumps(model, result.summary["T_g"], W.edges_from, W.time_at)
     used = expected >= 20.0
     z = (W.counts[used] - expected[used]) / np.sqrt(expected[used])
     dof = int(used.sum())
