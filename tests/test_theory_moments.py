@@ -140,3 +140,13 @@ def test_gas_only_spec(name):
     res = get_engine(name)(spec)
     assert res.summary["T_g"] == pytest.approx(stationary_gas_temperature(spec), rel=1e-12)
     assert res.summary["mean_V"] is None and res.summary["eta"] is None
+
+
+@pytest.mark.parametrize("closure", ["moments", "gc"])
+def test_elastic_object_is_in_equilibrium_with_the_gas(closure):
+    """alpha_1 = alpha_2 = 1: <V> = 0, T_r = T_g, xi = 0 (the guess is already the root)."""
+    eqs = MomentEquations(triangle(1.0, 1.0), closure)
+    X = eqs.stationary()
+    sc = eqs.scales(X[5])
+    assert abs(X[0]) < 1e-8 * sc[0] and abs(X[2]) < 1e-8 * sc[2]
+    assert X[1] == pytest.approx(X[5], rel=1e-10)

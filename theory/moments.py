@@ -148,7 +148,7 @@ class MomentEquations:
             sol = root(residual, y0, method="hybr", options={"xtol": 1e-12})
         X = to_x(sol.x)
         res = np.max(np.abs(residual(sol.x)))
-        if not (sol.success and res < 1e-8 and np.all(np.abs(sol.x[[1, 5]]) < 50)):
+        if not (res < 1e-8 and np.all(np.abs(sol.x[[1, 5]]) < 50)):        # the residual decides
             raise NoStationaryState(
                 f"{self.closure}: no physical stationary state found ({sol.message.strip()}; "
                 f"scaled residual {res:.2e}, T_r={X[1]:.4g}, T_g={X[5]:.4g})")
@@ -158,11 +158,11 @@ class MomentEquations:
         return X
 
     def integrate(self, X0, t_end: float, n_out: int = 201):
-        """Solve the six equations from X0 over [0, t_end] (scipy solve_ivp, LSODA)."""
+        """Solve the six equations from X0 over [0, t_end] (scipy solve_ivp, BDF: stiff, rtol 1e-6)."""
         sc = self.scales(X0[5])
         t_eval = np.linspace(0.0, t_end, n_out)
         sol = solve_ivp(lambda t, X: self.rhs(X), (0.0, t_end), np.asarray(X0, float),
-                        method="LSODA", t_eval=t_eval, rtol=1e-8, atol=1e-10 * sc)
+                        method="BDF", t_eval=t_eval, rtol=1e-6, atol=1e-8 * sc)
         if not sol.success:
             raise RuntimeError(f"moment equations: integration failed: {sol.message}")
         return sol.t, sol.y
