@@ -207,8 +207,8 @@ def solve(model: CollisionModel, T_g: float, *, tol: float = 2e-5, n_cells: int 
     (a heavy object moves by ~ a sigma_g per collision, much less than its spread): n is at
     least ``cells_per_kick`` cells per rms kick. Grids of n, 2n and 3n cells give two
     O(h^4) Richardson extrapolations, from (n, 2n) and (2n, 3n); the latter is returned, with
-    an error estimate from their difference (:func:`_richardson`). n doubles until the estimated errors of
-    <V>/V_th and eta are below ``tol``. Returns ``mean_V``, ``T_r``, ``xi``, ``omega_c``
+    an error estimate from their difference (:func:`_richardson`). n doubles until the
+    estimated errors of <V>/V_th and eta are below ``tol``. Returns ``mean_V``, ``T_r``, ``xi``, ``omega_c``
     (each with ``*_err``), ``eta``, ``edges``/``p``/``Q`` of the finest grid, ``tail_mass``.
     """
     scale = math.sqrt(T_g / model.M)
