@@ -113,3 +113,26 @@ def test_engine_master_result(tmp_path):
     assert np.sum(res.p_V.density * np.diff(res.p_V.edges)) == pytest.approx(1.0, rel=1e-12)
     assert res.W.rate.shape == (len(res.p_V.edges) - 1,) * 2
     res.to_json()
+
+
+def test_triangle_rate_equals_printed_tr_rate_gm1_gm2():
+    """For the equilateral triangle W(V|V') equals eqs. tr-rate, gm1, gm2 (with kappa = sin/a)."""
+    spec = load_spec("triangle").replace({"object.mass_ratio": 2.0, "object.vertex_radius": 0.5,
+                                         "object.restitution_left": 0.8, "object.restitution_right": 0.4})
+    mod = CollisionModel.from_spec(spec, n_theta=384)     # grazing elements: W near V = V' is sharp in theta
+    body = Body.from_spec(spec)
+    e2, m, L, C, r_e = spec.mass_ratio, 1.0, spec.object.side, body.perimeter, body.r_e
+
+    def lam(theta, alpha, V, Vp):
+        s2 = np.sin(theta) ** 2
+        kappa = (1 + e2 * s2) / ((1 + alpha) * e2)
+        return kappa ** 2 / s2 * np.exp(-m * s2 / (2 * T_G) * (kappa / s2 * (V - Vp) + Vp) ** 2)
+
+    x, w = np.polynomial.legendre.leggauss(800)
+    th, w = 0.5 * math.pi * (x + 1), 0.5 * math.pi * w
+    for V, Vp in [(0.1, 0.9), (0.7, -0.2), (-1.1, 0.3), (0.4, 0.35)]:
+        g_minus = 2 * L / C * lam(math.pi / 6, 0.4, V, Vp) + r_e / C * np.sum(w * lam(th, 0.4, V, Vp))
+        g_plus = L / C * lam(math.pi / 2, 0.8, V, Vp) + r_e / C * np.sum(w * lam(th, 0.8, V, Vp))
+        printed = spec.gas.number_density * C * math.sqrt(m / (2 * math.pi * T_G)) * (
+            (Vp - V) * (Vp > V) * g_minus + (V - Vp) * (V > Vp) * g_plus)
+        assert transition_rate(mod, T_G, V, Vp) == pytest.approx(printed, rel=1e-6)

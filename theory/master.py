@@ -37,7 +37,13 @@ SQRT2PI = math.sqrt(2.0 * math.pi)
 
 
 def transition_rate(model: CollisionModel, T_g: float, V, V_prime) -> np.ndarray:
-    """Pointwise W(V|V') (1/(time velocity)) of eq. "trate", Maxwellian gas at rest at T_g."""
+    """Pointwise W(V|V') (1/(time velocity)) of eq. "trate", Maxwellian gas at rest at T_g.
+
+    Near V = V' the arcs' grazing elements (sin -> 0) make the theta integrand sharp: for
+    |V - V'| ~ 0.05 sqrt(T_g/m), 24 nodes per arc piece are 6% off and 384 give 1e-9
+    (``CollisionModel.from_body(..., n_theta=...)``). Moments and the cell rates of the
+    master equation are insensitive to it.
+    """
     V, Vp = np.broadcast_arrays(np.asarray(V, float), np.asarray(V_prime, float))
     sigma = math.sqrt(T_g / model.m)
     a = model.object_kick
