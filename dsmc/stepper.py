@@ -58,13 +58,20 @@ class DsmcStepper:
         self.chi_wall = wall_contact(phi) if spec.dsmc.enskog else 1.0
         self.t_start = run.equilibration
         self.t_end = run.equilibration + run.duration
-        self.sc, self.cnt, self.par = K.new_arrays(n)
+        self.sc, self.cnt, self.par = K.new_arrays()
         p = self.par
         p[K.P_N] = n
         p[K.P_MASS] = gas.mass
         p[K.P_ALPHA_DD] = gas.restitution
         p[K.P_TB_M] = bath.temperature / gas.mass
-        p[K.P_GAMMA] = bath.gamma
+        self.bath_step = spec.dsmc.bath_step if bath.enabled else None
+        if self.bath_step is None:
+            p[K.P_GAMMA] = bath.gamma          # exact lazy OU (0: bath off)
+        else:                                  # Strang splitting: OU(h) kicks of every disk
+            h = self.bath_step
+            p[K.P_KICK_H] = h
+            p[K.P_KICK_A] = math.exp(-bath.gamma * h)
+            p[K.P_KICK_S] = math.sqrt(p[K.P_TB_M] * -math.expm1(-2.0 * bath.gamma * h))
         p[K.P_EPS2] = spec.mass_ratio if body is not None else 0.0
         p[K.P_RATE_DD] = gas.diameter * n * (n - 1) * self.chi_dd / gas.area
         p[K.P_RATE_OBJ] = body.perimeter * n * self.chi_wall / gas.area if body is not None else 0.0
@@ -83,10 +90,8 @@ class DsmcStepper:
         """Maxwellian gas at T_b (and V Maxwellian at T_b / M), first candidate time drawn."""
         spec, n = self.spec, int(self.par[K.P_N])
         init = rng.seed_state(self.seed, STREAM_INIT)
-        z = np.array([rng.normal_pair(init) for _ in range(n)])
         self.gas = np.empty((n, 3))
-        self.gas[:, :2] = z * math.sqrt(self.par[K.P_TB_M])
-        self.gas[:, 2] = 1.0
+        K.fill_maxwellian(self.gas, init, math.sqrt(self.par[K.P_TB_M]))
         self.sc[:] = 0.0
         self.sc[K.S_V] = rng.normal(init) * math.sqrt(spec.bath.temperature / spec.object.mass) \
             if self.body is not None else 0.0
@@ -126,7 +131,7 @@ class DsmcStepper:
                 "disk_collisions": int(c[K.C_COLL_DD]), "object_collisions": int(c[K.C_COLL_OBJ]),
                 "disk_candidates": int(c[K.C_CAND_DD]), "object_candidates": int(c[K.C_CAND_OBJ]),
                 "disk_violations": int(c[K.C_VIOL_DD]), "object_violations": int(c[K.C_VIOL_OBJ]),
-                "resums": int(c[K.C_REBASES])}
+                "resums": int(c[K.C_REBASES]), "bath_kicks": int(c[K.C_KICK])}
 
     def get_state(self) -> dict:
         return {"gas": self.gas.copy(), "sc": self.sc.copy(), "cnt": self.cnt.copy(),
