@@ -73,16 +73,17 @@ def markdown() -> str:
                "ii": load_spec("triangle").replace({"gas.n_disks": 80, "gas.box": [50.0, 50.0],
                                                     "bath.relaxation_time": 1.0e4})}
     for name, spec in regimes.items():
-        out += ["", f"Stability, regime ({name}) base: N = {spec.gas.n_disks}, box = {list(spec.gas.box)}, "
-                    f"tau_b = {spec.bath.relaxation_time}", "",
-                "| eps^2 | alpha_2 | regime | stable | slowest relaxation time | fastest | complex pair |",
-                "|---|---|---|---|---|---|---|"]
-        for r in stability_rows(spec):
-            if r["stable"] is None:
-                out.append(f"| {r['eps2']} | {r['alpha2']} | - | no fixed point | | | |")
-                continue
-            out.append(f"| {r['eps2']} | {r['alpha2']} | {r['regime']} | {r['stable']} | {r['slowest']:.4g} | "
-                       f"{r['fastest']:.4g} | {r['oscillatory']} |")
+        for closure in ("moments", "gc"):
+            out += ["", f"Stability ({closure}), regime ({name}) base: N = {spec.gas.n_disks}, "
+                        f"box = {list(spec.gas.box)}, tau_b = {spec.bath.relaxation_time}", "",
+                    "| eps^2 | alpha_2 | regime | stable | slowest relaxation time | fastest | complex pair |",
+                    "|---|---|---|---|---|---|---|"]
+            for r in stability_rows(spec, closure=closure):
+                if r["stable"] is None:
+                    out.append(f"| {r['eps2']} | {r['alpha2']} | - | no fixed point | | | |")
+                    continue
+                out.append(f"| {r['eps2']} | {r['alpha2']} | {r['regime']} | {r['stable']} | {r['slowest']:.4g} | "
+                           f"{r['fastest']:.4g} | {r['oscillatory']} |")
     return "\n".join(out)
 
 
