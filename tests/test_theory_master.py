@@ -136,3 +136,26 @@ def test_triangle_rate_equals_printed_tr_rate_gm1_gm2():
         printed = spec.gas.number_density * C * math.sqrt(m / (2 * math.pi * T_G)) * (
             (Vp - V) * (Vp > V) * g_minus + (V - Vp) * (V > Vp) * g_plus)
         assert transition_rate(mod, T_G, V, Vp) == pytest.approx(printed, rel=1e-6)
+
+
+@pytest.mark.parametrize("engine", ["moments", "gc", "master"])
+def test_cli_json(engine, capsys):
+    import json
+
+    from granratchet_md.cli import main
+
+    assert main(["run", "piston", "--engine", engine, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["engine"] == engine and set(SUMMARY_KEYS) <= set(out)
+    assert out["mean_V_err"] is None and out["eta"] > 0
+
+
+def test_cli_reports_missing_stationary_state(tmp_path, capsys):
+    from granratchet_md.cli import main
+
+    d = load_spec("triangle").to_dict()
+    d["bath"]["relaxation_time"] = "inf"
+    path = tmp_path / "nobath.toml"
+    path.write_text(load_spec(d).to_toml())
+    assert main(["run", str(path), "--engine", "moments", "--json"]) == 2
+    assert "no stationary" in capsys.readouterr().err
