@@ -37,7 +37,13 @@ SQRT2PI = math.sqrt(2.0 * math.pi)
 
 
 def transition_rate(model: CollisionModel, T_g: float, V, V_prime) -> np.ndarray:
-    """Pointwise W(V|V') (1/(time velocity)) of eq. "trate", Maxwellian gas at rest at T_g."""
+    """Pointwise W(V|V') (1/(time velocity)) of eq. "trate", Maxwellian gas at rest at T_g.
+
+    Near V = V' the arcs' grazing elements (sin -> 0) make the theta integrand sharp: for
+    |V - V'| ~ 0.05 sqrt(T_g/m), 24 nodes per arc piece are 6% off and 384 give 1e-9
+    (``CollisionModel.from_body(..., n_theta=...)``). Moments and the cell rates of the
+    master equation are insensitive to it.
+    """
     V, Vp = np.broadcast_arrays(np.asarray(V, float), np.asarray(V_prime, float))
     sigma = math.sqrt(T_g / model.m)
     a = model.object_kick
@@ -207,8 +213,8 @@ def solve(model: CollisionModel, T_g: float, *, tol: float = 2e-5, n_cells: int 
     (a heavy object moves by ~ a sigma_g per collision, much less than its spread): n is at
     least ``cells_per_kick`` cells per rms kick. Grids of n, 2n and 3n cells give two
     O(h^4) Richardson extrapolations, from (n, 2n) and (2n, 3n); the latter is returned, with
-    an error estimate from their difference (:func:`_richardson`). n doubles until the estimated errors of
-    <V>/V_th and eta are below ``tol``. Returns ``mean_V``, ``T_r``, ``xi``, ``omega_c``
+    an error estimate from their difference (:func:`_richardson`). n doubles until the
+    estimated errors of <V>/V_th and eta are below ``tol``. Returns ``mean_V``, ``T_r``, ``xi``, ``omega_c``
     (each with ``*_err``), ``eta``, ``edges``/``p``/``Q`` of the finest grid, ``tail_mass``.
     """
     scale = math.sqrt(T_g / model.M)
