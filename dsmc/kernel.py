@@ -1,8 +1,8 @@
 """Numba kernels of the DSMC engine: one exact-time event loop over a homogeneous gas.
 
-Time is exact by default (no time step). The process is a Markov jump process (disk-disk and object-disk
-collisions) on top of independent Ornstein-Uhlenbeck velocities (eq. "bath"). It is simulated by
-uniformisation: candidate events form a Poisson process of rate
+Time is exact by default (no time step). The process is a Markov jump process (disk-disk and
+object-disk collisions) on top of independent Ornstein-Uhlenbeck velocities (eq. "bath"). It is
+simulated by uniformisation: candidate events form a Poisson process of rate
 ``R = R_dd + R_obj = sigma N (N-1) chi_dd g_max / A + C~ N chi_wall w_max / A``; a disk-disk
 candidate (a random pair) is accepted with probability ``|g| / g_max``, an object candidate (a
 random disk j and a surface element theta ~ F(theta)) with probability
@@ -16,8 +16,9 @@ velocity is first advanced with the exact OU transition
 ``v <- a v + sqrt(T_b/m (1 - a^2)) zeta``, ``a = w_i / W(t)``. Sampling the OU at the candidate
 times composes exactly (Markov property), so thinning with state-dependent acceptance stays
 exact; a rejected candidate keeps the velocities it sampled (discarding them would resample
-from the prior instead of the posterior given the rejection). Why exact rather than splitting: the
-exact scheme has no step to choose and no bias to prove in any regime. A Strang-split bath
+from the prior instead of the posterior given the rejection).
+
+Why exact rather than splitting: the exact scheme has no step to choose and no bias to prove in any regime. A Strang-split bath
 (below) was measured against it: with alpha_dd = 0.7 and tau_b = 137.5 its bias in T_g is
 -2.2%, -0.56%, -0.15% at h = 2.5, 1.3, 0.6 tau_dd(T_g), so a safe step h <= tau_dd/2 costs
 about 6 normal pairs per collision in its sweeps against 8 per collision here (two per
