@@ -18,8 +18,8 @@ times composes exactly (Markov property), so thinning with state-dependent accep
 exact; a rejected candidate keeps the velocities it sampled (discarding them would resample
 from the prior instead of the posterior given the rejection).
 
-Why exact rather than splitting: the exact scheme has no step to choose and no bias to prove in any regime. A Strang-split bath
-(below) was measured against it: with alpha_dd = 0.7 and tau_b = 137.5 its bias in T_g is
+Why exact rather than splitting: the exact scheme has no step to choose and no bias to prove in
+any regime. A Strang-split bath (below) was measured against it: with alpha_dd = 0.7 and tau_b = 137.5 its bias in T_g is
 -2.2%, -0.56%, -0.15% at h = 2.5, 1.3, 0.6 tau_dd(T_g), so a safe step h <= tau_dd/2 costs
 about 6 normal pairs per collision in its sweeps against 8 per collision here (two per
 candidate at 25% acceptance), a gain of only ~1.8x in throughput; the lazy update also costs
