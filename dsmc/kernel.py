@@ -19,11 +19,11 @@ exact; a rejected candidate keeps the velocities it sampled (discarding them wou
 from the prior instead of the posterior given the rejection).
 
 Why exact rather than splitting: the exact scheme has no step to choose and no bias to prove in
-any regime. A Strang-split bath (below) was measured against it: with alpha_dd = 0.7 and tau_b = 137.5 its bias in T_g is
--2.2%, -0.56%, -0.15% at h = 2.5, 1.3, 0.6 tau_dd(T_g), so a safe step h <= tau_dd/2 costs
-about 6 normal pairs per collision in its sweeps against 8 per collision here (two per
-candidate at 25% acceptance), a gain of only ~1.8x in throughput; the lazy update also costs
-nothing with the bath off and touches only the disks a candidate looks at.
+any regime. A Strang-split bath (below) was measured against it: with alpha_dd = 0.7 and tau_b =
+137.5 its bias in T_g is -2.2%, -0.56%, -0.15% at h = 2.5, 1.3, 0.6 tau_dd(T_g), so a safe step
+h <= tau_dd/2 costs about 6 normal pairs per collision in its sweeps against 8 per collision
+here (two per candidate at 25% acceptance), a gain of only ~1.8x in throughput; the lazy update
+also costs nothing with the bath off and touches only the disks a candidate looks at.
 
 The gas sums are kept as conditional expectations given the lazy state (Rao-Blackwellised):
 ``S1 = sum w_i v_i``, ``S2 = sum w_i^2 |v_i|^2``, ``S0 = sum w_i^2`` give
