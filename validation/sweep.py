@@ -105,10 +105,10 @@ def _require(table: dict, key: str, kind, where: str):
 
 
 def apply_overrides(spec: Spec, overrides: dict) -> Spec:
-    """Spec with every dotted field of `overrides` replaced (Spec.replace validates each)."""
-    for name, value in overrides.items():
-        spec = spec.replace(name, value)
-    return spec
+    """Spec with the dotted fields of `overrides` replaced together (validated once, by Spec.replace)."""
+    if not isinstance(overrides, dict):
+        raise SpecError("set", f"must be a table of dotted field = value, got {overrides!r}")
+    return spec.replace(dict(overrides)) if overrides else spec
 
 
 def grid_points(base: Spec, grid: dict) -> list:
