@@ -65,14 +65,12 @@ def test_unreachable_target_is_a_spec_error():
         spec_for_ratios(base, tau_b_over_tau_dd=1e3, tau_dr0_over_tau_b=1e3, keep="box")
 
 
-def test_dilute_balance_used_until_theory_provides_its_own():
+def test_gas_temperature_is_the_theory_stationary_state():
     spec = load_spec("triangle")
-    try:
-        import theory.gas  # noqa: F401
-    except ImportError:
-        assert predict(spec).T_g == stationary_gas_temperature(spec)
-    else:
-        assert predict(spec).T_g == pytest.approx(stationary_gas_temperature(spec), rel=0.05)
+    # the theory's balance and the foundation's dilute balance are the same equation
+    assert predict(spec).T_g == pytest.approx(stationary_gas_temperature(spec), rel=1e-10)
+    with pytest.raises(SpecError, match="bath"):
+        predict(spec.replace("bath.relaxation_time", "inf"))
 
 
 @pytest.mark.parametrize("preset", ["triangle", "gas"])

@@ -1,10 +1,9 @@
 """Predicted time scales of a spec before it runs, and specs built to hit target ratios.
 
 Forward: ``predict(spec)`` evaluates ``granratchet_md.timescales.timescales`` at the gas
-temperature predicted by the theory (``theory.gas.stationary_temperature`` when the theory
-package provides it, else the dilute bath/cooling balance
-``granratchet_md.timescales.stationary_gas_temperature``) and at T_r = eta T_g with the
-estimate eta = 1 unless T_r is given (tau_dr0 depends on it only as sqrt(eta)).
+temperature of the theory's stationary gas state (``theory.gas.stationary_temperature``) and
+at T_r = eta T_g with the estimate eta = 1 unless T_r is given (tau_dr0 depends on it only as
+sqrt(eta)).
 
 Inverse: ``spec_for_ratios`` solves for N and one of (box, tau_b) so that the predicted ratios
 ``tau_b/tau_dd`` and ``tau_dr0/tau_b`` (or any two of the three ratios, the third being
@@ -23,25 +22,23 @@ from __future__ import annotations
 import math
 
 from granratchet_md.spec import Spec, SpecError
-from granratchet_md.timescales import TimeScales, stationary_gas_temperature, timescales
+from granratchet_md.timescales import TimeScales, timescales
+from theory.gas import NoStationaryGas, stationary_temperature
 
 RATIOS = ("tau_b_over_tau_dd", "tau_dr0_over_tau_b", "tau_dd_over_tau_dr0")
 KEEP = ("packing_fraction", "box", "tau_b")
 
 
 def gas_temperature(spec: Spec) -> float:
-    """Predicted stationary gas temperature T_g of `spec` (units of T_b) before a run."""
+    """Predicted stationary gas temperature T_g of `spec` (units of T_b) before a run.
+
+    The theory's stationary gas state (theory.gas.stationary_temperature: bath heating against
+    the dilute collisional cooling, without the object).
+    """
     try:
-        from theory.gas import stationary_temperature
-    except ImportError:
-        stationary_temperature = stationary_gas_temperature
-    try:
-        T_g = stationary_temperature(spec)
-    except ValueError as exc:  # theory.gas.NoStationaryGas
+        return float(stationary_temperature(spec))
+    except NoStationaryGas as exc:
         raise SpecError("bath.relaxation_time", str(exc)) from None
-    if T_g is None:
-        raise SpecError("bath.relaxation_time", "an inelastic gas without bath has no stationary temperature")
-    return float(T_g)
 
 
 def predict(spec: Spec, *, T_g: float | None = None, T_r: float | None = None) -> TimeScales:

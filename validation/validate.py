@@ -5,8 +5,10 @@ Presets:
 * ``quick``: small systems and short runs, every figure drawn, a few minutes on 2 cores with
   all engines; its error bars are wide (it checks the machinery and gross disagreements).
 * ``paper``: the paper's systems (N = 2000, the equilateral triangle of side 10 at packing
-  fraction 0.032, alpha_dd = 0.9, tau_b/tau_dd = 137.5) and runs long enough for ~2 %
-  statistical error on <V>/V_th and eta; hours to days on a workstation, use a Dask cluster.
+  fraction 0.025, alpha_dd = 0.9, tau_b/tau_dd = 137.5) and runs long enough for <= 2 %
+  statistical error on <V>/V_th and eta (extrapolated from the quick errors: the worst case,
+  eps^2 = 0.01, needs ~2e7 time units of DSMC and ~1.5e7 of EDMD, reached with 4 replicas of
+  1e7 and 4e6); ~30 CPU-hours, use a Dask cluster.
 
 Both run the theory engines on a fine alpha_2 grid (the lines of Figs. 3-4), the simulation
 engines on a coarse one (the symbols; a subset of the fine grid, so every symbol has a theory
@@ -56,7 +58,7 @@ PRESETS = {
         "engines": _ENGINES,
         "base": "triangle",
         "set": {"run.duration": 1.0e6, "run.equilibration": 2.0e4, "run.sample_interval": 1.0},
-        "sim_run": {"dsmc": {"run.duration": 1.0e7}, "edmd": {"run.duration": 2.0e6}},
+        "sim_run": {"dsmc": {"run.duration": 1.0e7}, "edmd": {"run.duration": 4.0e6}},
         "tau_b_over_tau_dd": 137.5,
         "theory_alphas": _THEORY_ALPHAS,
         "sim_alphas": [0.1, 0.3, 0.5, 0.7, 0.9, 1.0],
