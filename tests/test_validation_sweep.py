@@ -182,9 +182,10 @@ def test_sigkill_midway_then_rerun_loses_and_repeats_nothing(tmp_path):
         time.sleep(0.02)
     os.killpg(proc.pid, signal.SIGKILL)  # the sweep process and its pool workers
     proc.wait()
-    finished = {p: (p.stat().st_ino, p.stat().st_mtime_ns) for p in killed.rglob("r*.json")}
-    finished |= {p: (p.stat().st_ino, p.stat().st_mtime_ns) for p in killed.rglob("r*.h5")}
-    n_done = len(list(killed.rglob("r*.json")))
+    done = [p for p in killed.rglob("r*.json") if not p.name.endswith(".error.json")]
+    # a run is finished when its .json (written after the .h5) exists
+    finished = {p: (p.stat().st_ino, p.stat().st_mtime_ns) for j in done for p in (j, j.with_suffix(".h5"))}
+    n_done = len(done)
     assert 3 <= n_done < 8, "the kill must land midway"
 
     sweep = load_sweep(sweep_def)
