@@ -96,3 +96,17 @@ def test_sweep_and_regime_map_commands(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "moments vs master" in out and "iii" in out
     assert png_ok(tmp_path / "m" / "regime_map.png")
+
+
+def test_pooled_W_sums_counts_and_time_of_replicas():
+    import numpy as np
+
+    from granratchet_md.results import TransitionRates
+    from validation.figures import pooled_W
+
+    edges = np.array([-1.0, 0.0, 1.0])
+    a = TransitionRates(edges, edges, np.zeros((2, 2)), np.array([[4.0, 0.0], [1.0, 2.0]]), np.array([2.0, 1.0]))
+    b = TransitionRates(edges, edges, np.zeros((2, 2)), np.array([[0.0, 0.0], [3.0, 2.0]]), np.array([2.0, 3.0]))
+    W = pooled_W([a, b])
+    assert np.allclose(W.counts, [[4, 0], [4, 4]]) and np.allclose(W.time_at, [4, 4])
+    assert np.allclose(W.rate, [[1.0, 0.0], [1.0, 1.0]])  # counts / (time_at * width 1)

@@ -16,6 +16,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from granratchet_md.results import TransitionRates  # noqa: E402
+
 from .compare import ENGINE_ORDER, THEORY_ENGINES, combine  # noqa: E402
 
 #: the mass ratios of the paper's Figs. 3-4, and of Fig. 2's rows
@@ -137,6 +139,25 @@ def fig4_eta(records, manifests, path) -> Path:
                          "Fig. 4: temperature ratio\n(no V_th used)", path)
 
 
+def pooled_W(rates: list):
+    """One W(V|V') from the replicas of a run: counts and time at V' summed when the bins agree.
+
+    rate[i, j] = counts[i, j] / (time_at[i] * width_to[j]) (eq. "trate" estimated from the
+    collision log); theory results, or replicas on different bins, give the first one.
+    """
+    first = rates[0]
+    same = all(W.counts is not None and W.time_at is not None
+               and np.array_equal(W.edges_from, first.edges_from) and np.array_equal(W.edges_to, first.edges_to)
+               for W in rates)
+    if len(rates) == 1 or not same:
+        return first
+    counts = sum(W.counts for W in rates)
+    time_at = sum(W.time_at for W in rates)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rate = np.where(counts > 0, counts / (time_at[:, None] * np.diff(first.edges_to)[None, :]), 0.0)
+    return TransitionRates(first.edges_from, first.edges_to, rate, counts, time_at)
+
+
 def _section(W, along: str):
     """(x, rate, err, fixed) of W(V|V'): along "from" (vs V' at V ~ 0) or "to" (vs V at V' ~ 0)."""
     centers_from = 0.5 * (W.edges_from[1:] + W.edges_from[:-1])
@@ -161,12 +182,12 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
 
     Left column (a, c, e): alpha_2 = alphas[0], W as a function of V' at the bin nearest V = 0;
     right column (b, d, f): alpha_2 = alphas[1], W as a function of V at the bin nearest V' = 0.
-    Replica 0 of each engine; simulation error bars are Poisson, rate/sqrt(counts).
+    Replicas are pooled (`pooled_W`); simulation error bars are Poisson, rate/sqrt(counts).
     """
     by_key = {}
     specs = specs_by_hash(manifests)
     for r in records:
-        if r.replica == 0 and "object.restitution_right" in r.label:
+        if "object.restitution_right" in r.label:
             spec = specs[r.spec_hash]
             eps2 = float(f"{spec['gas']['mass'] / spec['object']['mass']:.6g}")
             by_key.setdefault((eps2, spec["object"]["restitution_right"]), []).append(r)
@@ -179,17 +200,19 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
             drawn, sim_x = False, []
             if candidates:
                 key = min(candidates, key=lambda k: abs(k[1] - alpha_target))
-                for r in sorted(by_key[key], key=lambda r: _engine_rank(r.engine)):
+                by_engine = {}
+                for r in by_key[key]:
                     W = r.load_result().W
-                    if W is None:
-                        continue
-                    x, rate, err, fixed = _section(W, along)
+                    if W is not None:
+                        by_engine.setdefault(r.engine, []).append(W)
+                for engine in sorted(by_engine, key=_engine_rank):
+                    x, rate, err, fixed = _section(pooled_W(by_engine[engine]), along)
                     fixed_name = "V" if along == "from" else "V'"
-                    label = f"{r.engine} ({fixed_name}={fixed:.3g})"
-                    if r.engine in THEORY_ENGINES:
-                        ax.plot(x, rate, LINESTYLES.get(r.engine, "-"), color="k", label=label)
+                    label = f"{engine} ({fixed_name}={fixed:.3g})"
+                    if engine in THEORY_ENGINES:
+                        ax.plot(x, rate, LINESTYLES.get(engine, "-"), color="k", label=label)
                     else:
-                        ax.errorbar(x, rate, yerr=err, fmt=MARKERS.get(r.engine, "^"), ms=3, capsize=1,
+                        ax.errorbar(x, rate, yerr=err, fmt=MARKERS.get(engine, "^"), ms=3, capsize=1,
                                     label=label)
                         sim_x.extend(x)
                     drawn = True
