@@ -12,7 +12,6 @@ from granratchet_md.engines import available_engines
 from validation.validate import PRESETS, validate
 
 FAST = ("moments", "master", "dsmc")  # gc, the slowest, runs in `granratchet validate`
-STAND_INS = ("tests.test_validation_sweep:seeded_engine", "tests.test_validation_sweep:seeded_engine2")
 
 
 def tiny_preset():
@@ -25,8 +24,10 @@ def tiny_preset():
 
 
 def engines_for_tests():
-    """The fast real engines that have landed, else stand-ins (the report mechanics only)."""
-    return [e for e in FAST if e in available_engines()] or list(STAND_INS)
+    """The fast engines (all landed; the test fails loudly if one disappears)."""
+    missing = [e for e in FAST if e not in available_engines()]
+    assert not missing, f"engines not available: {missing}"
+    return list(FAST)
 
 
 def png_ok(path: Path) -> bool:

@@ -160,7 +160,9 @@ def build_report(root, report_dir) -> Path:
     f2 = figures.fig2_W(records, manifests, report_dir / "fig2_W.png")
     figs.append(_figure("Fig. 2", f2, "W(V|V') sections: theory lines, simulation symbols; left column as a "
                         "function of V' (alpha_2 = 0.9), right column as a function of V (alpha_2 = 0.3). "
-                        "No V_th is used."))
+                        "Simulation symbols are averages over the engine's own bins (replicas pooled), the "
+                        "theory line is pointwise on its grid: where W has structure narrower than a bin "
+                        "(heavy objects) the two differ by binning alone. No V_th is used."))
     f3 = figures.fig3_mean_V(records, manifests, report_dir / "fig3_mean_V.png", v_th="caption")
     figs.append(_figure("Fig. 3", f3, "<V>/V_th vs alpha_2 for each eps^2, V_th = sqrt(T_r/M) as in the "
                         "paper's Fig. 3 caption (the text defines V_th = sqrt(2 T_r/M), which gives values "
