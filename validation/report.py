@@ -181,8 +181,9 @@ def build_report(root, report_dir) -> Path:
         png = regime_map.plot_map(points, pairs, map_comparisons, report_dir / f"regime_map_{i}.png")
         body.append(_figure(f"Regime map {directory.name}", png,
                             "x = log10(tau_b/tau_dd), y = log10(tau_dr0/tau_b); lines: tau_b = tau_dd, "
-                            "tau_dr0 = tau_b ((ii)|(iii)), tau_dr0 = tau_dd ((i)|(ii)). Points at the predicted "
-                            "ratios (T_g from the stationary gas state, T_r = T_g); colour = verdict of the pair. "
+                            "tau_dr0 = tau_b ((ii)|(iii)), tau_dr0 = tau_dd ((i)|(ii)). Circles at the predicted "
+                            "ratios (T_g from the stationary gas state, T_r = T_g), crosses at the ratios the "
+                            "simulations measured; colour = verdict of the pair, label = worst z. "
                             "No V_th other than the one inside tau_dr0 (sqrt(2 T_r/M)) is used."))
         rows = regime_map.map_table(points, pairs, map_comparisons)
         if rows:
