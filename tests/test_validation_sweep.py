@@ -1,5 +1,6 @@
 """Sweeps: seeds independent of scheduling, Dask = local pool, SIGKILL + rerun loses nothing."""
 
+import dataclasses
 import json
 import os
 import signal
@@ -209,3 +210,15 @@ def test_physics_key_ignores_run_and_engine_knobs_only():
     assert same.spec_hash != spec.spec_hash and physics_key(same) == physics_key(spec)
     assert physics_key(spec.replace("gas.restitution", 0.8)) != physics_key(spec)
     assert physics_key(spec.replace("object.restitution_right", 0.6)) != physics_key(spec)
+
+
+def test_reruns_with_other_engines_or_points_keep_earlier_runs(tmp_path):
+    with ThreadPoolExecutor(max_workers=2) as threads:
+        run_sweep(small_sweep(engines=("moments",), alpha=(0.3,), replicas=1), tmp_path, executor=threads,
+                  progress=False)
+        run_sweep(small_sweep(engines=("master",), alpha=(0.9,), replicas=1), tmp_path, executor=threads,
+                  progress=False)
+    found, _ = numbers(tmp_path)
+    assert sorted(engine for _, engine, _ in found) == ["master", "moments"]
+    with pytest.raises(SpecError, match="base_seed"):
+        run_sweep(dataclasses.replace(small_sweep(engines=("moments",)), base_seed=1), tmp_path, progress=False)

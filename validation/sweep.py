@@ -272,19 +272,37 @@ def versions() -> dict:
 
 
 def write_manifest(sweep: Sweep, out_dir: Path) -> None:
-    """DIR/sweep.json: the definition, each point's label and resolved spec, and versions."""
+    """DIR/sweep.json: the definition, each point's label and resolved spec, and versions.
+
+    A directory that already holds a sweep keeps it: points and engines are merged (so runs
+    of an earlier call stay visible to `load_runs`), earlier definitions are kept; a different
+    base_seed is refused, since stored runs would not match their seeds.
+    """
+    path = Path(out_dir) / "sweep.json"
+    points = {p.key: {"spec_hash": p.key, "label": p.label, "spec": p.spec.to_dict()} for p in sweep.points}
+    engines, replicas, earlier = list(sweep.engines), sweep.replicas, []
+    if path.is_file():
+        old = json.loads(path.read_text())
+        if old["base_seed"] != sweep.base_seed:
+            raise SpecError("base_seed", f"{out_dir} holds runs with base_seed {old['base_seed']}, not "
+                            f"{sweep.base_seed}: use another output directory")
+        points = {p["spec_hash"]: p for p in old["points"]} | points
+        engines = list(dict.fromkeys(old["engines"] + engines))
+        replicas = max(old["replicas"], replicas)
+        earlier = old.get("earlier_definitions", [])
+        if old["definition"] != sweep.definition:
+            earlier.append(old["definition"])
     manifest = {
         "name": sweep.name,
         "definition": sweep.definition,
-        "engines": list(sweep.engines),
-        "replicas": sweep.replicas,
+        "earlier_definitions": earlier,
+        "engines": engines,
+        "replicas": replicas,
         "base_seed": sweep.base_seed,
-        "points": [
-            {"spec_hash": p.key, "label": p.label, "spec": p.spec.to_dict()} for p in sweep.points
-        ],
+        "points": list(points.values()),
         "versions": versions(),
     }
-    write_json(Path(out_dir) / "sweep.json", manifest)
+    write_json(path, manifest)
 
 
 def _record_paths(out_dir: Path, point: Point, engine: str, replica: int):
