@@ -337,7 +337,7 @@ def _store(out_dir: Path, point: Point, engine: str, replica: int, seed: int, ou
     return False
 
 
-def _warm(sweep: Sweep, pending: list) -> None:
+def _warm(pending: list) -> None:
     """Compile (and cache) every pending engine's numba kernels in the parent on a short run."""
     for engine in dict.fromkeys(e for _, e, _ in pending):
         point = next(p for p, e, _ in pending if e == engine)
@@ -407,7 +407,7 @@ def run_sweep(
         if not pending:
             return outcome
         if warm:
-            _warm(sweep, pending)
+            _warm(pending)
         with contextlib.ExitStack() as stack:
             if executor is None:
                 executor = stack.enter_context(open_executor(workers, scheduler))
