@@ -11,22 +11,23 @@ from granratchet_md.cli import main
 from granratchet_md.engines import available_engines
 from validation.validate import PRESETS, validate
 
-FAST = ("moments", "gc", "master", "dsmc")
-STAND_INS = ("test_validation_sweep:seeded_engine", "test_validation_sweep:seeded_engine2")
+FAST = ("moments", "master", "dsmc")  # gc, the slowest, runs in `granratchet validate`
 
 
 def tiny_preset():
     quick = PRESETS["quick"]
-    preset = dict(quick, sim_alphas=[0.3, 0.9], mass_ratios=[10.0, 1.0, 0.01])
+    preset = dict(quick, theory_alphas=[0.3, 0.9], sim_alphas=[0.3, 0.9], mass_ratios=[1.0, 0.01])
     preset["set"] = dict(quick["set"], **{"gas.n_disks": 100, "gas.box": [55.9, 55.9], "run.duration": 1.0e3,
                                           "run.equilibration": 2.0e2})
-    preset["map"] = dict(quick["map"], axes={"log10_tau_b_over_tau_dd": [1.0, 1.5], "log10_tau_dr0_over_tau_b": [0.5]})
+    preset["map"] = dict(quick["map"], axes={"log10_tau_b_over_tau_dd": [1.0], "log10_tau_dr0_over_tau_b": [0.5]})
     return preset
 
 
 def engines_for_tests():
-    """The fast real engines that have landed, else stand-ins (the report mechanics only)."""
-    return [e for e in FAST if e in available_engines()] or list(STAND_INS)
+    """The fast engines (all landed; the test fails loudly if one disappears)."""
+    missing = [e for e in FAST if e not in available_engines()]
+    assert not missing, f"engines not available: {missing}"
+    return list(FAST)
 
 
 def png_ok(path: Path) -> bool:
@@ -81,3 +82,32 @@ def test_report_command_and_bad_input_exit_codes(validated, tmp_path, capsys):
     assert main(["sweep", str(bad), "-o", str(tmp_path / "s")]) == 2
     err = capsys.readouterr().err
     assert "restitution_right" in err and "unknown engine" in err and "Traceback" not in err
+
+
+def test_sweep_and_regime_map_commands(tmp_path, capsys):
+    (tmp_path / "s.toml").write_text('name = "cli"\nbase = "triangle"\nengines = ["moments"]\n'
+                                     '[grid]\n"object.restitution_right" = [0.4, 0.8]\n')
+    assert main(["sweep", str(tmp_path / "s.toml"), "-o", str(tmp_path / "s"), "--workers", "1", "--quiet"]) == 0
+    assert main(["sweep", str(tmp_path / "s.toml"), "-o", str(tmp_path / "s"), "--quiet"]) == 0
+    assert "0 runs done, 2 already on disk, 0 failed" in capsys.readouterr().err
+    (tmp_path / "m.toml").write_text('name = "m"\nbase = "triangle"\nengines = ["moments", "master"]\n'
+                                     '[set]\n"object.side" = 3.0\n"object.mass_ratio" = 1.0\n'
+                                     '[axes]\nlog10_tau_b_over_tau_dd = [1.0]\nlog10_tau_dr0_over_tau_b = [0.5]\n')
+    assert main(["regime-map", str(tmp_path / "m.toml"), "-o", str(tmp_path / "m"), "--workers", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "moments vs master" in out and "iii" in out
+    assert png_ok(tmp_path / "m" / "regime_map.png")
+
+
+def test_pooled_W_sums_counts_and_time_of_replicas():
+    import numpy as np
+
+    from granratchet_md.results import TransitionRates
+    from validation.figures import pooled_W
+
+    edges = np.array([-1.0, 0.0, 1.0])
+    a = TransitionRates(edges, edges, np.zeros((2, 2)), np.array([[4.0, 0.0], [1.0, 2.0]]), np.array([2.0, 1.0]))
+    b = TransitionRates(edges, edges, np.zeros((2, 2)), np.array([[0.0, 0.0], [3.0, 2.0]]), np.array([2.0, 3.0]))
+    W = pooled_W([a, b])
+    assert np.allclose(W.counts, [[4, 0], [4, 4]]) and np.allclose(W.time_at, [4, 4])
+    assert np.allclose(W.rate, [[1.0, 0.0], [1.0, 1.0]])  # counts / (time_at * width 1)

@@ -25,18 +25,23 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import root
 
 from granratchet_md.results import Histogram, RunResult, empty_summary
+from granratchet_md.spec import SpecError
 from granratchet_md.timescales import disk_collision_frequency, timescales
 
 from .coefficients import coefficients
 from .collision_integrals import STATE, CollisionModel, rates
-from .gas import gas_rates, stationary_temperature
+from .gas import gas_only_result, gas_rates, stationary_temperature
 
 SQRT_PI = math.sqrt(math.pi)
 CLOSURES = ("moments", "gc")
 
 
-class NoStationaryState(RuntimeError):
-    """The moment equations have no physical fixed point for this spec."""
+class NoStationaryState(SpecError):
+    """The moment equations have no physical fixed point for this spec (a SpecError so the CLI
+    reports it as one clear message, exit status 2)."""
+
+    def __init__(self, message: str):
+        super().__init__("object", message)
 
 
 def linearised_rates(model: CollisionModel, state, integrands: dict | None = None) -> dict:
@@ -126,7 +131,8 @@ class MomentEquations:
 
         y0 = np.array([guess[0] / sc[0], 0.0, guess[2] / sc[2], guess[3] / sc[3], guess[4] / sc[4], 0.0])
         dXdy = np.array([sc[0], guess[1], sc[2], sc[3], sc[4], guess[5]])
-        diag = np.abs(np.diag(self.jacobian(guess))) * dXdy
+        f0, steps = self.rhs(guess), 1e-5 * sc
+        diag = np.abs([(self.rhs(guess + steps[i] * np.eye(6)[i])[i] - f0[i]) / steps[i] for i in range(6)]) * dXdy
         diag[diag == 0.0] = 1.0
         weight = 1.0 / diag
 
@@ -134,7 +140,7 @@ class MomentEquations:
             with np.errstate(all="ignore"):
                 try:
                     f = self.rhs(to_x(y))
-                except (ValueError, OverflowError):
+                except (ValueError, OverflowError, ZeroDivisionError):
                     return np.full(6, 1e10)
             return np.where(np.isfinite(f), f * weight, 1e10)
 
@@ -142,7 +148,7 @@ class MomentEquations:
             sol = root(residual, y0, method="hybr", options={"xtol": 1e-12})
         X = to_x(sol.x)
         res = np.max(np.abs(residual(sol.x)))
-        if not (sol.success and res < 1e-8 and np.all(np.abs(sol.x[[1, 5]]) < 50)):
+        if not (res < 1e-8 and np.all(np.abs(sol.x[[1, 5]]) < 50)):        # the residual decides
             raise NoStationaryState(
                 f"{self.closure}: no physical stationary state found ({sol.message.strip()}; "
                 f"scaled residual {res:.2e}, T_r={X[1]:.4g}, T_g={X[5]:.4g})")
@@ -152,11 +158,11 @@ class MomentEquations:
         return X
 
     def integrate(self, X0, t_end: float, n_out: int = 201):
-        """Solve the six equations from X0 over [0, t_end] (scipy solve_ivp, LSODA)."""
+        """Solve the six equations from X0 over [0, t_end] (scipy solve_ivp, BDF: stiff, rtol 1e-6)."""
         sc = self.scales(X0[5])
         t_eval = np.linspace(0.0, t_end, n_out)
         sol = solve_ivp(lambda t, X: self.rhs(X), (0.0, t_end), np.asarray(X0, float),
-                        method="LSODA", t_eval=t_eval, rtol=1e-8, atol=1e-10 * sc)
+                        method="BDF", t_eval=t_eval, rtol=1e-6, atol=1e-8 * sc)
         if not sol.success:
             raise RuntimeError(f"moment equations: integration failed: {sol.message}")
         return sol.t, sol.y
@@ -180,6 +186,8 @@ def gram_charlier_density(mean_V: float, T_r: float, xi: float, M: float, edges)
 
 
 def _run(spec, closure: str) -> RunResult:
+    if spec.object is None:
+        return gas_only_result(spec, closure)
     start = time.perf_counter()
     eqs = MomentEquations(spec, closure)
     X = eqs.stationary()

@@ -31,11 +31,12 @@ import math
 import tomllib
 from pathlib import Path
 
+from granratchet_md.engines import SIMULATION_ENGINES
 from granratchet_md.spec import SpecError
 
 from .compare import compare_records, engine_pairs, thresholds_text
 from .regimes import KEEP, RATIOS, predict, ratios, spec_for_ratios
-from .sweep import Point, Sweep, write_json, apply_overrides, load_base, load_runs, run_sweep
+from .sweep import Point, Sweep, apply_overrides, load_base, load_runs, physics_key, run_sweep, write_json
 
 MAP_KEYS = ("name", "base", "set", "axes", "engines", "replicas", "base_seed", "keep", "T_r_over_T_g", "pairs")
 MAP_FILE = "regime_map.json"
@@ -102,7 +103,7 @@ def place(sweep: Sweep, eta: float = 1.0) -> list:
         ts = predict(point.spec, T_g=T_g, T_r=eta * T_g)
         r = ratios(ts)
         out.append({
-            "spec_hash": point.key, "label": point.label,
+            "spec_hash": point.key, "physics_key": physics_key(point.spec), "label": point.label,
             "x": math.log10(r["tau_b_over_tau_dd"]), "y": math.log10(r["tau_dr0_over_tau_b"]),
             "regime": ts.regime, "n_disks": point.spec.gas.n_disks, "box": list(point.spec.gas.box),
             "tau_b": ts.tau_b, "tau_dd": ts.tau_dd, "tau_dr0": ts.tau_dr0, "T_g": ts.T_g,
@@ -123,13 +124,29 @@ def run_map(source, out_dir, *, engines=None, **sweep_options):
     return outcome
 
 
+def _measured(summary):
+    """(x, y, regime) from the time scales an engine reports at its measured temperatures."""
+    tau_dd, tau_b, tau_dr0 = (summary.get(k) for k in ("tau_dd", "tau_b", "tau_dr0"))
+    if not (tau_dd and tau_b and tau_dr0) or not math.isfinite(tau_b):
+        return None
+    return [math.log10(tau_b / tau_dd), math.log10(tau_dr0 / tau_b), summary.get("regime")]
+
+
 def map_data(out_dir) -> tuple:
-    """(points, pairs, comparisons) of the regime map stored in `out_dir`."""
+    """(points, pairs, comparisons) of the regime map stored in `out_dir`.
+
+    Each point gains "measured": simulation engine -> [x, y, regime] at the temperatures the
+    run measured (replica 0), to check the placement predicted before the run.
+    """
     stored = json.loads((Path(out_dir) / MAP_FILE).read_text())
-    records, _, manifests = load_runs(out_dir)
-    masses = {p["spec_hash"]: p["spec"]["object"]["mass"] for m in manifests for p in m["points"]}
-    comparisons = compare_records(records, [tuple(p) for p in stored["pairs"]], masses)
-    return stored["points"], [tuple(p) for p in stored["pairs"]], comparisons
+    records, _, _ = load_runs(out_dir)
+    comparisons = compare_records(records, [tuple(p) for p in stored["pairs"]])
+    points = stored["points"]
+    for p in points:
+        p["measured"] = {r.engine: m for r in records
+                         if r.physics_key == p["physics_key"] and r.replica == 0 and r.engine in SIMULATION_ENGINES
+                         and (m := _measured(r.summary)) is not None}
+    return points, [tuple(p) for p in stored["pairs"]], comparisons
 
 
 def find_maps(root) -> list:
@@ -144,7 +161,7 @@ def plot_map(points, pairs, comparisons, path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    verdict = {(c.spec_hash, c.pair): c for c in comparisons}
+    verdict = {(c.point, c.pair): c for c in comparisons}
     n = max(1, len(pairs))
     cols = min(n, 3)
     rows = math.ceil(n / cols)
@@ -164,9 +181,13 @@ def plot_map(points, pairs, comparisons, path) -> Path:
         ax.text(0.1, ylim[0] + 0.1, "(i)", ha="left", va="bottom")
         ax.text(xlim[0] + 0.1, ylim[1] - 0.1, "tau_b < tau_dd", ha="left", va="top", fontsize=8)
         for p in points:
-            c = verdict.get((p["spec_hash"], name))
+            c = verdict.get((p["physics_key"], name))
             colour = "0.6" if c is None or not c.rows else ("tab:green" if c.passed else "tab:red")
             ax.scatter(p["x"], p["y"], s=70, color=colour, edgecolor="k", zorder=3)
+            for engine in pair:
+                if engine in p.get("measured", {}):
+                    mx, my, _ = p["measured"][engine]
+                    ax.scatter(mx, my, s=18, marker="x", color="k", zorder=4)
             if c is not None and c.worst is not None:
                 ax.annotate(f"{c.worst.z:+.1f}", (p["x"], p["y"]), textcoords="offset points",
                             xytext=(6, 4), fontsize=7)
@@ -178,7 +199,8 @@ def plot_map(points, pairs, comparisons, path) -> Path:
     for ax in list(axes.flat)[len(pairs or [1]):]:
         ax.set_visible(False)
     fig.suptitle("Regime map: green pass, red fail, grey not run; label = worst z\n"
-                 "points at the predicted ratios (T_r = T_g estimate)", fontsize=9)
+                 "circles at the predicted ratios (T_r = T_g estimate), x at those measured by the simulations",
+                 fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -187,13 +209,15 @@ def plot_map(points, pairs, comparisons, path) -> Path:
 
 def map_table(points, pairs, comparisons) -> list:
     """Rows (dicts) of the map table: position, regime, size and the verdict of every pair."""
-    verdict = {(c.spec_hash, c.pair): c for c in comparisons}
+    verdict = {(c.point, c.pair): c for c in comparisons}
     rows = []
     for p in points:
         row = {"log10 tau_b/tau_dd": p["x"], "log10 tau_dr0/tau_b": p["y"], "regime": p["regime"],
+               "measured (x, y, regime)": "; ".join(f"{e} {m[0]:.2f}, {m[1]:.2f}, {m[2]}"
+                                                    for e, m in p.get("measured", {}).items()) or "-",
                "N": p["n_disks"], "tau_b": p["tau_b"]}
         for a, b in pairs:
-            c = verdict.get((p["spec_hash"], f"{a} vs {b}"))
+            c = verdict.get((p["physics_key"], f"{a} vs {b}"))
             if c is None or c.worst is None:
                 row[f"{a} vs {b}"] = "not run"
             else:

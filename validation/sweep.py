@@ -30,6 +30,7 @@ import multiprocessing
 import os
 import platform
 import socket
+import subprocess
 import sys
 import time
 import tomllib
@@ -104,10 +105,10 @@ def _require(table: dict, key: str, kind, where: str):
 
 
 def apply_overrides(spec: Spec, overrides: dict) -> Spec:
-    """Spec with every dotted field of `overrides` replaced (Spec.replace validates each)."""
-    for name, value in overrides.items():
-        spec = spec.replace(name, value)
-    return spec
+    """Spec with the dotted fields of `overrides` replaced together (validated once, by Spec.replace)."""
+    if not isinstance(overrides, dict):
+        raise SpecError("set", f"must be a table of dotted field = value, got {overrides!r}")
+    return spec.replace(dict(overrides)) if overrides else spec
 
 
 def grid_points(base: Spec, grid: dict) -> list:
@@ -180,6 +181,16 @@ def load_sweep(source, *, engines=None) -> Sweep:
     )
 
 
+def physics_key(spec: Spec) -> str:
+    """Hash of the physics of a spec: its spec_hash with [run], [edmd], [dsmc] at their defaults.
+
+    Runs of different length, seed or engine knobs on the same system share it, so they are
+    compared with each other.
+    """
+    data = {k: v for k, v in spec.to_dict().items() if k not in ("run", "edmd", "dsmc")}
+    return load_spec(data).spec_hash
+
+
 def resolve_engine(name: str):
     """Run function of an engine: a name of granratchet_md.engines, or 'module:function'."""
     if ":" in name:
@@ -195,7 +206,9 @@ def execute_run(spec: Spec, engine: str, seed: int):
     start = time.perf_counter()
     try:
         result = resolve_engine(engine)(spec, seed=seed, progress=False)
-    except Exception as exc:  # recorded, so that one failing point does not stop the others
+        if result.diagnostics.get("interrupted"):
+            raise KeyboardInterrupt("the run was interrupted: its partial result is not stored")
+    except (Exception, KeyboardInterrupt) as exc:  # recorded: one failing point does not stop the others
         return {
             "status": "error",
             "error": f"{type(exc).__name__}: {exc}",
@@ -242,8 +255,14 @@ def versions() -> dict:
     import numba
     import scipy
 
+    source = Path(granratchet_md.__file__).resolve().parents[1]
+    commit = None
+    if (source / ".git").exists():  # a source checkout (an installed wheel has no commit)
+        commit = subprocess.run(["git", "-C", str(source), "describe", "--always", "--dirty"],
+                                capture_output=True, text=True, timeout=10).stdout.strip() or None
     return {
         "granratchet": granratchet_md.__version__,
+        "git": commit,
         "python": platform.python_version(),
         "numpy": np.__version__,
         "scipy": scipy.__version__,
@@ -253,19 +272,37 @@ def versions() -> dict:
 
 
 def write_manifest(sweep: Sweep, out_dir: Path) -> None:
-    """DIR/sweep.json: the definition, each point's label and resolved spec, and versions."""
+    """DIR/sweep.json: the definition, each point's label and resolved spec, and versions.
+
+    A directory that already holds a sweep keeps it: points and engines are merged (so runs
+    of an earlier call stay visible to `load_runs`), earlier definitions are kept; a different
+    base_seed is refused, since stored runs would not match their seeds.
+    """
+    path = Path(out_dir) / "sweep.json"
+    points = {p.key: {"spec_hash": p.key, "label": p.label, "spec": p.spec.to_dict()} for p in sweep.points}
+    engines, replicas, earlier = list(sweep.engines), sweep.replicas, []
+    if path.is_file():
+        old = json.loads(path.read_text())
+        if old["base_seed"] != sweep.base_seed:
+            raise SpecError("base_seed", f"{out_dir} holds runs with base_seed {old['base_seed']}, not "
+                            f"{sweep.base_seed}: use another output directory")
+        points = {p["spec_hash"]: p for p in old["points"]} | points
+        engines = list(dict.fromkeys(old["engines"] + engines))
+        replicas = max(old["replicas"], replicas)
+        earlier = old.get("earlier_definitions", [])
+        if old["definition"] != sweep.definition:
+            earlier.append(old["definition"])
     manifest = {
         "name": sweep.name,
         "definition": sweep.definition,
-        "engines": list(sweep.engines),
-        "replicas": sweep.replicas,
+        "earlier_definitions": earlier,
+        "engines": engines,
+        "replicas": replicas,
         "base_seed": sweep.base_seed,
-        "points": [
-            {"spec_hash": p.key, "label": p.label, "spec": p.spec.to_dict()} for p in sweep.points
-        ],
+        "points": list(points.values()),
         "versions": versions(),
     }
-    write_json(Path(out_dir) / "sweep.json", manifest)
+    write_json(path, manifest)
 
 
 def _record_paths(out_dir: Path, point: Point, engine: str, replica: int):
@@ -300,7 +337,7 @@ def _store(out_dir: Path, point: Point, engine: str, replica: int, seed: int, ou
     return False
 
 
-def _warm(sweep: Sweep, pending: list) -> None:
+def _warm(pending: list) -> None:
     """Compile (and cache) every pending engine's numba kernels in the parent on a short run."""
     for engine in dict.fromkeys(e for _, e, _ in pending):
         point = next(p for p, e, _ in pending if e == engine)
@@ -370,7 +407,7 @@ def run_sweep(
         if not pending:
             return outcome
         if warm:
-            _warm(sweep, pending)
+            _warm(pending)
         with contextlib.ExitStack() as stack:
             if executor is None:
                 executor = stack.enter_context(open_executor(workers, scheduler))
@@ -379,28 +416,38 @@ def run_sweep(
                 seed = run_seed(sweep.base_seed, point.key, replica)
                 future = executor.submit(execute_run, point.spec, engine, seed)
                 futures[future] = (point, engine, replica, seed)
-            for future in cf.as_completed(futures):
-                point, engine, replica, seed = futures[future]
-                try:
-                    result = future.result()
-                except Exception as exc:  # the executor itself failed (e.g. a worker died)
-                    result = {
-                        "status": "error",
-                        "error": f"{type(exc).__name__}: {exc}",
-                        "traceback": traceback.format_exc(),
-                        "host": "",
-                        "wall_seconds": float("nan"),
-                    }
-                task = (point, engine, replica)
-                if _store(out_dir, point, engine, replica, seed, result):
-                    outcome.executed.append(task)
-                else:
-                    outcome.failed.append(task)
-                    bar.write(f"{sweep.name}: {engine} failed on {point.label or point.key}: {result['error']}")
-                left[point.key] -= 1
-                if left[point.key] == 0:
-                    bar.update(1)
+            try:
+                _collect(sweep, futures, out_dir, outcome, left, bar)
+            except KeyboardInterrupt:  # finished runs are on disk; drop what has not started
+                for future in futures:
+                    future.cancel()
+                raise
     return outcome
+
+
+def _collect(sweep: Sweep, futures: dict, out_dir: Path, outcome: SweepOutcome, left: dict, bar) -> None:
+    """Store every task's result as it completes; count a point on the bar when all its runs are done."""
+    for future in cf.as_completed(futures):
+        point, engine, replica, seed = futures[future]
+        try:
+            result = future.result()
+        except Exception as exc:  # the executor itself failed (e.g. a worker died)
+            result = {
+                "status": "error",
+                "error": f"{type(exc).__name__}: {exc}",
+                "traceback": traceback.format_exc(),
+                "host": "",
+                "wall_seconds": float("nan"),
+            }
+        task = (point, engine, replica)
+        if _store(out_dir, point, engine, replica, seed, result):
+            outcome.executed.append(task)
+        else:
+            outcome.failed.append(task)
+            bar.write(f"{sweep.name}: {engine} failed on {point.label or point.key}: {result['error']}")
+        left[point.key] -= 1
+        if left[point.key] == 0:
+            bar.update(1)
 
 
 @dataclass(frozen=True)
@@ -409,6 +456,8 @@ class RunRecord:
 
     sweep: str
     spec_hash: str
+    physics_key: str
+    object_mass: float | None
     label: dict
     engine: str
     replica: int
@@ -434,6 +483,9 @@ def load_runs(out_dir) -> tuple:
         manifests.append(manifest)
         base = manifest_path.parent
         for point in manifest["points"]:
+            spec = load_spec(point["spec"])
+            physics = physics_key(spec)
+            object_mass = None if spec.object is None else spec.object.mass
             for engine in manifest["engines"]:
                 for replica in range(manifest["replicas"]):
                     directory = run_dir(base, point["spec_hash"], engine)
@@ -448,6 +500,8 @@ def load_runs(out_dir) -> tuple:
                             RunRecord(
                                 sweep=manifest["name"],
                                 spec_hash=point["spec_hash"],
+                                physics_key=physics,
+                                object_mass=object_mass,
                                 label=point["label"],
                                 engine=engine,
                                 replica=replica,

@@ -1,0 +1,65 @@
+"""Regime (iii): DSMC against the exact master equation of the object (engine ``master``).
+
+The paper's triangle (alpha_1 = 1, alpha_2 = 0.5, alpha_dd = 0.9, tau_b = 137.5) with
+eps^2 = 1 so that V relaxes in a few collisions. The gas is barely touched by the object
+(tau_dd < tau_b < tau_dr0), so P(V) is the stationary solution of eq. "boleq" with a Maxwellian
+gas; the master equation is solved at the T_g measured by DSMC.
+"""
+
+import numpy as np
+import pytest
+
+from granratchet_md.spec import load_spec
+import dsmc
+
+master = pytest.importorskip("theory.master")
+from theory.collision_integrals import CollisionModel  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def comparison():
+    spec = (load_spec("triangle").replace("object.mass", 1.0).replace("run.duration", 1e5)
+            .replace("run.equilibration", 500.0))
+    result = dsmc.run(spec, progress=False)
+    model = CollisionModel.from_spec(spec, n_theta=16)
+    return spec, result, model, master.solve(model, result.summary["T_g"])
+
+
+def test_regime_is_iii(comparison):
+    assert comparison[1].summary["regime"] == "iii"
+
+
+@pytest.mark.parametrize("key, exact", [("mean_V", "mean_V"), ("eta", "eta"), ("T_r", "T_r"), ("xi", "xi"),
+                                        ("collision_rate", "omega_c")])
+def test_moments_agree_with_master(comparison, key, exact):
+    _, result, _, sol = comparison
+    s = result.summary
+    assert abs(s[key] - sol[exact]) < 3 * s[f"{key}_err"]
+
+
+def expected_jumps(model, T_g, edges, time_at, n_points=6):
+    """Expected jump counts from V' bin i to V bin j: time_at[i] x the average over V' in bin i
+    of the integral of W(V|V') (eq. "trate", ``theory.master.transition_rate``) over bin j."""
+    x, w = np.polynomial.legendre.leggauss(n_points)
+    lo, hi = edges[:-1], edges[1:]
+    nodes = 0.5 * (lo + hi)[:, None] + 0.5 * (hi - lo)[:, None] * x[None, :]   # (bins, points)
+    weights = 0.5 * (hi - lo)[:, None] * w[None, :]
+    V = nodes.reshape(-1)
+    out = np.zeros((len(lo), len(lo)))
+    for a in range(n_points):                          # V' nodes, averaged over the from-bin
+        Vp = nodes[:, a]
+        rate = master.transition_rate(model, T_g, V[None, :], Vp[:, None])   # (from, to nodes)
+        out += 0.5 * w[a] * (rate.reshape(len(lo), len(lo), n_points) * weights[None, :, :]).sum(axis=2)
+    return out * time_at[:, None]
+
+
+def test_measured_transition_rates_agree_with_master(comparison):
+    """Jump counts V' -> V per bin pair against eq. "trate" integrated over the bins (Poisson chi^2)."""
+    _, result, model, _ = comparison
+    W = result.W
+    expected = expected_jumps(model, result.summary["T_g"], W.edges_from, W.time_at)
+    used = expected >= 20.0
+    z = (W.counts[used] - expected[used]) / np.sqrt(expected[used])
+    dof = int(used.sum())
+    assert dof > 200
+    assert abs(np.mean(z ** 2) - 1.0) < 3.0 * np.sqrt(2.0 / dof)
