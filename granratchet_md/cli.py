@@ -42,6 +42,7 @@ def _fmt(value) -> str:
 
 
 def cmd_run(args) -> int:
+    """``granratchet run``: one engine on one spec; summary table or JSON on stdout."""
     spec = load_spec(args.spec)
     run = get_engine(args.engine)
     progress = False if args.quiet else None
@@ -63,6 +64,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_check(args) -> int:
+    """``granratchet check``: the resolved spec, the body and the predicted time scales."""
     from .geometry import Body
     from .timescales import stationary_gas_temperature, timescales
 
@@ -89,6 +91,7 @@ def cmd_check(args) -> int:
 
 
 def cmd_presets(args) -> int:
+    """``granratchet presets [NAME]``: list the presets, or print one."""
     if args.name:
         print(preset_text(args.name), end="")
         return 0
@@ -99,6 +102,7 @@ def cmd_presets(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with the core commands and the plugged-in ones."""
     parser = _Parser(prog="granratchet", description="Cross-validation suite for granular Brownian ratchets.")
     parser.add_argument("--version", action="version", version=f"granratchet {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)

@@ -171,6 +171,7 @@ class Body:
     # ----------------------------------------------------------------- shape function F
     @property
     def n_vertices(self) -> int:
+        """Number of polygon vertices (2 for a piston)."""
         return len(self.vertices)
 
     @property

@@ -50,6 +50,7 @@ class Histogram:
 
     @property
     def centers(self) -> np.ndarray:
+        """Bin centres."""
         return 0.5 * (self.edges[1:] + self.edges[:-1])
 
 

@@ -66,14 +66,17 @@ def _real(name, x, *, lo=None, lo_open=False, hi=None, allow_inf=False) -> float
 
 
 def positive(name, x):
+    """A finite number > 0."""
     return _real(name, x, lo=0.0, lo_open=True)
 
 
 def non_negative(name, x):
+    """A finite number >= 0."""
     return _real(name, x, lo=0.0)
 
 
 def positive_or_inf(name, x):
+    """A number > 0, or "inf" / inf."""
     return _real(name, x, lo=0.0, lo_open=True, allow_inf=True)
 
 
@@ -83,6 +86,7 @@ def restitution(name, x):
 
 
 def positive_int(name, x):
+    """An integer > 0 (not a float, not a bool)."""
     if isinstance(x, bool) or not isinstance(x, numbers.Integral):
         raise SpecError(name, f"must be an integer, got {x!r}")
     if x <= 0:
@@ -91,12 +95,14 @@ def positive_int(name, x):
 
 
 def seed_int(name, x):
+    """An integer >= 0."""
     if isinstance(x, bool) or not isinstance(x, numbers.Integral) or x < 0:
         raise SpecError(name, f"must be a non-negative integer, got {x!r}")
     return int(x)
 
 
 def boolean(name, x):
+    """true or false."""
     if not isinstance(x, bool):
         raise SpecError(name, f"must be true or false, got {x!r}")
     return x
@@ -117,24 +123,28 @@ def auto_or_non_negative(name, x):
 
 
 def shape_name(name, x):
+    """One of SHAPES."""
     if x not in SHAPES:
         raise SpecError(name, f"must be one of {', '.join(SHAPES)}, got {x!r}")
     return x
 
 
 def box_pair(name, x):
+    """A pair [Lx, Ly] of positive lengths."""
     if not isinstance(x, (list, tuple)) or len(x) != 2:
         raise SpecError(name, f"must be a pair [Lx, Ly], got {x!r}")
     return (positive(f"{name}[0]", x[0]), positive(f"{name}[1]", x[1]))
 
 
 def vertex_list(name, x):
+    """A list of [x, y] pairs of finite numbers."""
     if not isinstance(x, (list, tuple)) or not all(isinstance(p, (list, tuple)) and len(p) == 2 for p in x):
         raise SpecError(name, f"must be a list of [x, y] pairs, got {x!r}")
     return tuple((_real(f"{name}[{i}][0]", p[0]), _real(f"{name}[{i}][1]", p[1])) for i, p in enumerate(x))
 
 
 def apex(name, x):
+    """An angle in degrees in (0, 180)."""
     x = _real(name, x, lo=0.0, lo_open=True)
     if x >= 180.0:
         raise SpecError(name, f"must be an angle in degrees in (0, 180), got {x!r}")
@@ -182,6 +192,7 @@ class BathSpec:
 
     @property
     def enabled(self) -> bool:
+        """True when the bath acts (finite tau_b)."""
         return math.isfinite(self.relaxation_time)
 
     @property
@@ -346,6 +357,7 @@ class Spec:
 
     @classmethod
     def from_toml(cls, text: str, *, source: str = "spec") -> "Spec":
+        """Validate TOML text; ``source`` names it in error messages."""
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:

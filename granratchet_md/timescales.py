@@ -34,6 +34,7 @@ class TimeScales:
     regime: str | None
 
     def to_dict(self) -> dict:
+        """The time scales as a plain dict."""
         return asdict(self)
 
 
