@@ -9,11 +9,10 @@ gas; the master equation is solved at the T_g measured by DSMC.
 import numpy as np
 import pytest
 
-from granratchet_md.spec import load_spec
 import dsmc
-
-master = pytest.importorskip("theory.master")
-from theory.collision_integrals import CollisionModel  # noqa: E402
+from granratchet_md.spec import load_spec
+from theory import master
+from theory.collision_integrals import CollisionModel
 
 
 @pytest.fixture(scope="module")

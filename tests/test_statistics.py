@@ -37,6 +37,8 @@ def test_jackknife_of_a_linear_function_equals_blocking_and_handles_ratios():
     rngen = np.random.default_rng(3)
     x = ar1(0.5, 2 ** 12, rngen) + 5.0
     y = ar1(0.5, 2 ** 12, rngen) + 2.0
+    # two estimators of one error from ~2^12 correlated samples: each scatters by ~1/sqrt(2 n_blocks)
+    # (10-20% here), so they must agree within 35% (about 2.5 combined standard deviations)
     v, e = jackknife(lambda a: a, x)
     assert v == pytest.approx(x.mean())
     assert e == pytest.approx(block_average(x)[1], rel=0.35)
