@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from granratchet_md.driver import drive
+from granratchet_md.driver import RunInterrupted, drive
 from granratchet_md.observables import simulation_result
 
 from .stepper import DsmcStepper
@@ -56,6 +56,8 @@ def run(spec, *, seed=None, progress=None, checkpoint=None):
     t_end = min(stepper.time, stepper.t_end)
     samples = stepper.samples
     if stepper.time < stepper.t_start or len(samples) < 2:
+        if outcome.interrupted:
+            raise RunInterrupted(f"interrupted at t = {stepper.time:.6g}, before the measured window had two samples")
         raise RuntimeError("DSMC run stopped before the measured window had two samples")
     if samples["time"][-1] < t_end:   # interrupted between samples: end the window at the last one
         t_end = float(samples["time"][-1])

@@ -7,7 +7,8 @@ regime-map, report, validate) are plugged in by other packages through the entry
 subparser and sets ``handler=fn`` with ``fn(args) -> int``.
 
 Bad input of any kind prints one line ``granratchet: error: ...`` on stderr and exits with
-status 2; stdout carries only results (with ``--json``: exactly one JSON object).
+status 2; stdout carries only results (with ``--json``: exactly one JSON object). A run
+stopped by Ctrl-C still prints and writes its partial result, then exits with status 130.
 """
 
 from __future__ import annotations
@@ -22,6 +23,8 @@ from .engines import ENGINES, EngineNotAvailable, get_engine
 from .spec import SpecError, load_spec, preset_names, preset_text
 
 EXIT_BAD_INPUT = 2
+#: Ctrl-C: a partial result was still printed and written
+EXIT_INTERRUPTED = 130
 
 
 class UsageError(ValueError):
@@ -60,6 +63,10 @@ def cmd_run(args) -> int:
         for key, value in summary["diagnostics"].items():
             if not isinstance(value, (list, dict)):
                 print(f"{key:>20}  {_fmt(value)}")
+    if result.diagnostics.get("interrupted"):
+        print(f"granratchet: interrupted: partial result over t = {result.summary['duration']:.6g}",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     return 0
 
 
@@ -139,9 +146,9 @@ def main(argv=None) -> int:
     except OSError as exc:
         print(f"granratchet: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("granratchet: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # includes driver.RunInterrupted
+        print(f"granratchet: interrupted{': ' + str(exc) if str(exc) else ''}", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

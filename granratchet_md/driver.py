@@ -66,6 +66,11 @@ def load_checkpoint(path) -> tuple[dict, dict]:
     return state, meta
 
 
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C came before the measured window held anything to report (the checkpoint, if
+    one was asked for, is saved, so the run can be resumed)."""
+
+
 class CheckpointMismatch(ValueError):
     """The checkpoint belongs to another spec, engine or seed."""
 

@@ -77,3 +77,30 @@ def test_interrupted_run_returns_the_partial_window(spec, monkeypatch):
     assert result.summary["duration"] == 1000.0 - spec.run.equilibration
     assert np.all(result.collision_log["time"] <= 1000.0)
     assert result.summary["T_g"] > 0
+
+
+@pytest.mark.parametrize("stop_at, partial", [(1000.3, True), (5.0, False)])
+def test_cli_reports_an_interrupted_run_with_status_130(spec, monkeypatch, tmp_path, capsys, stop_at, partial):
+    """Ctrl-C in the measured window: the partial JSON is printed, the file written, exit 130;
+    Ctrl-C during equilibration: one line, exit 130, nothing printed on stdout."""
+    import json
+
+    from granratchet_md.cli import main
+    from granratchet_md.driver import DriveOutcome
+    import dsmc.engine
+
+    def stopped_drive(stepper, t_end, **kwargs):
+        stepper.advance(stop_at)
+        return DriveOutcome(interrupted=True, wall_seconds=0.1, resumed=False)
+
+    monkeypatch.setattr(dsmc.engine, "drive", stopped_drive)
+    path = tmp_path / "spec.toml"
+    path.write_text(spec.to_toml())
+    out = tmp_path / "run.h5"
+    assert main(["run", str(path), "--engine", "dsmc", "--json", "--quiet", "--out", str(out)]) == 130
+    captured = capsys.readouterr()
+    assert captured.err.strip().splitlines()[-1].startswith("granratchet: interrupted")
+    if partial:
+        assert json.loads(captured.out)["diagnostics"]["interrupted"] and out.exists()
+    else:
+        assert captured.out == "" and not out.exists()

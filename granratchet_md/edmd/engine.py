@@ -13,7 +13,7 @@ from granratchet_md.edmd.collision import GRAZE
 from granratchet_md.edmd.cells import cell_grid, morton_order
 from granratchet_md.edmd.loop import BUDGET, LOG_FULL, REACHED, SAMPLES_FULL, advance, initialise
 from granratchet_md.edmd.placement import maxwell_scale, maxwellian, object_mask, place_disks
-from granratchet_md.driver import drive
+from granratchet_md.driver import RunInterrupted, drive
 from granratchet_md.geometry import Body
 from granratchet_md.observables import SAMPLE_DTYPE, simulation_result
 from granratchet_md.results import COLLISION_LOG_DTYPE
@@ -352,10 +352,12 @@ def run(spec, *, seed: int | None = None, progress=None, checkpoint=None):
                     checkpoint=checkpoint, meta=meta, label="edmd")
     t_stop = min(stepper.time, t_end)
     if t_stop <= t_start:
-        raise RuntimeError(f"run interrupted at t = {t_stop} before the measurement started (t = {t_start})")
+        raise RunInterrupted(f"interrupted at t = {t_stop:.6g}, before the measurement started (t = {t_start:.6g})")
     samples = stepper.gas_samples()
     samples = samples[(samples["time"] >= t_start) & (samples["time"] <= t_stop)]
     if len(samples) < 2:
+        if outcome.interrupted:
+            raise RunInterrupted(f"interrupted at t = {t_stop:.6g}, before the measured window had two samples")
         raise RuntimeError("EDMD run stopped before the measured window had two samples")
     t_stop = float(samples["time"][-1])   # an interrupted run ends at its last sample
     log = stepper.collision_log()
