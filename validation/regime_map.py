@@ -28,7 +28,6 @@ from __future__ import annotations
 import itertools
 import json
 import math
-import tomllib
 from pathlib import Path
 
 from granratchet_md.engines import SIMULATION_ENGINES
@@ -36,7 +35,8 @@ from granratchet_md.spec import SpecError
 
 from .compare import compare_records, engine_pairs, thresholds_text
 from .regimes import KEEP, RATIOS, predict, ratios, spec_for_ratios
-from .sweep import Point, Sweep, apply_overrides, load_base, load_runs, physics_key, run_sweep, write_json
+from .sweep import (Point, Sweep, apply_overrides, load_base, load_runs, physics_key, read_definition,
+                    run_sweep, write_json)
 
 MAP_KEYS = ("name", "base", "set", "axes", "engines", "replicas", "base_seed", "keep", "T_r_over_T_g", "pairs")
 MAP_FILE = "regime_map.json"
@@ -44,18 +44,7 @@ MAP_FILE = "regime_map.json"
 
 def load_map(source, *, engines=None) -> tuple:
     """(Sweep of the map's points, pairs) from a map TOML path or dict (module docstring)."""
-    base_dir = None
-    if isinstance(source, (str, Path)):
-        path = Path(source)
-        if not path.is_file():
-            raise SpecError(str(path), "map file not found")
-        try:
-            definition = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise SpecError(str(path), f"not valid TOML: {exc}") from None
-        base_dir, where = path.parent, str(path)
-    else:
-        definition, where = dict(source), "map"
+    definition, base_dir, where = read_definition(source, "map")
     unknown = sorted(set(definition) - set(MAP_KEYS))
     if unknown:
         raise SpecError(where, f"unknown key(s) {unknown}; allowed: {list(MAP_KEYS)}")

@@ -129,6 +129,24 @@ def load_base(base, base_dir: Path | None = None) -> Spec:
     return load_spec(base)
 
 
+def read_definition(source, kind: str) -> tuple[dict, Path | None, str]:
+    """``(definition, base_dir, where)`` of a sweep or map given as a TOML path or a dict.
+
+    ``base_dir`` (the file's folder, None for a dict) resolves relative spec paths; ``where``
+    names the source in error messages.
+    """
+    if not isinstance(source, (str, Path)):
+        return dict(source), None, kind
+    path = Path(source)
+    if not path.is_file():
+        raise SpecError(str(path), f"{kind} file not found")
+    try:
+        definition = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise SpecError(str(path), f"not valid TOML: {exc}") from None
+    return definition, path.parent, str(path)
+
+
 def load_sweep(source, *, engines=None) -> Sweep:
     """Sweep from a TOML path or a dict with keys name, base, set, grid, engines, replicas, base_seed.
 
@@ -136,20 +154,7 @@ def load_sweep(source, *, engines=None) -> Sweep:
     overrides applied to every point; `grid` maps dotted fields to lists of values.
     `engines` (if given) replaces the file's engine list.
     """
-    base_dir = None
-    if isinstance(source, (str, Path)):
-        path = Path(source)
-        if not path.is_file():
-            raise SpecError(str(path), "sweep file not found")
-        try:
-            definition = tomllib.loads(path.read_text())
-        except tomllib.TOMLDecodeError as exc:
-            raise SpecError(str(path), f"not valid TOML: {exc}") from None
-        base_dir = path.parent
-        where = str(path)
-    else:
-        definition = dict(source)
-        where = "sweep"
+    definition, base_dir, where = read_definition(source, "sweep")
     unknown = sorted(set(definition) - set(SWEEP_KEYS))
     if unknown:
         raise SpecError(where, f"unknown key(s) {unknown}; allowed: {list(SWEEP_KEYS)}")
