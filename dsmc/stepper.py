@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.lib.recfunctions import unstructured_to_structured
 
 from granratchet_md import rng
 from granratchet_md.geometry import Body
@@ -155,20 +156,12 @@ class DsmcStepper:
     @property
     def log(self) -> np.ndarray:
         """Object collision log of the measured window (``COLLISION_LOG_DTYPE``)."""
-        raw = self._raw(self._logs)
-        out = np.zeros(len(raw), COLLISION_LOG_DTYPE)
-        for k, name in enumerate(COLLISION_LOG_DTYPE.names):
-            out[name] = raw[:, k]
-        return out
+        return unstructured_to_structured(self._raw(self._logs), COLLISION_LOG_DTYPE, copy=True)
 
     @property
     def samples(self) -> np.ndarray:
         """Gas samples of the measured window (``SAMPLE_DTYPE``; sums are conditional expectations)."""
-        raw = self._raw(self._samples)
-        out = np.zeros(len(raw), SAMPLE_DTYPE)
-        for k, name in enumerate(SAMPLE_DTYPE.names):
-            out[name] = raw[:, k]
-        return out
+        return unstructured_to_structured(self._raw(self._samples), SAMPLE_DTYPE, copy=True)
 
     @property
     def V(self) -> float:

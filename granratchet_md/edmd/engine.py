@@ -6,6 +6,7 @@ import math
 import time as _time
 
 import numpy as np
+from numpy.lib.recfunctions import unstructured_to_structured
 
 from granratchet_md import rng
 from granratchet_md.edmd import layout as L
@@ -232,19 +233,11 @@ class Stepper:
     # ------------------------------------------------------------------ views
     def collision_log(self) -> np.ndarray:
         """Object collisions so far (``COLLISION_LOG_DTYPE``: time, V_before, V_after, normal)."""
-        rows = self.log[: self.cnt[L.NLOG]]
-        out = np.zeros(len(rows), dtype=COLLISION_LOG_DTYPE)
-        for k, name in enumerate(COLLISION_LOG_DTYPE.names):
-            out[name] = rows[:, k]
-        return out
+        return unstructured_to_structured(self.log[: self.cnt[L.NLOG]], COLLISION_LOG_DTYPE, copy=True)
 
     def gas_samples(self) -> np.ndarray:
         """Gas samples so far (``SAMPLE_DTYPE``: time, sum_vx, sum_vy, sum_v2, n_dd)."""
-        rows = self.samples[: self.cnt[L.NSAMP]]
-        out = np.zeros(len(rows), dtype=SAMPLE_DTYPE)
-        for k, name in enumerate(SAMPLE_DTYPE.names):
-            out[name] = rows[:, k]
-        return out
+        return unstructured_to_structured(self.samples[: self.cnt[L.NSAMP]], SAMPLE_DTYPE, copy=True)
 
     def kinetic_energy(self) -> float:
         """Kinetic energy of disks and object (units of T_b)."""
