@@ -2,8 +2,13 @@
 
 Cases (issue 5): N = 2000 at phi = 0.05, elastic, no object, no bath ("plain"); the same with
 the triangle, the bath and alpha_dd = 0.9 ("triangle_bath"); plain at N = 1e3, 1e4, 1e5
-("plain_N*"). Each case is compiled and warmed up first, then timed over a fixed number of
-collisions; the median of ``--repeat`` timings is reported.
+("plain_N*"; any ``plain_N<n>`` is accepted). Each case is compiled and warmed up first, then
+timed over a fixed number of collisions; the median of ``--repeat`` timings is reported.
+
+``--latency`` adds the state size of the case (the arrays every event touches) and the
+latency of a dependent memory load in a random working set of that size (pointer chase over
+64-byte lines): above the L2 cache the event loop waits on such loads, which sets how the cost
+per collision grows with N (docs/edmd.md, Throughput).
 
     flock /tmp/granratchet-bench.lock python benchmarks/edmd_throughput.py [--json] [--cases ...]
 """
@@ -16,12 +21,25 @@ import math
 import statistics
 import time
 
+import numpy as np
+from numba import njit
+
 from granratchet_md.edmd.engine import Stepper
 from granratchet_md.spec import load_spec
 
+#: the state arrays the event loop touches
+HOT_ARRAYS = ("P", "R", "Q", "head", "hkey", "hid", "hpos", "roi_flag")
+
+
+def case_name(case: str) -> str:
+    """Validate a case name (argparse type): one of CASES or ``plain_N<n>``."""
+    if case in CASES or (case.startswith("plain_N") and case[7:].isdigit() and int(case[7:]) > 0):
+        return case
+    raise argparse.ArgumentTypeError(f"unknown case {case!r}: one of {CASES} or plain_N<n>")
+
 
 def case_spec(case: str, cell_size=None, phi=0.05):
-    n = {"plain_N1000": 1000, "plain_N10000": 10_000, "plain_N100000": 100_000}.get(case, 2000)
+    n = int(case[7:]) if case.startswith("plain_N") else 2000
     d = {"gas": {"n_disks": n, "packing_fraction": phi, "restitution": 1.0},
          "bath": {"relaxation_time": "inf"}, "run": {"equilibration": 0.0, "duration": 1.0}}
     if case == "triangle_bath":
@@ -34,7 +52,28 @@ def case_spec(case: str, cell_size=None, phi=0.05):
     return load_spec(d)
 
 
-def measure(case: str, collisions: float, repeat: int, cell_size=None, phi=0.05) -> dict:
+@njit(cache=True)
+def _chase(nxt, steps):
+    k = 0
+    for _ in range(steps):
+        k = nxt[k]
+    return k
+
+
+def load_latency(nbytes: int, steps: int = 2_000_000) -> float:
+    """Nanoseconds per dependent load in a random cyclic walk over ``nbytes`` of 64-byte lines."""
+    lines = max(2, nbytes // 64)
+    order = np.random.default_rng(0).permutation(lines) * 8
+    nxt = np.zeros(lines * 8, dtype=np.int64)
+    nxt[order[:-1]] = order[1:]
+    nxt[order[-1]] = order[0]
+    _chase(nxt, 10)
+    t0 = time.perf_counter()
+    _chase(nxt, steps)
+    return (time.perf_counter() - t0) / steps * 1e9
+
+
+def measure(case: str, collisions: float, repeat: int, cell_size=None, phi=0.05, latency=False) -> dict:
     spec = case_spec(case, cell_size, phi)
     stepper = Stepper(spec, seed=1)
     rate = spec.gas.n_disks / (2.0 * stepper.knobs["tau_dd"])
@@ -50,13 +89,17 @@ def measure(case: str, collisions: float, repeat: int, cell_size=None, phi=0.05)
         walls.append(wall)
         cps.append((c1["collisions"] - c0["collisions"]) / wall)
         eps.append((c1["events"] - c0["events"]) / wall)
-    return {"case": case, "n_disks": spec.gas.n_disks,
+    row = {"case": case, "n_disks": spec.gas.n_disks,
             "packing_fraction": round(spec.gas.packing_fraction, 6),
             "collisions_per_s": statistics.median(cps), "events_per_s": statistics.median(eps),
             "events_per_collision": statistics.median(eps) / statistics.median(cps),
             "cell_size": stepper.knobs["cell_size"][0], "wall_seconds": statistics.median(walls),
             "object_collisions": stepper.counters()["object_collisions"],
             "bath_kicks": stepper.counters()["bath_kicks"]}
+    if latency:
+        row["state_bytes"] = sum(getattr(stepper, name).nbytes for name in HOT_ARRAYS)
+        row["load_latency_ns"] = load_latency(row["state_bytes"])
+    return row
 
 
 CASES = ["plain", "triangle_bath", "plain_N1000", "plain_N10000", "plain_N100000"]
@@ -64,27 +107,33 @@ CASES = ["plain", "triangle_bath", "plain_N1000", "plain_N10000", "plain_N100000
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--cases", nargs="+", default=CASES, choices=CASES)
+    ap.add_argument("--cases", nargs="+", default=CASES, type=case_name, metavar="CASE",
+                    help=f"cases to run: {', '.join(CASES)} or plain_N<n> (default: all listed)")
     ap.add_argument("--collisions", type=float, default=2e6, help="collisions per timing")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--cell-size", type=float, nargs="+", default=[None],
                     help="cell side(s) to scan (default: the engine's density-dependent choice)")
     ap.add_argument("--packing-fraction", type=float, default=0.05, help="phi of every case")
+    ap.add_argument("--latency", action="store_true",
+                    help="also report the state size and the dependent-load latency at that size")
     ap.add_argument("--json", action="store_true", help="one JSON object per case per line")
     args = ap.parse_args(argv)
     rows = []
     for case in args.cases:
         for cs in args.cell_size:
-            row = measure(case, args.collisions, args.repeat, cs, args.packing_fraction)
+            row = measure(case, args.collisions, args.repeat, cs, args.packing_fraction, args.latency)
             rows.append(row)
             if args.json:
                 print(json.dumps(row), flush=True)
     if not args.json:
-        print(f"{'case':<15}{'N':>8}{'phi':>7}{'cell':>7}{'coll/s':>12}{'events/s':>12}{'ev/coll':>8}{'wall s':>8}")
+        extra = f"{'state MB':>10}{'load ns':>9}" if args.latency else ""
+        print(f"{'case':<15}{'N':>8}{'phi':>7}{'cell':>7}{'coll/s':>12}{'events/s':>12}{'ev/coll':>8}{'wall s':>8}"
+              + extra)
         for r in rows:
+            extra = f"{r['state_bytes'] / 2**20:>10.2f}{r['load_latency_ns']:>9.1f}" if args.latency else ""
             print(f"{r['case']:<15}{r['n_disks']:>8}{r['packing_fraction']:>7.3f}{r['cell_size']:>7.3f}"
                   f"{r['collisions_per_s']:>12.4g}{r['events_per_s']:>12.4g}"
-                  f"{r['events_per_collision']:>8.2f}{r['wall_seconds']:>8.2f}")
+                  f"{r['events_per_collision']:>8.2f}{r['wall_seconds']:>8.2f}" + extra)
 
 
 if __name__ == "__main__":
