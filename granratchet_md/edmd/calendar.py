@@ -7,13 +7,16 @@ shrinks: an event is handled at the top and the particle's new key is set with
 :func:`heap_update`. Every key change is followed at once by its sift (updating two keys before
 sifting either corrupts the heap). Children of position ``p`` are ``4p+1 .. 4p+4``: half the
 depth of a binary heap with the four keys in one cache line (1.4x faster sift-downs, measured).
-Kernels are compiled with ``_nrt=False``: they take arrays but never allocate, and without the
+A sift-down prefetches the grandchildren of every node it passes (:mod:`.prefetch`: at large N
+the heap's lower levels are cache misses). Kernels are compiled with ``_nrt=False``: they take arrays but never allocate, and without the
 runtime's atomic reference counting on every array argument the event loop runs 2.6x faster.
 """
 
 from __future__ import annotations
 
 from numba import njit
+
+from granratchet_md.edmd.prefetch import prefetch_row
 
 
 @njit(cache=True, _nrt=False, inline="always")
@@ -36,6 +39,10 @@ def _sift_down(hkey, hid, hpos, p, key, i):
     n = hkey.shape[0]
     while True:
         c = 4 * p + 1
+        g = 16 * p + 5   # the 16 grandchildren (2-3 cache lines), fetched while the children compare
+        prefetch_row(hkey, g)
+        prefetch_row(hkey, g + 8)
+        prefetch_row(hkey, g + 15)
         if c + 3 < n:  # full node: branch-free minimum of the four children
             k0 = hkey[c]
             k1 = hkey[c + 1]

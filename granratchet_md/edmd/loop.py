@@ -33,6 +33,7 @@ from granratchet_md.edmd.layout import (ALPHA_DD, ALPHA_L, ALPHA_R, BATH_A, BATH
                                         ROIEV, SAMPLE_DT, SHIFT, SHIFTS, SIGMA2, T, TC, TCACT,
                                         TCELL, TDISK, TKICK, TLAST, TOBJ, TOFF, TSAMP, V_MIN, VX, VY,
                                         WX, WY, X, Y)
+from granratchet_md.edmd.prefetch import prefetch_next_event
 
 INF = np.inf
 #: a disk-object event whose contact lies further than this in time uses the nearest-point normal
@@ -529,6 +530,7 @@ def advance(P, R, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_lis
             return BUDGET
         cnt[EVENTS] += 1
         i = hid[0]
+        prefetch_next_event(P, Q, R, head, hkey, hid, ipar)
         if i == n:
             _region_update(P, R, Q, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                            roi_list, scratch, verts, normals, lengths)
