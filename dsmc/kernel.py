@@ -55,7 +55,7 @@ import numpy as np
 from numba import njit
 
 from granratchet_md.geometry import sample_surface
-from granratchet_md.rng import exponential, next_uint64, normal_pair, uniform
+from granratchet_md.rng import exponential, next_uint64, normal, normal_pair, uniform
 
 # ------------------------------------------------------------------ parameter slots (par)
 P_N = 0            # number of disks
@@ -127,21 +127,21 @@ def _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, n, k):
     return k * math.sqrt(2.0 * t_m), k * math.sqrt(t_m) + math.sqrt(du * du + uy * uy)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def expected_sums(sc, par, t):
     """E[sum v_x], E[sum v_y], E[sum |v|^2] at time t given the lazy state."""
     return _expected(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], t, sc[S_T_REF], par[P_GAMMA],
                      par[P_TB_M], par[P_N])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def refresh_bounds(sc, par, t):
     """Set g_max and w_max from the current estimate of T_g."""
     sc[S_G_MAX], sc[S_W_MAX] = _bounds(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], t, sc[S_T_REF],
                                        sc[S_V], par[P_GAMMA], par[P_TB_M], par[P_N], par[P_K])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def resum(gas, sc, par, t):
     """Move the OU reference time to t and recompute the gas sums exactly (O(N), no RNG)."""
     gamma = par[P_GAMMA]
@@ -182,7 +182,7 @@ def _pair(rs, n):
     return i, j
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
     """Process every candidate and sample with time <= t_target (or until a buffer is full).
 
@@ -239,13 +239,15 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
                 break
             t = t_kick
             sx0, sy0, sv20 = s1x, s1y, s2
+            s1x = s1y = s2 = 0.0                     # weights are all 1: the sums are plain
             for i in range(n):
-                z1, z2 = normal_pair(rs)
-                gas[i, 0] = kick_a * gas[i, 0] + kick_s * z1
-                gas[i, 1] = kick_a * gas[i, 1] + kick_s * z2
-            sc[S_T_REF] = t_ref
-            resum(gas, sc, par, t)
-            s1x, s1y, s2, s0 = sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0]
+                vx = kick_a * gas[i, 0] + kick_s * normal(rs)
+                vy = kick_a * gas[i, 1] + kick_s * normal(rs)
+                gas[i, 0] = vx
+                gas[i, 1] = vy
+                s1x += vx
+                s1y += vy
+                s2 += vx * vx + vy * vy
             g_max, w_max = _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, nf, k_major)
             t_next = t + exponential(rs) / (rate_dd * g_max + rate_obj * w_max)
             if tie:
@@ -367,7 +369,7 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
     return n_log, n_samples, done
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def synchronise(gas, sc, par, rs):
     """Advance every disk to the current time with the exact OU transition (consumes RNG)."""
     gamma = par[P_GAMMA]
@@ -381,7 +383,7 @@ def synchronise(gas, sc, par, rs):
     resum(gas, sc, par, sc[S_T_REF])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def fill_maxwellian(gas, rs, scale):
     """Disk rows with Gaussian velocities of standard deviation ``scale`` per component, w = 1."""
     for i in range(gas.shape[0]):

@@ -268,7 +268,7 @@ class Body:
                                cum, self.face_theta, self.face_alpha])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def sample_surface(table, u1, u2):
     """Surface element drawn with probability F(theta) dtheta from two uniforms in [0, 1).
 

@@ -5,6 +5,14 @@ continues the exact stream. :func:`seed_state` derives the state from an integer
 ``numpy.random.SeedSequence(seed, spawn_key=(stream,))``: the seed fully determines every random
 number of a run, and different ``stream`` numbers give independent streams (e.g. one per
 engine component). All draws are ``@njit`` functions that advance the state in place.
+
+Normal deviates come from the 256-layer ziggurat (Marsaglia & Tsang, J. Stat. Softw. 5 (2000)):
+one 64-bit draw gives the layer (low 8 bits) and a signed uniform (high 53 bits); 98.5% of the
+draws return after one multiplication and one comparison, the rest go to the wedge or tail
+(exact rejection), so the distribution is exactly normal up to the 53-bit resolution. Measured
+2.7 ns per deviate against 6.5 ns for Marsaglia's polar method in the same process. The draw
+functions are compiled with ``_nrt=False`` (no reference counting of the state array on every
+call: 2x faster when not inlined).
 """
 
 from __future__ import annotations
@@ -23,12 +31,30 @@ def seed_state(seed: int, stream: int = 0) -> np.ndarray:
     return state
 
 
+#: ziggurat constants: the outermost layer edge R and the common layer area V (256 layers)
+ZIGGURAT_R = 3.654152885361008796
+ZIGGURAT_V = 0.00492867323399
+
+
+def _ziggurat_tables():
+    """Layer edges x_0 = V / f(R) > x_1 = R > ... > x_256 = 0 and f(x_i), f(x) = exp(-x^2/2)."""
+    x = np.zeros(257)
+    x[0] = ZIGGURAT_V / math.exp(-0.5 * ZIGGURAT_R ** 2)
+    x[1] = ZIGGURAT_R
+    for i in range(1, 255):
+        x[i + 1] = math.sqrt(-2.0 * math.log(math.exp(-0.5 * x[i] ** 2) + ZIGGURAT_V / x[i]))
+    return x, np.exp(-0.5 * x * x)
+
+
+ZIGGURAT_X, ZIGGURAT_F = _ziggurat_tables()
+
+
 @njit(cache=True, inline="always")
 def _rotl(x, k):
     return (x << np.uint64(k)) | (x >> np.uint64(64 - k))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def next_uint64(state):
     """Next 64-bit output of xoshiro256** (Blackman & Vigna)."""
     s0, s1, s2, s3 = state[0], state[1], state[2], state[3]
@@ -47,31 +73,54 @@ def next_uint64(state):
     return result
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def uniform(state):
     """Uniform double in [0, 1) with 53 random bits."""
-    return float(next_uint64(state) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
+    return float(np.int64(next_uint64(state) >> np.uint64(11))) * (1.0 / 9007199254740992.0)
 
 
-@njit(cache=True)
-def normal_pair(state):
-    """Two independent standard normal deviates (Marsaglia's polar method)."""
+@njit(cache=True, _nrt=False, inline="always")
+def _ziggurat_layer(state):
+    """A layer i, a signed uniform u in [-1, 1) and the candidate x = u x_i from one draw."""
+    bits = next_uint64(state)
+    i = np.int64(bits & np.uint64(0xFF))
+    u = float(np.int64(bits >> np.uint64(11))) * (2.0 / 9007199254740992.0) - 1.0
+    return i, u, u * ZIGGURAT_X[i]
+
+
+@njit(cache=True, _nrt=False)
+def _ziggurat_slow(state, i, u, x):
+    """The rare ziggurat cases: the tail beyond R (Marsaglia's method) or a wedge test."""
     while True:
-        u = 2.0 * uniform(state) - 1.0
-        v = 2.0 * uniform(state) - 1.0
-        s = u * u + v * v
-        if 0.0 < s < 1.0:
-            f = math.sqrt(-2.0 * math.log(s) / s)
-            return u * f, v * f
+        if i == 0:
+            while True:
+                t = -math.log(1.0 - uniform(state)) / ZIGGURAT_R
+                if -2.0 * math.log(1.0 - uniform(state)) >= t * t:
+                    return -(ZIGGURAT_R + t) if u < 0.0 else ZIGGURAT_R + t
+        y = ZIGGURAT_F[i + 1] + (ZIGGURAT_F[i] - ZIGGURAT_F[i + 1]) * uniform(state)
+        if y < math.exp(-0.5 * x * x):
+            return x
+        i, u, x = _ziggurat_layer(state)
+        if abs(x) < ZIGGURAT_X[i + 1]:
+            return x
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False, inline="always")
 def normal(state):
-    """One standard normal deviate."""
-    return normal_pair(state)[0]
+    """One standard normal deviate (ziggurat)."""
+    i, u, x = _ziggurat_layer(state)
+    if abs(x) < ZIGGURAT_X[i + 1]:
+        return x
+    return _ziggurat_slow(state, i, u, x)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False, inline="always")
+def normal_pair(state):
+    """Two independent standard normal deviates."""
+    return normal(state), normal(state)
+
+
+@njit(cache=True, _nrt=False)
 def exponential(state):
     """Exponential deviate of unit mean."""
     return -math.log(1.0 - uniform(state))

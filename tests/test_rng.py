@@ -40,3 +40,29 @@ def test_distributions():
         assert abs(sample.mean() - mean) < 4 * np.sqrt(var / n)
     assert np.mean(z ** 4) == pytest.approx(3.0, abs=4 * np.sqrt(96 / n))  # var of z^4 is 105 - 9
     assert np.mean(z ** 3) == pytest.approx(0.0, abs=4 * np.sqrt(15 / n))
+
+
+@njit(cache=True, _nrt=False)
+def fill_normal(state, out):
+    for i in range(out.shape[0]):
+        out[i] = rng.normal(state)
+
+
+def test_ziggurat_is_normal_in_every_layer_and_in_the_tail():
+    """Counts between the ziggurat's own layer edges (where a wrong table or wedge test shows)
+    and beyond R (the tail algorithm) against the exact normal probabilities: chi^2 within
+    4 standard deviations sqrt(2 dof) of its dof, the tail count within 4 Poisson errors."""
+    from scipy.stats import norm
+    z = np.empty(4_000_000)
+    fill_normal(rng.seed_state(11), z)
+    x = rng.ZIGGURAT_X[1:]                                   # R = x_1 > ... > x_256 = 0
+    edges = np.concatenate([[-np.inf], -x, x[::-1][1:], [np.inf]])
+    counts = np.histogram(z, edges)[0]
+    expected = np.diff(norm.cdf(edges)) * z.size
+    dof = counts.size - 1
+    chi2 = np.sum((counts - expected) ** 2 / expected)
+    assert abs(chi2 - dof) < 4 * np.sqrt(2 * dof)
+    tail = np.count_nonzero(np.abs(z) > rng.ZIGGURAT_R)
+    expected_tail = 2 * norm.sf(rng.ZIGGURAT_R) * z.size
+    assert abs(tail - expected_tail) < 4 * np.sqrt(expected_tail)
+    assert rng.ZIGGURAT_X[255] > 0 and np.all(np.diff(rng.ZIGGURAT_X) < 0)
