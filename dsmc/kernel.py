@@ -55,6 +55,7 @@ import numpy as np
 from numba import njit
 
 from granratchet_md.geometry import sample_surface
+from granratchet_md.prefetch import prefetch_row
 from granratchet_md.rng import exponential, next_uint64, normal, normal_pair, uniform
 
 # ------------------------------------------------------------------ parameter slots (par)
@@ -89,7 +90,9 @@ S_S1X = 7          # sum_i w_i v_x,i   (gas sums of the lazy state, see the modu
 S_S1Y = 8          # sum_i w_i v_y,i
 S_S2 = 9           # sum_i w_i^2 |v_i|^2
 S_S0 = 10          # sum_i w_i^2
-N_SC = 11
+S_W_NOW = 11       # the weight W = exp(Gamma (t_w - t_ref)) of the last candidate ...
+S_T_W = 12         # ... at time t_w (exact bath: W is carried from candidate to candidate)
+N_SC = 13
 
 # ------------------------------------------------------------------ counters (cnt)
 C_CAND_DD = 0      # disk-disk candidates
@@ -101,9 +104,13 @@ C_VIOL_OBJ = 5     # object candidates above w_max
 C_SAMPLE = 6       # index k of the next sample (time t_start + k dt)
 C_REBASES = 7      # recomputations of the gas sums
 C_KICK = 8         # index k of the next split-bath kick (time (k + 1/2) h)
-N_CNT = 9
+C_PAIR_I = 9       # the pair of the next disk-disk candidate, drawn one candidate early so its
+C_PAIR_J = 10      # rows can be prefetched (-1: not drawn yet)
+N_CNT = 11
 
 REFRESH_EVERY = 16          # candidates between refreshes of the majorants
+#: below this Gamma dt the weight is carried by the cubic Taylor factor (error x^4/24 < 1e-17)
+TAYLOR_MAX = 1e-4
 RESUM_EVERY = 1 << 24       # candidates between exact recomputations of the gas sums
 
 
@@ -143,7 +150,7 @@ def refresh_bounds(sc, par, t):
 
 @njit(cache=True, _nrt=False)
 def resum(gas, sc, par, t):
-    """Move the OU reference time to t and recompute the gas sums exactly (O(N), no RNG)."""
+    """Move the OU reference time to t (W(t) = 1) and recompute the gas sums exactly (O(N), no RNG)."""
     gamma = par[P_GAMMA]
     scale = math.exp(-gamma * (t - sc[S_T_REF])) if gamma > 0.0 else 1.0
     s1x = s1y = s2 = s0 = 0.0
@@ -158,14 +165,12 @@ def resum(gas, sc, par, t):
     sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = s1x, s1y, s2, s0
     if gamma > 0.0:
         sc[S_T_REF] = t
+    sc[S_W_NOW], sc[S_T_W] = 1.0, t
 
 
 @njit(cache=True, inline="always")
-def _ou(vx, vy, w, w_now, tb_m, rs):
-    """Exact OU transition (eq. "bath") of a velocity last updated at weight w to weight w_now."""
-    if w == w_now:
-        return vx, vy
-    a = w / w_now
+def _ou(vx, vy, a, tb_m, rs):
+    """Exact OU transition (eq. "bath") over a time with decay a = exp(-Gamma dt) = w / W."""
     s = math.sqrt(tb_m * (1.0 - a * a))
     z1, z2 = normal_pair(rs)
     return a * vx + s * z1, a * vy + s * z2
@@ -209,6 +214,11 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
     viol_dd, viol_obj, k_sample = cnt[C_VIOL_DD], cnt[C_VIOL_OBJ], cnt[C_SAMPLE]
     kick_h, kick_a, kick_s = par[P_KICK_H], par[P_KICK_A], par[P_KICK_S]
     t_kick = (cnt[C_KICK] + 0.5) * kick_h if kick_h > 0.0 else math.inf
+    w_now, t_w = sc[S_W_NOW], sc[S_T_W]
+    inv_w = 1.0 / w_now
+    next_i, next_j = cnt[C_PAIR_I], cnt[C_PAIR_J]
+    if next_i < 0:
+        next_i, next_j = _pair(rs, n)
     t = sc[S_TIME]
     n_log = 0
     n_samples = 0
@@ -271,12 +281,25 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
         if n_log == log.shape[0]:
             break
         t = t_next
-        w_now = math.exp(gamma * (t - t_ref)) if bath else 1.0
+        if bath:
+            # W(t) = W(t_w) exp(Gamma (t - t_w)); candidates are dense, so the factor is
+            # nearly always a cubic Taylor polynomial (exact to round-off) instead of exp
+            x = gamma * (t - t_w)
+            if x < TAYLOR_MAX:
+                w_now *= 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0)))
+                inv_w *= 1.0 - x * (1.0 - x * (0.5 - x * (1.0 / 6.0)))
+            else:
+                w_now = math.exp(gamma * (t - t_ref))
+                inv_w = 1.0 / w_now
+            t_w = t
         r_dd = rate_dd * g_max
-        if uniform(rs) * (r_dd + rate_obj * w_max) < r_dd:
+        if rate_obj == 0.0 or uniform(rs) * (r_dd + rate_obj * w_max) < r_dd:
             # ------------------------------------------------ disk-disk candidate, eq. "rulesdd"
             cand_dd += 1
-            i, j = _pair(rs, n)
+            i, j = next_i, next_j
+            next_i, next_j = _pair(rs, n)
+            prefetch_row(gas, next_i)
+            prefetch_row(gas, next_j)
             vix, viy, wi = gas[i, 0], gas[i, 1], gas[i, 2]
             vjx, vjy, wj = gas[j, 0], gas[j, 1], gas[j, 2]
             u = uniform(rs) * g_max
@@ -285,8 +308,8 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
                 s1y -= wi * viy + wj * vjy
                 s2 -= wi * wi * (vix * vix + viy * viy) + wj * wj * (vjx * vjx + vjy * vjy)
                 s0 -= wi * wi + wj * wj
-                vix, viy = _ou(vix, viy, wi, w_now, tb_m, rs)
-                vjx, vjy = _ou(vjx, vjy, wj, w_now, tb_m, rs)
+                vix, viy = _ou(vix, viy, wi * inv_w, tb_m, rs)
+                vjx, vjy = _ou(vjx, vjy, wj * inv_w, tb_m, rs)
             gx, gy = vix - vjx, viy - vjy
             g2 = gx * gx + gy * gy
             if g2 > g_max * g_max:
@@ -327,7 +350,7 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
             s2 -= wj * wj * (vx * vx + vy * vy)
             s0 -= wj * wj
             if bath:
-                vx, vy = _ou(vx, vy, wj, w_now, tb_m, rs)
+                vx, vy = _ou(vx, vy, wj * inv_w, tb_m, rs)
             w = (vx - V) * sin_t - vy * cos_t        # (v - V x) . k_perp, < 0 when approaching
             if -w > w_max:
                 viol_obj += 1
@@ -358,12 +381,16 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
             sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], sc[S_T_REF] = s1x, s1y, s2, s0, t_ref
             resum(gas, sc, par, t)
             s1x, s1y, s2, s0, t_ref = sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], sc[S_T_REF]
+            w_now, t_w = sc[S_W_NOW], sc[S_T_W]
+            inv_w = 1.0
             cnt[C_REBASES] += 1
         if candidates % REFRESH_EVERY == 0:
             g_max, w_max = _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, nf, k_major)
         t_next = t + exponential(rs) / (rate_dd * g_max + rate_obj * w_max)
     sc[S_TIME], sc[S_T_NEXT], sc[S_V], sc[S_G_MAX], sc[S_W_MAX] = t, t_next, V, g_max, w_max
     sc[S_T_REF], sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = t_ref, s1x, s1y, s2, s0
+    sc[S_W_NOW], sc[S_T_W] = w_now, t_w
+    cnt[C_PAIR_I], cnt[C_PAIR_J] = next_i, next_j
     cnt[C_CAND_DD], cnt[C_COLL_DD], cnt[C_CAND_OBJ], cnt[C_COLL_OBJ] = cand_dd, coll_dd, cand_obj, coll_obj
     cnt[C_VIOL_DD], cnt[C_VIOL_OBJ], cnt[C_SAMPLE] = viol_dd, viol_obj, k_sample
     return n_log, n_samples, done
@@ -378,8 +405,9 @@ def synchronise(gas, sc, par, rs):
     t = sc[S_TIME]
     w_now = math.exp(gamma * (t - sc[S_T_REF]))
     for i in range(gas.shape[0]):
-        gas[i, 0], gas[i, 1] = _ou(gas[i, 0], gas[i, 1], gas[i, 2], w_now, par[P_TB_M], rs)
-        gas[i, 2] = w_now
+        if gas[i, 2] != w_now:
+            gas[i, 0], gas[i, 1] = _ou(gas[i, 0], gas[i, 1], gas[i, 2] / w_now, par[P_TB_M], rs)
+            gas[i, 2] = w_now
     resum(gas, sc, par, sc[S_T_REF])
 
 

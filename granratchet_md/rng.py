@@ -6,13 +6,15 @@ continues the exact stream. :func:`seed_state` derives the state from an integer
 number of a run, and different ``stream`` numbers give independent streams (e.g. one per
 engine component). All draws are ``@njit`` functions that advance the state in place.
 
-Normal deviates come from the 256-layer ziggurat (Marsaglia & Tsang, J. Stat. Softw. 5 (2000)):
-one 64-bit draw gives the layer (low 8 bits) and a signed uniform (high 53 bits); 98.5% of the
-draws return after one multiplication and one comparison, the rest go to the wedge or tail
-(exact rejection), so the distribution is exactly normal up to the 53-bit resolution. Measured
-2.7 ns per deviate against 6.5 ns for Marsaglia's polar method in the same process. The draw
-functions are compiled with ``_nrt=False`` (no reference counting of the state array on every
-call: 2x faster when not inlined).
+Normal and exponential deviates come from 256-layer ziggurats (Marsaglia & Tsang, J. Stat.
+Softw. 5 (2000)): one 64-bit draw gives the layer (low 8 bits) and a uniform (high 53 bits);
+98.5% (normal) and 98.9% (exponential) of the draws return after one multiplication and one
+comparison, the rest go to the wedge or tail (exact rejection), so the distributions are exact
+up to the 53-bit resolution. Measured: 2.7 ns per normal against 6.5 ns for Marsaglia's polar
+method, and no logarithm on the critical path of an event loop (-log(1 - U) made the DSMC
+candidate loop 1.4x slower). Draw functions are compiled with ``_nrt=False`` (no reference
+counting of the state array on every call) and inlined: callers must be ``_nrt=False`` too, or
+every draw pays two atomic reference-count updates (16 ns instead of 2.7 ns, measured).
 """
 
 from __future__ import annotations
@@ -31,22 +33,26 @@ def seed_state(seed: int, stream: int = 0) -> np.ndarray:
     return state
 
 
-#: ziggurat constants: the outermost layer edge R and the common layer area V (256 layers)
-ZIGGURAT_R = 3.654152885361008796
-ZIGGURAT_V = 0.00492867323399
+#: ziggurat constants (256 layers): the outermost layer edge R and the common layer area V
+ZIGGURAT_R, ZIGGURAT_V = 3.654152885361008796, 0.00492867323399            # f = exp(-x^2/2)
+ZIGGURAT_EXP_R, ZIGGURAT_EXP_V = 7.69711747013104972, 3.949659822581572e-3  # f = exp(-x)
 
 
-def _ziggurat_tables():
-    """Layer edges x_0 = V / f(R) > x_1 = R > ... > x_256 = 0 and f(x_i), f(x) = exp(-x^2/2)."""
+def _ziggurat_tables(f, f_inverse, R, V):
+    """Layer edges x_0 = V / f(R) > x_1 = R > ... > x_256 = 0 and f(x_i) of a decreasing f."""
     x = np.zeros(257)
-    x[0] = ZIGGURAT_V / math.exp(-0.5 * ZIGGURAT_R ** 2)
-    x[1] = ZIGGURAT_R
+    x[0] = V / f(R)
+    x[1] = R
     for i in range(1, 255):
-        x[i + 1] = math.sqrt(-2.0 * math.log(math.exp(-0.5 * x[i] ** 2) + ZIGGURAT_V / x[i]))
-    return x, np.exp(-0.5 * x * x)
+        x[i + 1] = f_inverse(f(x[i]) + V / x[i])
+    return x, np.array([f(xi) for xi in x])
 
 
-ZIGGURAT_X, ZIGGURAT_F = _ziggurat_tables()
+ZIGGURAT_X, ZIGGURAT_F = _ziggurat_tables(lambda x: math.exp(-0.5 * x * x),
+                                          lambda y: math.sqrt(-2.0 * math.log(y)),
+                                          ZIGGURAT_R, ZIGGURAT_V)
+ZIGGURAT_EXP_X, ZIGGURAT_EXP_F = _ziggurat_tables(lambda x: math.exp(-x), lambda y: -math.log(y),
+                                                  ZIGGURAT_EXP_R, ZIGGURAT_EXP_V)
 
 
 @njit(cache=True, inline="always")
@@ -120,7 +126,32 @@ def normal_pair(state):
     return normal(state), normal(state)
 
 
+@njit(cache=True, _nrt=False, inline="always")
+def _exponential_layer(state):
+    """A layer i and the candidate x = u x_i (u uniform in [0, 1)) from one draw."""
+    bits = next_uint64(state)
+    i = np.int64(bits & np.uint64(0xFF))
+    return i, float(np.int64(bits >> np.uint64(11))) * (1.0 / 9007199254740992.0) * ZIGGURAT_EXP_X[i]
+
+
 @njit(cache=True, _nrt=False)
+def _exponential_slow(state, i, x):
+    """The rare cases: the tail beyond R (R plus a fresh deviate: memoryless) or a wedge test."""
+    while True:
+        if i == 0:
+            return ZIGGURAT_EXP_R - math.log(1.0 - uniform(state))
+        y = ZIGGURAT_EXP_F[i + 1] + (ZIGGURAT_EXP_F[i] - ZIGGURAT_EXP_F[i + 1]) * uniform(state)
+        if y < math.exp(-x):
+            return x
+        i, x = _exponential_layer(state)
+        if x < ZIGGURAT_EXP_X[i + 1]:
+            return x
+
+
+@njit(cache=True, _nrt=False, inline="always")
 def exponential(state):
-    """Exponential deviate of unit mean."""
-    return -math.log(1.0 - uniform(state))
+    """Exponential deviate of unit mean (ziggurat)."""
+    i, x = _exponential_layer(state)
+    if x < ZIGGURAT_EXP_X[i + 1]:
+        return x
+    return _exponential_slow(state, i, x)

@@ -70,8 +70,7 @@ def test_runtime_overlap_check_flags_an_overlap():
     spec = load_spec(spec_dict(check_overlap=True))
     stepper = Stepper(spec)
     stepper.advance(1.0)                 # clean run passes the check
-    stepper.P[1, :2] = stepper.P[0, :2]  # force an overlap
-    stepper.P[1, 4] = stepper.P[0, 4]   # same clock
+    stepper.P[1, :5] = stepper.P[0, :5]  # force an overlap: same position, velocity and clock
     with pytest.raises(OverlapError):
         stepper.advance(1.0)
 

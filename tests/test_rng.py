@@ -48,21 +48,36 @@ def fill_normal(state, out):
         out[i] = rng.normal(state)
 
 
-def test_ziggurat_is_normal_in_every_layer_and_in_the_tail():
-    """Counts between the ziggurat's own layer edges (where a wrong table or wedge test shows)
-    and beyond R (the tail algorithm) against the exact normal probabilities: chi^2 within
-    4 standard deviations sqrt(2 dof) of its dof, the tail count within 4 Poisson errors."""
-    from scipy.stats import norm
-    z = np.empty(4_000_000)
-    fill_normal(rng.seed_state(11), z)
-    x = rng.ZIGGURAT_X[1:]                                   # R = x_1 > ... > x_256 = 0
-    edges = np.concatenate([[-np.inf], -x, x[::-1][1:], [np.inf]])
+@njit(cache=True, _nrt=False)
+def fill_exponential(state, out):
+    for i in range(out.shape[0]):
+        out[i] = rng.exponential(state)
+
+
+def _chi2_against_layers(z, edges, cdf):
     counts = np.histogram(z, edges)[0]
-    expected = np.diff(norm.cdf(edges)) * z.size
-    dof = counts.size - 1
-    chi2 = np.sum((counts - expected) ** 2 / expected)
+    expected = np.diff(cdf(edges)) * z.size
+    return np.sum((counts - expected) ** 2 / expected), counts.size - 1
+
+
+@pytest.mark.parametrize("law", ["normal", "exponential"])
+def test_ziggurats_are_exact_in_every_layer_and_in_the_tail(law):
+    """Counts between the ziggurat's own layer edges (where a wrong table or wedge test shows)
+    and beyond R (the tail algorithm) against the exact probabilities: chi^2 within 4 standard
+    deviations sqrt(2 dof) of its dof, the tail count within 4 Poisson errors."""
+    from scipy.stats import expon, norm
+    z = np.empty(4_000_000)
+    if law == "normal":
+        fill_normal(rng.seed_state(11), z)
+        x, R, dist = rng.ZIGGURAT_X[1:], rng.ZIGGURAT_R, norm     # R = x_1 > ... > x_256 = 0
+        edges = np.concatenate([[-np.inf], -x, x[::-1][1:], [np.inf]])
+        tail, expected_tail = np.count_nonzero(np.abs(z) > R), 2 * norm.sf(R) * z.size
+    else:
+        fill_exponential(rng.seed_state(12), z)
+        x, R, dist = rng.ZIGGURAT_EXP_X[1:], rng.ZIGGURAT_EXP_R, expon
+        edges = np.concatenate([x[::-1], [np.inf]])
+        tail, expected_tail = np.count_nonzero(z > R), expon.sf(R) * z.size
+    chi2, dof = _chi2_against_layers(z, edges, dist.cdf)
     assert abs(chi2 - dof) < 4 * np.sqrt(2 * dof)
-    tail = np.count_nonzero(np.abs(z) > rng.ZIGGURAT_R)
-    expected_tail = 2 * norm.sf(rng.ZIGGURAT_R) * z.size
     assert abs(tail - expected_tail) < 4 * np.sqrt(expected_tail)
-    assert rng.ZIGGURAT_X[255] > 0 and np.all(np.diff(rng.ZIGGURAT_X) < 0)
+    assert x[-2] > 0 and np.all(np.diff(x) < 0)
