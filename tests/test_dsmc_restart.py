@@ -104,3 +104,19 @@ def test_cli_reports_an_interrupted_run_with_status_130(spec, monkeypatch, tmp_p
         assert json.loads(captured.out)["diagnostics"]["interrupted"] and out.exists()
     else:
         assert captured.out == "" and not out.exists()
+
+
+def test_carried_ou_weight_agrees_with_its_exponential():
+    """The exact bath carries W = exp(Gamma (t - t_ref)) from candidate to candidate by a cubic
+    Taylor factor; after ~1e6 candidates and across a rebase it must still equal the directly
+    computed exponential to round-off."""
+    from dsmc import kernel as K
+    spec = load_spec({"gas": {"n_disks": 1000, "packing_fraction": 0.1, "restitution": 0.8},
+                      "bath": {"relaxation_time": 50.0}, "run": {"duration": 1500.0, "equilibration": 0.0}})
+    stepper = DsmcStepper(spec, 2)
+    for t in (100.0, 650.0, 1500.0):
+        stepper.advance(t)
+        sc, gamma = stepper.sc, stepper.par[K.P_GAMMA]
+        direct = np.exp(gamma * (sc[K.S_T_W] - sc[K.S_T_REF]))
+        assert abs(sc[K.S_W_NOW] / direct - 1.0) < 1e-12
+    assert stepper.counters()["resums"] >= 1 and stepper.counters()["events"] > 8e5
