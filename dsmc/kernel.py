@@ -104,9 +104,10 @@ C_VIOL_OBJ = 5     # object candidates above w_max
 C_SAMPLE = 6       # index k of the next sample (time t_start + k dt)
 C_REBASES = 7      # recomputations of the gas sums
 C_KICK = 8         # index k of the next split-bath kick (time (k + 1/2) h)
-C_PAIR_I = 9       # the pair of the next disk-disk candidate, drawn one candidate early so its
-C_PAIR_J = 10      # rows can be prefetched (-1: not drawn yet)
-N_CNT = 11
+C_RING_HEAD = 9    # the pairs of the next PREFETCH_DEPTH disk-disk candidates are drawn early,
+C_RING = 10        # so their rows can be prefetched: a ring of (i, j) from C_RING (-1: not drawn)
+PREFETCH_DEPTH = 4
+N_CNT = C_RING + 2 * PREFETCH_DEPTH
 
 REFRESH_EVERY = 16          # candidates between refreshes of the majorants
 #: below this Gamma dt the weight is carried by the cubic Taylor factor (error x^4/24 < 1e-17)
@@ -216,9 +217,10 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
     t_kick = (cnt[C_KICK] + 0.5) * kick_h if kick_h > 0.0 else math.inf
     w_now, t_w = sc[S_W_NOW], sc[S_T_W]
     inv_w = 1.0 / w_now
-    next_i, next_j = cnt[C_PAIR_I], cnt[C_PAIR_J]
-    if next_i < 0:
-        next_i, next_j = _pair(rs, n)
+    if cnt[C_RING] < 0:
+        for k in range(PREFETCH_DEPTH):
+            cnt[C_RING + 2 * k], cnt[C_RING + 2 * k + 1] = _pair(rs, n)
+    ring_head = cnt[C_RING_HEAD]
     t = sc[S_TIME]
     n_log = 0
     n_samples = 0
@@ -296,10 +298,13 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
         if rate_obj == 0.0 or uniform(rs) * (r_dd + rate_obj * w_max) < r_dd:
             # ------------------------------------------------ disk-disk candidate, eq. "rulesdd"
             cand_dd += 1
-            i, j = next_i, next_j
+            slot = C_RING + 2 * ring_head
+            i, j = cnt[slot], cnt[slot + 1]
             next_i, next_j = _pair(rs, n)
+            cnt[slot], cnt[slot + 1] = next_i, next_j
             prefetch_row(gas, next_i)
             prefetch_row(gas, next_j)
+            ring_head = (ring_head + 1) % PREFETCH_DEPTH
             vix, viy, wi = gas[i, 0], gas[i, 1], gas[i, 2]
             vjx, vjy, wj = gas[j, 0], gas[j, 1], gas[j, 2]
             u = uniform(rs) * g_max
@@ -390,7 +395,7 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
     sc[S_TIME], sc[S_T_NEXT], sc[S_V], sc[S_G_MAX], sc[S_W_MAX] = t, t_next, V, g_max, w_max
     sc[S_T_REF], sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = t_ref, s1x, s1y, s2, s0
     sc[S_W_NOW], sc[S_T_W] = w_now, t_w
-    cnt[C_PAIR_I], cnt[C_PAIR_J] = next_i, next_j
+    cnt[C_RING_HEAD] = ring_head
     cnt[C_CAND_DD], cnt[C_COLL_DD], cnt[C_CAND_OBJ], cnt[C_COLL_OBJ] = cand_dd, coll_dd, cand_obj, coll_obj
     cnt[C_VIOL_DD], cnt[C_VIOL_OBJ], cnt[C_SAMPLE] = viol_dd, viol_obj, k_sample
     return n_log, n_samples, done

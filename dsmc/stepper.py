@@ -98,7 +98,7 @@ class DsmcStepper:
             if self.body is not None else 0.0
         self.sc[K.S_V_START] = math.nan
         self.cnt[:] = 0
-        self.cnt[K.C_PAIR_I] = self.cnt[K.C_PAIR_J] = -1
+        self.cnt[K.C_RING:] = -1
         self.rng = rng.seed_state(self.seed, STREAM_DYNAMICS)
         K.resum(self.gas, self.sc, self.par, 0.0)
         K.refresh_bounds(self.sc, self.par, 0.0)
