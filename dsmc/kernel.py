@@ -217,6 +217,7 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
     t_kick = (cnt[C_KICK] + 0.5) * kick_h if kick_h > 0.0 else math.inf
     w_now, t_w = sc[S_W_NOW], sc[S_T_W]
     inv_w = 1.0 / w_now
+    inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)   # 1 / R, the candidate rate
     if cnt[C_RING] < 0:
         for k in range(PREFETCH_DEPTH):
             cnt[C_RING + 2 * k], cnt[C_RING + 2 * k + 1] = _pair(rs, n)
@@ -261,7 +262,8 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
                 s1y += vy
                 s2 += vx * vx + vy * vy
             g_max, w_max = _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, nf, k_major)
-            t_next = t + exponential(rs) / (rate_dd * g_max + rate_obj * w_max)
+            inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)
+            t_next = t + exponential(rs) * inv_rate
             if tie:
                 if k_sample == 0:
                     sc[S_V_START] = V
@@ -376,6 +378,7 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
                 g_max, w_max = _bounds(s1x + w_now * vx, s1y + w_now * vy,
                                        s2 + w_now * w_now * (vx * vx + vy * vy), s0 + w_now * w_now,
                                        t, t_ref, V, gamma, tb_m, nf, k_major)
+                inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)
             gas[j, 0], gas[j, 1], gas[j, 2] = vx, vy, w_now
             s1x += w_now * vx
             s1y += w_now * vy
@@ -391,7 +394,8 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
             cnt[C_REBASES] += 1
         if candidates % REFRESH_EVERY == 0:
             g_max, w_max = _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, nf, k_major)
-        t_next = t + exponential(rs) / (rate_dd * g_max + rate_obj * w_max)
+            inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)
+        t_next = t + exponential(rs) * inv_rate
     sc[S_TIME], sc[S_T_NEXT], sc[S_V], sc[S_G_MAX], sc[S_W_MAX] = t, t_next, V, g_max, w_max
     sc[S_T_REF], sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = t_ref, s1x, s1y, s2, s0
     sc[S_W_NOW], sc[S_T_W] = w_now, t_w
