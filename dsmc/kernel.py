@@ -21,9 +21,10 @@ from the prior instead of the posterior given the rejection).
 Why exact rather than splitting: the exact scheme has no step to choose and no bias to prove in
 any regime. A Strang-split bath (below) was measured against it: with alpha_dd = 0.7 and tau_b =
 137.5 its bias in T_g is -2.2%, -0.56%, -0.15% at h = 2.5, 1.3, 0.6 tau_dd(T_g), so a safe step
-h <= tau_dd/2 costs about 6 normal pairs per collision in its sweeps against 8 per collision
-here (two per candidate at 25% acceptance), a gain of only ~1.8x in throughput; the lazy update
-also costs nothing with the bath off and touches only the disks a candidate looks at.
+h <= tau_dd/2 costs about 5 normal pairs per collision in its sweeps against 8 per collision
+here (two per candidate at 25% acceptance); with ziggurat normals the exact bath runs at ~0.7x
+the split one (benchmarks/dsmc_throughput.py), and the lazy update costs nothing with the bath
+off and touches only the disks a candidate looks at.
 
 The gas sums are kept as conditional expectations given the lazy state (Rao-Blackwellised):
 ``S1 = sum w_i v_i``, ``S2 = sum w_i^2 |v_i|^2``, ``S0 = sum w_i^2`` give
@@ -43,8 +44,13 @@ a sample falling on a kick takes the mean of the values before and after it. The
 and measured against the exact default in ``tests/test_dsmc_splitting.py``; it trades N normal
 pairs per step for two per candidate.
 
-Cost: a disk-disk candidate costs one exponential (its time), three uniforms and, with the bath
-on, two normal pairs for the OU updates; the acceptance is <|g|>/g_max = sqrt(pi/2)/k = 25%.
+Cost: a disk-disk candidate costs one exponential (its time), two uniforms and, with the bath
+on, two normal pairs and two square roots for the OU updates; the acceptance is
+<|g|>/g_max = sqrt(pi/2)/k = 25%. What keeps it at ~35 ns with the bath: ziggurat deviates
+(:mod:`granratchet_md.rng`; a logarithm per candidate time alone cost 1.4x), the OU weight
+W(t) carried from candidate to candidate by a cubic Taylor factor instead of an exponential,
+1/R kept with the majorants, and the pairs of the next PREFETCH_DEPTH candidates drawn ahead so
+their rows are prefetched (at N = 1e6 the gas is 24 MB: 2.8 -> 5.1 M collisions/s).
 """
 
 from __future__ import annotations
