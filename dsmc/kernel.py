@@ -21,9 +21,10 @@ from the prior instead of the posterior given the rejection).
 Why exact rather than splitting: the exact scheme has no step to choose and no bias to prove in
 any regime. A Strang-split bath (below) was measured against it: with alpha_dd = 0.7 and tau_b =
 137.5 its bias in T_g is -2.2%, -0.56%, -0.15% at h = 2.5, 1.3, 0.6 tau_dd(T_g), so a safe step
-h <= tau_dd/2 costs about 6 normal pairs per collision in its sweeps against 8 per collision
-here (two per candidate at 25% acceptance), a gain of only ~1.8x in throughput; the lazy update
-also costs nothing with the bath off and touches only the disks a candidate looks at.
+h <= tau_dd/2 costs about 5 normal pairs per collision in its sweeps against 8 per collision
+here (two per candidate at 25% acceptance); with ziggurat normals the exact bath runs at ~0.7x
+the split one (benchmarks/dsmc_throughput.py), and the lazy update costs nothing with the bath
+off and touches only the disks a candidate looks at.
 
 The gas sums are kept as conditional expectations given the lazy state (Rao-Blackwellised):
 ``S1 = sum w_i v_i``, ``S2 = sum w_i^2 |v_i|^2``, ``S0 = sum w_i^2`` give
@@ -43,8 +44,13 @@ a sample falling on a kick takes the mean of the values before and after it. The
 and measured against the exact default in ``tests/test_dsmc_splitting.py``; it trades N normal
 pairs per step for two per candidate.
 
-Cost: a disk-disk candidate costs one exponential (its time), three uniforms and, with the bath
-on, two normal pairs for the OU updates; the acceptance is <|g|>/g_max = sqrt(pi/2)/k = 25%.
+Cost: a disk-disk candidate costs one exponential (its time), two uniforms and, with the bath
+on, two normal pairs and two square roots for the OU updates; the acceptance is
+<|g|>/g_max = sqrt(pi/2)/k = 25%. What keeps it at ~35 ns with the bath: ziggurat deviates
+(:mod:`granratchet_md.rng`; a logarithm per candidate time alone cost 1.4x), the OU weight
+W(t) carried from candidate to candidate by a cubic Taylor factor instead of an exponential,
+1/R kept with the majorants, and the pairs of the next PREFETCH_DEPTH candidates drawn ahead so
+their rows are prefetched (at N = 1e6 the gas is 24 MB: 2.8 -> 5.1 M collisions/s).
 """
 
 from __future__ import annotations
@@ -55,7 +61,8 @@ import numpy as np
 from numba import njit
 
 from granratchet_md.geometry import sample_surface
-from granratchet_md.rng import exponential, next_uint64, normal_pair, uniform
+from granratchet_md.prefetch import prefetch_row
+from granratchet_md.rng import exponential, next_uint64, normal, normal_pair, uniform
 
 # ------------------------------------------------------------------ parameter slots (par)
 P_N = 0            # number of disks
@@ -89,7 +96,9 @@ S_S1X = 7          # sum_i w_i v_x,i   (gas sums of the lazy state, see the modu
 S_S1Y = 8          # sum_i w_i v_y,i
 S_S2 = 9           # sum_i w_i^2 |v_i|^2
 S_S0 = 10          # sum_i w_i^2
-N_SC = 11
+S_W_NOW = 11       # the weight W = exp(Gamma (t_w - t_ref)) of the last candidate ...
+S_T_W = 12         # ... at time t_w (exact bath: W is carried from candidate to candidate)
+N_SC = 13
 
 # ------------------------------------------------------------------ counters (cnt)
 C_CAND_DD = 0      # disk-disk candidates
@@ -101,9 +110,14 @@ C_VIOL_OBJ = 5     # object candidates above w_max
 C_SAMPLE = 6       # index k of the next sample (time t_start + k dt)
 C_REBASES = 7      # recomputations of the gas sums
 C_KICK = 8         # index k of the next split-bath kick (time (k + 1/2) h)
-N_CNT = 9
+C_RING_HEAD = 9    # the pairs of the next PREFETCH_DEPTH disk-disk candidates are drawn early,
+C_RING = 10        # so their rows can be prefetched: a ring of (i, j) from C_RING (-1: not drawn)
+PREFETCH_DEPTH = 4
+N_CNT = C_RING + 2 * PREFETCH_DEPTH
 
 REFRESH_EVERY = 16          # candidates between refreshes of the majorants
+#: below this Gamma dt the weight is carried by the cubic Taylor factor (error x^4/24 < 1e-17)
+TAYLOR_MAX = 1e-4
 RESUM_EVERY = 1 << 24       # candidates between exact recomputations of the gas sums
 
 
@@ -127,23 +141,23 @@ def _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, n, k):
     return k * math.sqrt(2.0 * t_m), k * math.sqrt(t_m) + math.sqrt(du * du + uy * uy)
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def expected_sums(sc, par, t):
     """E[sum v_x], E[sum v_y], E[sum |v|^2] at time t given the lazy state."""
     return _expected(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], t, sc[S_T_REF], par[P_GAMMA],
                      par[P_TB_M], par[P_N])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def refresh_bounds(sc, par, t):
     """Set g_max and w_max from the current estimate of T_g."""
     sc[S_G_MAX], sc[S_W_MAX] = _bounds(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], t, sc[S_T_REF],
                                        sc[S_V], par[P_GAMMA], par[P_TB_M], par[P_N], par[P_K])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def resum(gas, sc, par, t):
-    """Move the OU reference time to t and recompute the gas sums exactly (O(N), no RNG)."""
+    """Move the OU reference time to t (W(t) = 1) and recompute the gas sums exactly (O(N), no RNG)."""
     gamma = par[P_GAMMA]
     scale = math.exp(-gamma * (t - sc[S_T_REF])) if gamma > 0.0 else 1.0
     s1x = s1y = s2 = s0 = 0.0
@@ -158,14 +172,12 @@ def resum(gas, sc, par, t):
     sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = s1x, s1y, s2, s0
     if gamma > 0.0:
         sc[S_T_REF] = t
+    sc[S_W_NOW], sc[S_T_W] = 1.0, t
 
 
 @njit(cache=True, inline="always")
-def _ou(vx, vy, w, w_now, tb_m, rs):
-    """Exact OU transition (eq. "bath") of a velocity last updated at weight w to weight w_now."""
-    if w == w_now:
-        return vx, vy
-    a = w / w_now
+def _ou(vx, vy, a, tb_m, rs):
+    """Exact OU transition (eq. "bath") over a time with decay a = exp(-Gamma dt) = w / W."""
     s = math.sqrt(tb_m * (1.0 - a * a))
     z1, z2 = normal_pair(rs)
     return a * vx + s * z1, a * vy + s * z2
@@ -182,7 +194,7 @@ def _pair(rs, n):
     return i, j
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
     """Process every candidate and sample with time <= t_target (or until a buffer is full).
 
@@ -209,6 +221,13 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
     viol_dd, viol_obj, k_sample = cnt[C_VIOL_DD], cnt[C_VIOL_OBJ], cnt[C_SAMPLE]
     kick_h, kick_a, kick_s = par[P_KICK_H], par[P_KICK_A], par[P_KICK_S]
     t_kick = (cnt[C_KICK] + 0.5) * kick_h if kick_h > 0.0 else math.inf
+    w_now, t_w = sc[S_W_NOW], sc[S_T_W]
+    inv_w = 1.0 / w_now
+    inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)   # 1 / R, the candidate rate
+    if cnt[C_RING] < 0:
+        for k in range(PREFETCH_DEPTH):
+            cnt[C_RING + 2 * k], cnt[C_RING + 2 * k + 1] = _pair(rs, n)
+    ring_head = cnt[C_RING_HEAD]
     t = sc[S_TIME]
     n_log = 0
     n_samples = 0
@@ -239,15 +258,18 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
                 break
             t = t_kick
             sx0, sy0, sv20 = s1x, s1y, s2
+            s1x = s1y = s2 = 0.0                     # weights are all 1: the sums are plain
             for i in range(n):
-                z1, z2 = normal_pair(rs)
-                gas[i, 0] = kick_a * gas[i, 0] + kick_s * z1
-                gas[i, 1] = kick_a * gas[i, 1] + kick_s * z2
-            sc[S_T_REF] = t_ref
-            resum(gas, sc, par, t)
-            s1x, s1y, s2, s0 = sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0]
+                vx = kick_a * gas[i, 0] + kick_s * normal(rs)
+                vy = kick_a * gas[i, 1] + kick_s * normal(rs)
+                gas[i, 0] = vx
+                gas[i, 1] = vy
+                s1x += vx
+                s1y += vy
+                s2 += vx * vx + vy * vy
             g_max, w_max = _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, nf, k_major)
-            t_next = t + exponential(rs) / (rate_dd * g_max + rate_obj * w_max)
+            inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)
+            t_next = t + exponential(rs) * inv_rate
             if tie:
                 if k_sample == 0:
                     sc[S_V_START] = V
@@ -269,12 +291,28 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
         if n_log == log.shape[0]:
             break
         t = t_next
-        w_now = math.exp(gamma * (t - t_ref)) if bath else 1.0
+        if bath:
+            # W(t) = W(t_w) exp(Gamma (t - t_w)); candidates are dense, so the factor is
+            # nearly always a cubic Taylor polynomial (exact to round-off) instead of exp
+            x = gamma * (t - t_w)
+            if x < TAYLOR_MAX:
+                w_now *= 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0)))
+                inv_w *= 1.0 - x * (1.0 - x * (0.5 - x * (1.0 / 6.0)))
+            else:
+                w_now = math.exp(gamma * (t - t_ref))
+                inv_w = 1.0 / w_now
+            t_w = t
         r_dd = rate_dd * g_max
-        if uniform(rs) * (r_dd + rate_obj * w_max) < r_dd:
+        if rate_obj == 0.0 or uniform(rs) * (r_dd + rate_obj * w_max) < r_dd:
             # ------------------------------------------------ disk-disk candidate, eq. "rulesdd"
             cand_dd += 1
-            i, j = _pair(rs, n)
+            slot = C_RING + 2 * ring_head
+            i, j = cnt[slot], cnt[slot + 1]
+            next_i, next_j = _pair(rs, n)
+            cnt[slot], cnt[slot + 1] = next_i, next_j
+            prefetch_row(gas, next_i)
+            prefetch_row(gas, next_j)
+            ring_head = (ring_head + 1) % PREFETCH_DEPTH
             vix, viy, wi = gas[i, 0], gas[i, 1], gas[i, 2]
             vjx, vjy, wj = gas[j, 0], gas[j, 1], gas[j, 2]
             u = uniform(rs) * g_max
@@ -283,8 +321,8 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
                 s1y -= wi * viy + wj * vjy
                 s2 -= wi * wi * (vix * vix + viy * viy) + wj * wj * (vjx * vjx + vjy * vjy)
                 s0 -= wi * wi + wj * wj
-                vix, viy = _ou(vix, viy, wi, w_now, tb_m, rs)
-                vjx, vjy = _ou(vjx, vjy, wj, w_now, tb_m, rs)
+                vix, viy = _ou(vix, viy, wi * inv_w, tb_m, rs)
+                vjx, vjy = _ou(vjx, vjy, wj * inv_w, tb_m, rs)
             gx, gy = vix - vjx, viy - vjy
             g2 = gx * gx + gy * gy
             if g2 > g_max * g_max:
@@ -325,7 +363,7 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
             s2 -= wj * wj * (vx * vx + vy * vy)
             s0 -= wj * wj
             if bath:
-                vx, vy = _ou(vx, vy, wj, w_now, tb_m, rs)
+                vx, vy = _ou(vx, vy, wj * inv_w, tb_m, rs)
             w = (vx - V) * sin_t - vy * cos_t        # (v - V x) . k_perp, < 0 when approaching
             if -w > w_max:
                 viol_obj += 1
@@ -346,6 +384,7 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
                 g_max, w_max = _bounds(s1x + w_now * vx, s1y + w_now * vy,
                                        s2 + w_now * w_now * (vx * vx + vy * vy), s0 + w_now * w_now,
                                        t, t_ref, V, gamma, tb_m, nf, k_major)
+                inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)
             gas[j, 0], gas[j, 1], gas[j, 2] = vx, vy, w_now
             s1x += w_now * vx
             s1y += w_now * vy
@@ -356,18 +395,23 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
             sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], sc[S_T_REF] = s1x, s1y, s2, s0, t_ref
             resum(gas, sc, par, t)
             s1x, s1y, s2, s0, t_ref = sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], sc[S_T_REF]
+            w_now, t_w = sc[S_W_NOW], sc[S_T_W]
+            inv_w = 1.0
             cnt[C_REBASES] += 1
         if candidates % REFRESH_EVERY == 0:
             g_max, w_max = _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, nf, k_major)
-        t_next = t + exponential(rs) / (rate_dd * g_max + rate_obj * w_max)
+            inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)
+        t_next = t + exponential(rs) * inv_rate
     sc[S_TIME], sc[S_T_NEXT], sc[S_V], sc[S_G_MAX], sc[S_W_MAX] = t, t_next, V, g_max, w_max
     sc[S_T_REF], sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = t_ref, s1x, s1y, s2, s0
+    sc[S_W_NOW], sc[S_T_W] = w_now, t_w
+    cnt[C_RING_HEAD] = ring_head
     cnt[C_CAND_DD], cnt[C_COLL_DD], cnt[C_CAND_OBJ], cnt[C_COLL_OBJ] = cand_dd, coll_dd, cand_obj, coll_obj
     cnt[C_VIOL_DD], cnt[C_VIOL_OBJ], cnt[C_SAMPLE] = viol_dd, viol_obj, k_sample
     return n_log, n_samples, done
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def synchronise(gas, sc, par, rs):
     """Advance every disk to the current time with the exact OU transition (consumes RNG)."""
     gamma = par[P_GAMMA]
@@ -376,12 +420,13 @@ def synchronise(gas, sc, par, rs):
     t = sc[S_TIME]
     w_now = math.exp(gamma * (t - sc[S_T_REF]))
     for i in range(gas.shape[0]):
-        gas[i, 0], gas[i, 1] = _ou(gas[i, 0], gas[i, 1], gas[i, 2], w_now, par[P_TB_M], rs)
-        gas[i, 2] = w_now
+        if gas[i, 2] != w_now:
+            gas[i, 0], gas[i, 1] = _ou(gas[i, 0], gas[i, 1], gas[i, 2] / w_now, par[P_TB_M], rs)
+            gas[i, 2] = w_now
     resum(gas, sc, par, sc[S_T_REF])
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def fill_maxwellian(gas, rs, scale):
     """Disk rows with Gaussian velocities of standard deviation ``scale`` per component, w = 1."""
     for i in range(gas.shape[0]):
