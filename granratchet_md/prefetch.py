@@ -15,8 +15,9 @@ from numba.extending import intrinsic
 
 @intrinsic
 def prefetch_row(typingctx, array, row):
-    """Prefetch the start of ``array[row, :]`` (2-D array, integer row) into all cache levels."""
-    if not (isinstance(array, types.Array) and array.ndim == 2 and isinstance(row, types.Integer)):
+    """Prefetch the start of ``array[row, :]`` (2-D array) or ``array[row]`` (1-D array) into all
+    cache levels; an out-of-range row is harmless (a prefetch never faults)."""
+    if not (isinstance(array, types.Array) and array.ndim in (1, 2) and isinstance(row, types.Integer)):
         return None
 
     def codegen(context, builder, sig, args):
@@ -24,7 +25,8 @@ def prefetch_row(typingctx, array, row):
         ary = context.make_array(array_type)(context, builder, args[0])
         index = context.cast(builder, args[1], sig.args[1], types.intp)
         zero = context.get_constant(types.intp, 0)
-        ptr = cgutils.get_item_pointer(context, builder, array_type, ary, [index, zero], wraparound=False)
+        indices = [index, zero] if array_type.ndim == 2 else [index]
+        ptr = cgutils.get_item_pointer(context, builder, array_type, ary, indices, wraparound=False)
         i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
         fnty = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
         fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")

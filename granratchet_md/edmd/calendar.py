@@ -7,8 +7,8 @@ shrinks: an event is handled at the top and the particle's new key is set with
 :func:`heap_update`. Every key change is followed at once by its sift (updating two keys before
 sifting either corrupts the heap). Children of position ``p`` are ``4p+1 .. 4p+4``: half the
 depth of a binary heap with the four keys in one cache line (1.4x faster sift-downs, measured).
-A sift-down prefetches the grandchildren of every node it passes (:mod:`.prefetch`: at large N
-the heap's lower levels are cache misses). Kernels are compiled with ``_nrt=False``: they take arrays but never allocate, and without the
+A sift-down prefetches the grandchildren of every node it passes (``granratchet_md.prefetch``:
+at large N the heap's lower levels are cache misses). Kernels are compiled with ``_nrt=False``: they take arrays but never allocate, and without the
 runtime's atomic reference counting on every array argument the event loop runs 2.6x faster.
 """
 
@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from granratchet_md.edmd.prefetch import prefetch_row
+from granratchet_md.prefetch import prefetch_row
 
 
 @njit(cache=True, _nrt=False, inline="always")

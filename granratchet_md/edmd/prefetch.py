@@ -1,4 +1,4 @@
-"""Software prefetch (LLVM ``llvm.prefetch``) for the event loop: overlap memory latency at large N.
+"""Software prefetch for the event loop (``granratchet_md.prefetch``): overlap memory latency at large N.
 
 Above the L2 size (N >~ 1.4e4 disks) almost every row an event touches is a cache miss, and
 an event waits on two chains of them: its disk's rows, then the cell heads, then the
@@ -12,35 +12,10 @@ never faults and never changes a value, so it cannot change a trajectory.
 
 from __future__ import annotations
 
-from llvmlite import ir
 from numba import njit
-from numba.core import cgutils, types
-from numba.extending import intrinsic
 
 from granratchet_md.edmd.layout import CX, CY, NCX
-
-
-@intrinsic
-def prefetch_row(typingctx, arr, i):
-    """Hint the CPU to fetch row ``i`` of array ``arr`` into the cache (out of range is harmless)."""
-    if not isinstance(arr, types.Array) or not isinstance(i, types.Integer):
-        return None
-
-    def codegen(context, builder, signature, args):
-        ary = context.make_array(signature.args[0])(context, builder, args[0])
-        stride = cgutils.unpack_tuple(builder, ary.strides)[0]
-        idx = context.cast(builder, args[1], signature.args[1], types.intp)
-        addr = builder.add(builder.ptrtoint(ary.data, stride.type), builder.mul(idx, stride))
-        ptr_t = ir.IntType(8).as_pointer()
-        i32 = ir.IntType(32)
-        fnty = ir.FunctionType(ir.VoidType(), [ptr_t, i32, i32, i32])
-        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")
-        # read access, high temporal locality, data cache
-        builder.call(fn, [builder.inttoptr(addr, ptr_t), ir.Constant(i32, 0), ir.Constant(i32, 3),
-                          ir.Constant(i32, 1)])
-        return context.get_dummy_value()
-
-    return types.void(arr, i), codegen
+from granratchet_md.prefetch import prefetch_row
 
 
 @njit(cache=True, _nrt=False, inline="always")
