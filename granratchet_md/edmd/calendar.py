@@ -7,8 +7,8 @@ shrinks: an event is handled at the top and the particle's new key is set with
 :func:`heap_update`. Every key change is followed at once by its sift (updating two keys before
 sifting either corrupts the heap). Children of position ``p`` are ``4p+1 .. 4p+4``: half the
 depth of a binary heap with the four keys in one cache line (1.4x faster sift-downs, measured).
-A sift-down prefetches the grandchildren of every node it passes (``granratchet_md.prefetch``:
-at large N the heap's lower levels are cache misses). Kernels are compiled with ``_nrt=False``: they take arrays but never allocate, and without the
+In heaps of at least ``PREFETCH_MIN_ENTRIES`` a sift-down prefetches the grandchildren of every
+node it passes (at large N the heap's lower levels are cache misses). Kernels are compiled with ``_nrt=False``: they take arrays but never allocate, and without the
 runtime's atomic reference counting on every array argument the event loop runs 2.6x faster.
 """
 
@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from numba import njit
 
+from granratchet_md.edmd.prefetch import PREFETCH_MIN_ENTRIES
 from granratchet_md.prefetch import prefetch_row
 
 
@@ -39,10 +40,11 @@ def _sift_down(hkey, hid, hpos, p, key, i):
     n = hkey.shape[0]
     while True:
         c = 4 * p + 1
-        g = 16 * p + 5   # the 16 grandchildren (2-3 cache lines), fetched while the children compare
-        prefetch_row(hkey, g)
-        prefetch_row(hkey, g + 8)
-        prefetch_row(hkey, g + 15)
+        if n >= PREFETCH_MIN_ENTRIES:   # the 16 grandchildren (2-3 lines) while the children compare
+            g = 16 * p + 5
+            prefetch_row(hkey, g)
+            prefetch_row(hkey, g + 8)
+            prefetch_row(hkey, g + 15)
         if c + 3 < n:  # full node: branch-free minimum of the four children
             k0 = hkey[c]
             k1 = hkey[c + 1]

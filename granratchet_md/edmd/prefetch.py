@@ -17,11 +17,17 @@ from numba import njit
 from granratchet_md.edmd.layout import CX, CY, NCX
 from granratchet_md.prefetch import prefetch_row
 
+#: below this many calendar entries the state sits in the L2 cache and prefetching only costs
+#: instructions (docs/edmd.md: the state is ~140 bytes per disk, L2 2 MB)
+PREFETCH_MIN_ENTRIES = 8192
+
 
 @njit(cache=True, _nrt=False, inline="always")
 def prefetch_next_event(P, Q, R, head, hkey, hid, ipar):
-    """Prefetch the rows and the 3 x 3 cell heads of the disk of the heap's second-smallest key."""
-    if hkey.shape[0] < 5:
+    """Prefetch the rows and the 3 x 3 cell heads of the disk of the heap's second-smallest key.
+
+    Nothing below ``PREFETCH_MIN_ENTRIES`` calendar entries (the state is in the cache)."""
+    if hkey.shape[0] < PREFETCH_MIN_ENTRIES:
         return
     a = 1 if hkey[1] <= hkey[2] else 2
     b = 3 if hkey[3] <= hkey[4] else 4
