@@ -8,8 +8,9 @@ shrinks: an event is handled at the top and the particle's new key is set with
 sifting either corrupts the heap). Children of position ``p`` are ``4p+1 .. 4p+4``: half the
 depth of a binary heap with the four keys in one cache line (1.4x faster sift-downs, measured).
 In heaps of at least ``PREFETCH_MIN_ENTRIES`` a sift-down prefetches the grandchildren of every
-node it passes (at large N the heap's lower levels are cache misses). Kernels are compiled with ``_nrt=False``: they take arrays but never allocate, and without the
-runtime's atomic reference counting on every array argument the event loop runs 2.6x faster.
+node it passes (at large N the heap's lower levels are cache misses). Kernels are compiled with
+``_nrt=False``: they take arrays but never allocate, and without the runtime's atomic reference
+counting on every array argument the event loop runs 2.6x faster.
 """
 
 from __future__ import annotations
