@@ -113,6 +113,9 @@ C_KICK = 8         # index k of the next split-bath kick (time (k + 1/2) h)
 C_RING_HEAD = 9    # the pairs of the next PREFETCH_DEPTH disk-disk candidates are drawn early,
 C_RING = 10        # so their rows can be prefetched: a ring of (i, j) from C_RING (-1: not drawn)
 PREFETCH_DEPTH = 4
+#: prefetch only from this many disks on (24 B each: below, the gas sits in the L1/L2 cache and
+#: the prefetches only cost instructions, -8% at N = 2000; +20% at N = 1e5, measured)
+PREFETCH_MIN_DISKS = 8192
 N_CNT = C_RING + 2 * PREFETCH_DEPTH
 
 REFRESH_EVERY = 16          # candidates between refreshes of the majorants
@@ -228,6 +231,7 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
         for k in range(PREFETCH_DEPTH):
             cnt[C_RING + 2 * k], cnt[C_RING + 2 * k + 1] = _pair(rs, n)
     ring_head = cnt[C_RING_HEAD]
+    prefetch = n >= PREFETCH_MIN_DISKS
     t = sc[S_TIME]
     n_log = 0
     n_samples = 0
@@ -310,8 +314,9 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
             i, j = cnt[slot], cnt[slot + 1]
             next_i, next_j = _pair(rs, n)
             cnt[slot], cnt[slot + 1] = next_i, next_j
-            prefetch_row(gas, next_i)
-            prefetch_row(gas, next_j)
+            if prefetch:
+                prefetch_row(gas, next_i)
+                prefetch_row(gas, next_j)
             ring_head = (ring_head + 1) % PREFETCH_DEPTH
             vix, viy, wi = gas[i, 0], gas[i, 1], gas[i, 2]
             vjx, vjy, wj = gas[j, 0], gas[j, 1], gas[j, 2]
