@@ -12,9 +12,10 @@ Softw. 5 (2000)): one 64-bit draw gives the layer (low 8 bits) and a uniform (hi
 comparison, the rest go to the wedge or tail (exact rejection), so the distributions are exact
 up to the 53-bit resolution. Measured: 2.7 ns per normal against 6.5 ns for Marsaglia's polar
 method, and no logarithm on the critical path of an event loop (-log(1 - U) made the DSMC
-candidate loop 1.4x slower). Draw functions are compiled with ``_nrt=False`` (no reference
-counting of the state array on every call) and inlined: callers must be ``_nrt=False`` too, or
-every draw pays two atomic reference-count updates (16 ns instead of 2.7 ns, measured).
+candidate loop 1.2x slower with the bath, 1.4x without). Draw functions are compiled with
+``_nrt=False`` (no reference counting of the state array on every call) and inlined: callers
+must be ``_nrt=False`` too, or every draw pays two atomic reference-count updates (16 ns
+instead of 2.7 ns, measured).
 """
 
 from __future__ import annotations
