@@ -1,6 +1,5 @@
 """The granratchet command: one clear line and exit status 2 for bad input, JSON on stdout."""
 
-import json
 import subprocess
 import sys
 

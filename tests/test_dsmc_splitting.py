@@ -9,7 +9,6 @@ the errors at h = tau_dd(T_b) / 2.
 import math
 
 import numpy as np
-import pytest
 
 from tests.test_dsmc_gas import gas_spec, gas_temperature, run_gas
 from dsmc.stepper import DsmcStepper

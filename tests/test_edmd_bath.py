@@ -1,7 +1,6 @@
 """The bath (eq. "bath") by exact Ornstein-Uhlenbeck kicks: equipartition and interval convergence."""
 
 import numpy as np
-import pytest
 
 from granratchet_md.edmd import run
 from granratchet_md.spec import load_spec

@@ -1,6 +1,5 @@
 """The hard-disk gas of the EDMD engine: Enskog collision rate with Henderson's g(sigma)."""
 
-import math
 
 import numpy as np
 import pytest

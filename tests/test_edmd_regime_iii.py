@@ -2,7 +2,6 @@
 
 import math
 
-import pytest
 
 from granratchet_md.engines import get_engine
 from granratchet_md.spec import load_spec

@@ -9,7 +9,6 @@ import pytest
 
 from granratchet_md.results import (COLLISION_LOG_DTYPE, SUMMARY_KEYS, Histogram, RunResult,
                                     TransitionRates, empty_summary)
-from granratchet_md.spec import load_spec
 
 
 def make_result(spec, with_frames=True):

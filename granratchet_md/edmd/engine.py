@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time as _time
 
 import numpy as np
 from numpy.lib.recfunctions import unstructured_to_structured

@@ -26,7 +26,7 @@ from granratchet_md.edmd.collision import (contact_normal, disk_disk_time, objec
                                            object_time, surface_alpha)
 from granratchet_md.edmd.layout import (ALPHA_DD, ALPHA_L, ALPHA_R, BATH_A, BATH_B, BATH_DT,
                                         CDIR, CNT, CROSS, CX, CY, DD, E_BATH, E_DD, E_OBJ, EPS2, EVENTS,
-                                        EXT_XMAX, EXT_XMIN, EXT_YMAX, EXT_YMIN, HAS_BATH,
+                                        EXT_XMAX, EXT_XMIN, EXT_YMAX, EXT_YMIN,
                                         HAS_OBJ, INVALID, KICK, LX, LY, MARGIN, MINUS_X,
                                         MINUS_Y, NCX, NCY, NEXT, NLOG, NROI, NSAMP, OBJC, OT,
                                         OV, OX, OXREF, OY, PART, PCNT, PLUS_X, PLUS_Y, R_E,
