@@ -46,11 +46,12 @@ pairs per step for two per candidate.
 
 Cost: a disk-disk candidate costs one exponential (its time), two uniforms and, with the bath
 on, two normal pairs and two square roots for the OU updates; the acceptance is
-<|g|>/g_max = sqrt(pi/2)/k = 25%. What keeps it at ~35 ns with the bath: ziggurat deviates
-(:mod:`granratchet_md.rng`; a logarithm per candidate time alone cost 1.2x), the OU weight
-W(t) carried from candidate to candidate by a cubic Taylor factor instead of an exponential,
-1/R kept with the majorants, and the pairs of the next PREFETCH_DEPTH candidates drawn ahead so
-their rows are prefetched (at N = 1e6 the gas is 24 MB: 2.8 -> 5.1 M collisions/s).
+<|g|>/g_max = sqrt(pi/2)/k = 25%. What keeps a candidate at ~37 ns with the bath (6.8 M
+collisions/s): ziggurat deviates (:mod:`granratchet_md.rng`; a logarithm per candidate time
+alone cost 1.2x), the OU weight W(t) carried from candidate to candidate by a cubic Taylor
+factor instead of an exponential, 1/R kept with the majorants, and the pairs of the next
+PREFETCH_DEPTH candidates drawn ahead so their rows are prefetched (at N = 1e6 the gas is
+24 MB: 2.8 -> 5.1 M collisions/s).
 """
 
 from __future__ import annotations

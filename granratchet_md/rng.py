@@ -8,7 +8,7 @@ engine component). All draws are ``@njit`` functions that advance the state in p
 
 Normal and exponential deviates come from 256-layer ziggurats (Marsaglia & Tsang, J. Stat.
 Softw. 5 (2000)): one 64-bit draw gives the layer (low 8 bits) and a uniform (high 53 bits);
-98.5% (normal) and 98.9% (exponential) of the draws return after one multiplication and one
+98.5% (normal) and 97.8% (exponential) of the draws return after one multiplication and one
 comparison, the rest go to the wedge or tail (exact rejection), so the distributions are exact
 up to the 53-bit resolution. Measured: 2.7 ns per normal against 6.5 ns for Marsaglia's polar
 method, and no logarithm on the critical path of an event loop (-log(1 - U) made the DSMC

@@ -54,6 +54,16 @@ def _wrap(d, L):
 
 
 @njit(cache=True, _nrt=False, inline="always")
+def _cell_index(k, nc):
+    """Periodic cell index of ``k`` in ``-1 .. nc`` (one step outside at most)."""
+    if k < 0:
+        return k + nc
+    if k >= nc:
+        return k - nc
+    return k
+
+
+@njit(cache=True, _nrt=False, inline="always")
 def _key(P, R, i):
     return min(min(P[i, TCELL], P[i, TDISK]), min(P[i, TOBJ], R[i, TKICK]))
 
@@ -98,17 +108,9 @@ def _predict_disks(P, Q, head, i, t, par, ipar):
     best_t = INF
     best_k = -1
     for a in range(-1, 2):
-        yy = cy + a
-        if yy < 0:
-            yy += ncy
-        elif yy >= ncy:
-            yy -= ncy
+        yy = _cell_index(cy + a, ncy)
         for b in range(-1, 2):
-            xx = cx + b
-            if xx < 0:
-                xx += ncx
-            elif xx >= ncx:
-                xx -= ncx
+            xx = _cell_index(cx + b, ncx)
             best_t, best_k = _scan_cell(P, Q, head, i, xx + ncx * yy, t, par, best_t, best_k)
     _store_partner(P, Q, i, best_t, best_k)
 
@@ -375,32 +377,16 @@ def _cell_crossing(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_
     j = Q[i, PART]
     best_t = P[i, TDISK]
     best_k = j
+    # the column (x crossing) or row (y crossing) of three cells beyond the new cell
     if d == PLUS_X or d == MINUS_X:
-        xx = cx + 1 if d == PLUS_X else cx - 1
-        if xx == ncx:
-            xx = 0
-        elif xx < 0:
-            xx = ncx - 1
-        for a in range(-1, 2):
-            yy = cy + a
-            if yy < 0:
-                yy += ncy
-            elif yy >= ncy:
-                yy -= ncy
-            best_t, best_k = _scan_cell(P, Q, head, i, xx + ncx * yy, t, par, best_t, best_k)
+        xx = _cell_index(cx + (1 if d == PLUS_X else -1), ncx)
+        c0, c1, c2 = (xx + ncx * _cell_index(cy - 1, ncy), xx + ncx * cy,
+                      xx + ncx * _cell_index(cy + 1, ncy))
     else:
-        yy = cy + 1 if d == PLUS_Y else cy - 1
-        if yy == ncy:
-            yy = 0
-        elif yy < 0:
-            yy = ncy - 1
-        for b in range(-1, 2):
-            xx = cx + b
-            if xx < 0:
-                xx += ncx
-            elif xx >= ncx:
-                xx -= ncx
-            best_t, best_k = _scan_cell(P, Q, head, i, xx + ncx * yy, t, par, best_t, best_k)
+        row = ncx * _cell_index(cy + (1 if d == PLUS_Y else -1), ncy)
+        c0, c1, c2 = row + _cell_index(cx - 1, ncx), row + cx, row + _cell_index(cx + 1, ncx)
+    for c in (c0, c1, c2):
+        best_t, best_k = _scan_cell(P, Q, head, i, c, t, par, best_t, best_k)
     if best_t < P[i, TDISK]:
         _store_partner(P, Q, i, best_t, best_k)
     if roi_flag[new]:
