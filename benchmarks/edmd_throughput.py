@@ -23,7 +23,7 @@ import time
 import numpy as np
 from numba import njit
 
-from granratchet_md.edmd.engine import Stepper
+from granratchet_md.edmd.engine import Stepper, edmd_parameters
 from granratchet_md.spec import load_spec
 
 #: the state arrays the event loop touches
@@ -37,7 +37,7 @@ def case_name(case: str) -> str:
     raise argparse.ArgumentTypeError(f"unknown case {case!r}: one of {CASES} or plain_N<n>")
 
 
-def case_spec(case: str, cell_size=None, phi=0.05):
+def case_spec(case: str, cell_size=None, phi=0.05, bath_factor=1.0):
     n = int(case[7:]) if case.startswith("plain_N") else 2000
     d = {"gas": {"n_disks": n, "packing_fraction": phi, "restitution": 1.0},
          "bath": {"relaxation_time": "inf"}, "run": {"equilibration": 0.0, "duration": 1.0}}
@@ -46,9 +46,12 @@ def case_spec(case: str, cell_size=None, phi=0.05):
         d["bath"]["relaxation_time"] = 137.5
         d["object"] = {"shape": "triangle", "side": 10.0, "mass_ratio": 0.01,
                        "restitution_left": 1.0, "restitution_right": 0.5}
-    if cell_size is not None:
-        d["edmd"] = {"cell_size": cell_size}
-    return load_spec(d)
+    d["edmd"] = {} if cell_size is None else {"cell_size": cell_size}
+    spec = load_spec(d)
+    if spec.bath.enabled and bath_factor != 1.0:
+        d["edmd"]["bath_interval"] = bath_factor * edmd_parameters(spec)["bath_interval"]
+        spec = load_spec(d)
+    return spec
 
 
 @njit(cache=True)
@@ -72,8 +75,9 @@ def load_latency(nbytes: int, steps: int = 2_000_000) -> float:
     return (time.perf_counter() - t0) / steps * 1e9
 
 
-def measure(case: str, collisions: float, repeat: int, cell_size=None, phi=0.05, latency=False) -> dict:
-    spec = case_spec(case, cell_size, phi)
+def measure(case: str, collisions: float, repeat: int, cell_size=None, phi=0.05, latency=False,
+            bath_factor=1.0) -> dict:
+    spec = case_spec(case, cell_size, phi, bath_factor)
     stepper = Stepper(spec, seed=1)
     rate = spec.gas.n_disks / (2.0 * stepper.knobs["tau_dd"])
     span = collisions / rate      # simulated time for ~`collisions` collisions
@@ -94,7 +98,8 @@ def measure(case: str, collisions: float, repeat: int, cell_size=None, phi=0.05,
             "events_per_collision": statistics.median(eps) / statistics.median(cps),
             "cell_size": stepper.knobs["cell_size"][0], "wall_seconds": statistics.median(walls),
             "object_collisions": stepper.counters()["object_collisions"],
-            "bath_kicks": stepper.counters()["bath_kicks"]}
+            "bath_kicks": stepper.counters()["bath_kicks"],
+            "kicks_per_collision": stepper.counters()["bath_kicks"] / max(stepper.counters()["collisions"], 1)}
     if latency:
         row["state_bytes"] = sum(getattr(stepper, name).nbytes for name in HOT_ARRAYS)
         row["load_latency_ns"] = load_latency(row["state_bytes"])
@@ -113,6 +118,8 @@ def main(argv=None):
     ap.add_argument("--cell-size", type=float, nargs="+", default=[None],
                     help="cell side(s) to scan (default: the engine's density-dependent choice)")
     ap.add_argument("--packing-fraction", type=float, default=0.05, help="phi of every case")
+    ap.add_argument("--bath-interval-factor", type=float, default=1.0,
+                    help="bath kick interval in units of the engine's default (bath cases)")
     ap.add_argument("--latency", action="store_true",
                     help="also report the state size and the dependent-load latency at that size")
     ap.add_argument("--json", action="store_true", help="one JSON object per case per line")
@@ -120,19 +127,21 @@ def main(argv=None):
     rows = []
     for case in args.cases:
         for cs in args.cell_size:
-            row = measure(case, args.collisions, args.repeat, cs, args.packing_fraction, args.latency)
+            row = measure(case, args.collisions, args.repeat, cs, args.packing_fraction, args.latency,
+                          args.bath_interval_factor)
             rows.append(row)
             if args.json:
                 print(json.dumps(row), flush=True)
     if not args.json:
         extra = f"{'state MB':>10}{'load ns':>9}" if args.latency else ""
-        print(f"{'case':<15}{'N':>8}{'phi':>7}{'cell':>7}{'coll/s':>12}{'events/s':>12}{'ev/coll':>8}{'wall s':>8}"
-              + extra)
+        print(f"{'case':<15}{'N':>8}{'phi':>7}{'cell':>7}{'coll/s':>12}{'events/s':>12}{'ev/coll':>8}"
+              f"{'kick/coll':>10}{'wall s':>8}" + extra)
         for r in rows:
             extra = f"{r['state_bytes'] / 2**20:>10.2f}{r['load_latency_ns']:>9.1f}" if args.latency else ""
             print(f"{r['case']:<15}{r['n_disks']:>8}{r['packing_fraction']:>7.3f}{r['cell_size']:>7.3f}"
                   f"{r['collisions_per_s']:>12.4g}{r['events_per_s']:>12.4g}"
-                  f"{r['events_per_collision']:>8.2f}{r['wall_seconds']:>8.2f}" + extra)
+                  f"{r['events_per_collision']:>8.2f}{r['kicks_per_collision']:>10.2f}{r['wall_seconds']:>8.2f}"
+                  + extra)
 
 
 if __name__ == "__main__":

@@ -135,6 +135,16 @@ def test_chunking_and_restart_are_bit_identical():
     assert len(ref["frames_time"]) == 9
 
 
+def test_bath_kicks_every_disk_once_per_interval():
+    """Disk i is kicked at (k + (i + 1/2) / N) dt: after time t, #kicks = #{m >= 0: (m + 1/2) dt/N < t}."""
+    spec = _bath_object_spec()
+    stepper = Stepper(spec)
+    step = stepper.knobs["bath_interval"] / spec.gas.n_disks
+    for t in (0.3, 1.2345, 7.77, 20.0):
+        stepper.advance(t)
+        assert stepper.counters()["bath_kicks"] == math.ceil(t / step - 0.5)
+
+
 def test_same_seed_same_numbers_and_seed_matters():
     spec = _bath_object_spec()
     a, b, c = run(spec, progress=False), run(spec, progress=False), run(spec, seed=12, progress=False)

@@ -17,17 +17,23 @@ from granratchet_md.edmd.layout import NEXT, PREV
 from granratchet_md.spec import SpecError
 
 #: default cell side in units of the mean interparticle distance n^(-1/2), from the benchmark
-#: scan in docs/edmd.md (best between 0.5 and 0.7 at phi = 0.01, 0.05, 0.1)
+#: scan in docs/edmd.md (best between 0.5 and 0.7 at phi = 0.01, 0.05, 0.1; no bath)
 CELL_SIDE_FACTOR = 0.55
 
 
-def cell_grid(box, sigma: float, number_density: float, cell_size: float | None):
+def cell_grid(box, sigma: float, number_density: float, cell_size: float | None,
+              rescan_ratio: float = 1.0):
     """Grid ``(ncx, ncy)`` for a box: cell side ``cell_size`` or the density-dependent default.
 
-    Default side ``max(sigma, CELL_SIDE_FACTOR / sqrt(n))``; cells are never below sigma and
-    there are at least 3 per direction (so the 3 x 3 neighbourhood has no duplicates).
+    Default side ``max(sigma, CELL_SIDE_FACTOR / sqrt(n) / rescan_ratio^(1/3))``, where
+    ``rescan_ratio`` is the rate of full 3 x 3 re-predictions per disk over its collision rate
+    (``1 + tau_dd / dt`` with bath kicks every dt): crossings cost ~1/side and full scans
+    ~side^2, so the best side shrinks as rescan_ratio^(-1/3) (benchmark scan in docs/edmd.md).
+    Cells are never below sigma and there are at least 3 per direction (so the 3 x 3
+    neighbourhood has no duplicates).
     """
-    side = cell_size if cell_size is not None else max(sigma, CELL_SIDE_FACTOR / math.sqrt(number_density))
+    side = cell_size if cell_size is not None else \
+        max(sigma, CELL_SIDE_FACTOR / math.sqrt(number_density) / rescan_ratio ** (1.0 / 3.0))
     if side < sigma:
         raise SpecError("edmd.cell_size", f"{side} is below the disk diameter {sigma}")
     ncx = int(math.floor(box[0] / side))

@@ -46,8 +46,8 @@ def edmd_parameters(spec) -> dict:
     """Resolved ``[edmd]`` knobs: bath_interval, tc, cell grid (the "auto" defaults filled in).
 
     ``bath_interval = min(sqrt(BATH_EPSILON tau_b tau_dd), BATH_CAP tau_b)`` and
-    ``tc = TC_FRACTION tau_dd`` with tau_dd at T_g = T_b; the cell side follows the density
-    (:func:`cells.cell_grid`).
+    ``tc = TC_FRACTION tau_dd`` with tau_dd at T_g = T_b; the cell side follows the density and
+    the kick rate (:func:`cells.cell_grid`, rescan ratio ``1 + tau_dd / bath_interval``).
     """
     ts = timescales(spec, T_g=spec.bath.temperature)
     knobs = spec.edmd
@@ -56,7 +56,9 @@ def edmd_parameters(spec) -> dict:
         tau_b = spec.bath.relaxation_time
         bath_interval = knobs.bath_interval or min(math.sqrt(BATH_EPSILON * tau_b * ts.tau_dd), BATH_CAP * tau_b)
     tc = knobs.tc if knobs.tc is not None else TC_FRACTION * ts.tau_dd
-    ncx, ncy = cell_grid(spec.gas.box, spec.gas.diameter, spec.gas.number_density, knobs.cell_size)
+    rescan_ratio = 1.0 if bath_interval is None else 1.0 + ts.tau_dd / bath_interval
+    ncx, ncy = cell_grid(spec.gas.box, spec.gas.diameter, spec.gas.number_density, knobs.cell_size,
+                         rescan_ratio)
     return {"bath_interval": bath_interval, "tc": tc, "ncx": ncx, "ncy": ncy,
             "cell_size": (spec.gas.box[0] / ncx, spec.gas.box[1] / ncy), "tau_dd": ts.tau_dd}
 
@@ -126,14 +128,15 @@ class Stepper:
         P[:, L.VX], P[:, L.VY] = vel[:, 0], vel[:, 1]
         R = np.zeros((n, L.R_COLS))
         R[:, L.TLAST] = -np.inf
-        R[:, L.TKICK] = np.inf
+        O[L.TKICK] = np.inf
         if k["bath_interval"] is not None:
             dt = k["bath_interval"]
             ipar[L.HAS_BATH] = 1
             par[L.BATH_DT] = dt
             par[L.BATH_A] = math.exp(-dt / bath.relaxation_time)
             par[L.BATH_B] = math.sqrt(bath.temperature / gas.mass * -math.expm1(-2.0 * dt / bath.relaxation_time))
-            R[:, L.TKICK] = dt * (np.arange(n) + 0.5) / n   # staggered kick phases
+            par[L.KICK_STEP] = dt / n   # staggered phases: disk i at (k + (i + 1/2) / n) dt
+            O[L.TKICK] = 0.5 * par[L.KICK_STEP]
         self.par, self.ipar, self.P, self.R, self.O = par, ipar, P, R, O
         self.Q = np.zeros((n, L.Q_COLS), dtype=np.int32)
         ncells = k["ncx"] * k["ncy"]

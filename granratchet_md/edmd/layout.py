@@ -2,8 +2,8 @@
 
 ``P`` (N, P_COLS) float64, one row per disk (64 bytes, one cache line): position at its own
 clock ``t``, velocity, and the times of its candidate collision/crossing events (internal
-times, ``inf`` = none). ``R`` (N, R_COLS) float64: the rarely read times (next bath kick, last
-collision for the TC guard).
+times, ``inf`` = none). ``R`` (N, R_COLS) float64: the rarely read time of the last collision
+(TC guard).
 ``Q`` (N, Q_COLS) int64, one row per disk: cell, collision counter, candidate partner and the
 partner's counter at prediction, cell-crossing direction, cell-list links.
 ``O`` float64: the object and the run's clocks. ``par`` float64 / ``ipar`` int64: constants.
@@ -14,26 +14,28 @@ partner's counter at prediction, cell-crossing direction, cell-list links.
 X, Y, VX, VY, T, TCELL, TDISK, TOBJ = range(8)
 P_COLS = 8
 # R columns
-TKICK, TLAST = range(2)
-R_COLS = 2
+TLAST, = range(1)
+R_COLS = 1
 # Q columns
 CX, CY, CNT, PART, PCNT, CDIR, NEXT, PREV = range(8)
 Q_COLS = 8
 # O entries: object position/velocity at its clock OT, ROI reference, next sample, clock offset,
-# and the energy ledger in units of m/2: change of kinetic energy by disk-disk collisions, by
-# object collisions (disk + object) and by bath kicks
-OX, OY, OV, OT, OXREF, TSAMP, TOFF, E_DD, E_OBJ, E_BATH = range(10)
-O_LEN = 10
+# the energy ledger in units of m/2 (change of kinetic energy by disk-disk collisions, by
+# object collisions (disk + object) and by bath kicks), the start of the current bath-kick
+# round and the time of the next kick (inf without a bath)
+OX, OY, OV, OT, OXREF, TSAMP, TOFF, E_DD, E_OBJ, E_BATH, KROUND, TKICK = range(12)
+O_LEN = 12
 # par entries
 (LX, LY, WX, WY, SIGMA2, ALPHA_DD, EPS2, TC, BATH_DT, BATH_A, BATH_B, MARGIN, R_E,
- ALPHA_L, ALPHA_R, EXT_XMIN, EXT_XMAX, EXT_YMIN, EXT_YMAX, SAMPLE_DT, V_MIN) = range(21)
-PAR_LEN = 21
+ ALPHA_L, ALPHA_R, EXT_XMIN, EXT_XMAX, EXT_YMIN, EXT_YMAX, SAMPLE_DT, V_MIN, KICK_STEP) = range(22)
+PAR_LEN = 22
 # ipar entries
 NCX, NCY, HAS_OBJ, HAS_BATH = range(4)
 IPAR_LEN = 4
 # cnt entries
-(EVENTS, DD, OBJC, CROSS, KICK, INVALID, TCACT, ROIEV, SHIFTS, NLOG, NSAMP, NROI) = range(12)
-CNT_LEN = 12
+# (KNEXT: the disk kicked next; disk i is kicked at KROUND + (i + 1/2) KICK_STEP)
+(EVENTS, DD, OBJC, CROSS, KICK, INVALID, TCACT, ROIEV, SHIFTS, NLOG, NSAMP, NROI, KNEXT) = range(13)
+CNT_LEN = 13
 COUNTER_NAMES = ("events", "collisions", "object_collisions", "cell_crossings", "bath_kicks",
                  "invalidated", "tc_activations", "region_updates", "clock_shifts")
 # crossing directions

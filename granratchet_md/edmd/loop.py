@@ -1,8 +1,9 @@
 """The event loop: ``@njit`` kernels that run the exact dynamics between two times.
 
 One pending event per disk (the earliest of its candidate disk-disk collision, object
-collision, cell crossing and bath kick) sits in the heap of :mod:`.calendar`; the object owns
-one more heap entry (id N), the update of its region of interest (ROI). Disks move on straight
+collision and cell crossing) sits in the heap of :mod:`.calendar`; the object owns one more
+heap entry (id N), the update of its region of interest (ROI). Bath kicks follow a fixed
+round-robin schedule outside the heap (:func:`_bath_kick`). Disks move on straight
 lines between events and carry their own clock (lazy update). Disk-disk candidates are
 invalidated lazily: an event stores the partner's collision counter and is discarded when it
 pops with a changed counter. Object candidates are re-predicted eagerly for every disk of the
@@ -27,7 +28,7 @@ from granratchet_md.edmd.collision import (contact_normal, disk_disk_time, objec
 from granratchet_md.edmd.layout import (ALPHA_DD, ALPHA_L, ALPHA_R, BATH_A, BATH_B, BATH_DT,
                                         CDIR, CNT, CROSS, CX, CY, DD, E_BATH, E_DD, E_OBJ, EPS2, EVENTS,
                                         EXT_XMAX, EXT_XMIN, EXT_YMAX, EXT_YMIN,
-                                        HAS_OBJ, INVALID, KICK, LX, LY, MARGIN, MINUS_X,
+                                        HAS_OBJ, INVALID, KICK, KICK_STEP, KNEXT, KROUND, LX, LY, MARGIN, MINUS_X,
                                         MINUS_Y, NCX, NCY, NEXT, NLOG, NROI, NSAMP, OBJC, OT,
                                         OV, OX, OXREF, OY, PART, PCNT, PLUS_X, PLUS_Y, R_E,
                                         ROIEV, SAMPLE_DT, SHIFT, SHIFTS, SIGMA2, T, TC, TCACT,
@@ -64,8 +65,9 @@ def _cell_index(k, nc):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _key(P, R, i):
-    return min(min(P[i, TCELL], P[i, TDISK]), min(P[i, TOBJ], R[i, TKICK]))
+def _key(P, i):
+    """Disk i's heap key: its earliest candidate event (bath kicks are scheduled apart)."""
+    return min(min(P[i, TCELL], P[i, TDISK]), P[i, TOBJ])
 
 
 @njit(cache=True, _nrt=False, inline="always")
@@ -236,7 +238,7 @@ def initialise(P, R, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_
     keys = np.empty(n + 1)
     for i in range(n):
         _predict_all(P, Q, head, i, t, O, par, ipar, roi_flag, verts, normals, lengths)
-        keys[i] = _key(P, R, i)
+        keys[i] = _key(P, i)
     keys[n] = _region_time(O, t, par) if ipar[HAS_OBJ] else INF
     heap_build(hkey, hid, hpos, keys)
 
@@ -270,9 +272,9 @@ def _disk_collision(P, R, Q, head, i, j, t, O, par, ipar, cnt, hkey, hid, hpos, 
     Q[j, CNT] += 1
     cnt[DD] += 1
     _predict_all(P, Q, head, i, t, O, par, ipar, roi_flag, verts, normals, lengths)
-    heap_update(hkey, hid, hpos, i, _key(P, R, i))
+    heap_update(hkey, hid, hpos, i, _key(P, i))
     _predict_all(P, Q, head, j, t, O, par, ipar, roi_flag, verts, normals, lengths)
-    heap_update(hkey, hid, hpos, j, _key(P, R, j))
+    heap_update(hkey, hid, hpos, j, _key(P, j))
 
 
 @njit(cache=True, _nrt=False)
@@ -284,7 +286,7 @@ def _repredict_region(P, R, Q, head, skip, t, O, par, cnt, hkey, hid, hpos, roi_
         while k >= 0:
             if k != skip:
                 P[k, TOBJ] = _predict_object(P, k, t, O, par, verts, normals, lengths)
-                heap_update(hkey, hid, hpos, k, _key(P, R, k))
+                heap_update(hkey, hid, hpos, k, _key(P, k))
             k = Q[k, NEXT]
 
 
@@ -330,7 +332,7 @@ def _object_collision(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, r
         heap_update(hkey, hid, hpos, n, _region_time(O, t, par))
     Q[i, CNT] += 1
     _predict_all(P, Q, head, i, t, O, par, ipar, roi_flag, verts, normals, lengths)
-    heap_update(hkey, hid, hpos, i, _key(P, R, i))
+    heap_update(hkey, hid, hpos, i, _key(P, i))
 
 
 @njit(cache=True, _nrt=False, inline="always")
@@ -394,24 +396,36 @@ def _cell_crossing(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_
             P[i, TOBJ] = _predict_object(P, i, t, O, par, verts, normals, lengths)
     else:
         P[i, TOBJ] = INF
-    heap_update(hkey, hid, hpos, i, _key(P, R, i))
+    heap_update(hkey, hid, hpos, i, _key(P, i))
 
 
 @njit(cache=True, _nrt=False)
-def _bath_kick(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
+def _bath_kick(P, Q, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                verts, normals, lengths, rng_state):
-    """Eq. "bath" over one interval: exact Ornstein-Uhlenbeck update of disk i's velocity."""
+    """Eq. "bath" over one interval: exact Ornstein-Uhlenbeck update of the velocity of the
+    disk due at time t, then the next kick is scheduled.
+
+    Kicks run round-robin over the disks (disk i at ``KROUND + (i + 1/2) KICK_STEP`` in each
+    round of length BATH_DT), a fixed schedule outside the heap: in Morton order, so
+    consecutive kicks touch neighbouring memory.
+    """
+    i = cnt[KNEXT]
     _move(P, i, t)
     z1, z2 = rng.normal_pair(rng_state)
     e0 = P[i, VX] ** 2 + P[i, VY] ** 2
     P[i, VX] = par[BATH_A] * P[i, VX] + par[BATH_B] * z1
     P[i, VY] = par[BATH_A] * P[i, VY] + par[BATH_B] * z2
     O[E_BATH] += P[i, VX] ** 2 + P[i, VY] ** 2 - e0
-    R[i, TKICK] += par[BATH_DT]
     Q[i, CNT] += 1
     cnt[KICK] += 1
     _predict_all(P, Q, head, i, t, O, par, ipar, roi_flag, verts, normals, lengths)
-    heap_update(hkey, hid, hpos, i, _key(P, R, i))
+    heap_update(hkey, hid, hpos, i, _key(P, i))
+    i += 1
+    if i == P.shape[0]:
+        i = 0
+        O[KROUND] += par[BATH_DT]
+    cnt[KNEXT] = i
+    O[TKICK] = O[KROUND] + (i + 0.5) * par[KICK_STEP]
 
 
 @njit(cache=True, _nrt=False)
@@ -434,14 +448,14 @@ def _region_update(P, R, Q, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_fla
             k = head[c]
             while k >= 0:
                 P[k, TOBJ] = _predict_object(P, k, t, O, par, verts, normals, lengths)
-                heap_update(hkey, hid, hpos, k, _key(P, R, k))
+                heap_update(hkey, hid, hpos, k, _key(P, k))
                 k = Q[k, NEXT]
         roi_flag[c] = 1
     for a in range(n_left):
         k = head[scratch[n_new + a]]
         while k >= 0:
             P[k, TOBJ] = INF
-            heap_update(hkey, hid, hpos, k, _key(P, R, k))
+            heap_update(hkey, hid, hpos, k, _key(P, k))
             k = Q[k, NEXT]
     cnt[ROIEV] += 1
     heap_update(hkey, hid, hpos, n, _region_time(O, t, par))
@@ -454,12 +468,13 @@ def _shift_clock(P, R, O, hkey):
     for i in range(n):
         for col in (T, TCELL, TDISK, TOBJ):
             P[i, col] -= SHIFT
-        R[i, TKICK] -= SHIFT
         R[i, TLAST] -= SHIFT
     for p in range(hkey.shape[0]):
         hkey[p] -= SHIFT
     O[OT] -= SHIFT
     O[TSAMP] -= SHIFT
+    O[KROUND] -= SHIFT
+    O[TKICK] -= SHIFT
     O[TOFF] += SHIFT
 
 
@@ -498,10 +513,11 @@ def advance(P, R, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_lis
     """
     n = P.shape[0]
     while True:
-        if hkey[0] > 2.0 * SHIFT and hkey[0] < INF:
+        t = min(hkey[0], O[TKICK])   # a kick and a heap event at the same time: the event first
+        if t > 2.0 * SHIFT and t < INF:
             _shift_clock(P, R, O, hkey)
             cnt[SHIFTS] += 1
-        t = hkey[0]
+            t = min(hkey[0], O[TKICK])
         t_target = t_stop - O[TOFF]
         while O[TSAMP] <= t and O[TSAMP] <= t_target:
             if cnt[NSAMP] >= samples.shape[0]:
@@ -515,6 +531,10 @@ def advance(P, R, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_lis
         if cnt[EVENTS] >= max_events:
             return BUDGET
         cnt[EVENTS] += 1
+        if O[TKICK] < hkey[0]:
+            _bath_kick(P, Q, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
+                       verts, normals, lengths, rng_state)
+            continue
         i = hid[0]
         prefetch_next_event(P, Q, R, head, hkey, hid, ipar)
         if i == n:
@@ -529,13 +549,10 @@ def advance(P, R, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_lis
                 cnt[INVALID] += 1
                 _move(P, i, t)
                 _predict_disks(P, Q, head, i, t, par, ipar)
-                heap_update(hkey, hid, hpos, i, _key(P, R, i))
+                heap_update(hkey, hid, hpos, i, _key(P, i))
         elif P[i, TOBJ] == t:
             _object_collision(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                               roi_list, verts, normals, lengths, log)
-        elif P[i, TCELL] == t:
+        else:
             _cell_crossing(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                            verts, normals, lengths)
-        else:
-            _bath_kick(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
-                       verts, normals, lengths, rng_state)
