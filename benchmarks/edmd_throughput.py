@@ -2,8 +2,10 @@
 
 Cases (issue 5): N = 2000 at phi = 0.05, elastic, no object, no bath ("plain"); the same with
 the triangle, the bath and alpha_dd = 0.9 ("triangle_bath"); plain at N = 1e3, 1e4, 1e5
-("plain_N*"; any ``plain_N<n>`` is accepted). Each case is compiled and warmed up first, then
-timed over a fixed number of collisions; the median of ``--repeat`` timings is reported.
+("plain_N*"; any ``plain_N<n>`` is accepted). ``bath_N<n>``: the gas of "triangle_bath" (bath,
+alpha_dd = 0.9) without the object at N = n. Each case is compiled and warmed up first, then
+timed over a fixed number of collisions; the median of ``--repeat`` timings is reported, and the
+same-run ratios of the targets (triangle_bath / plain, cost per collision N = 1e5 / 1e3).
 
 ``--latency`` adds the state size of the case (the arrays every event touches) and the
 latency of a dependent memory load in a random working set of that size (pointer chase over
@@ -28,22 +30,32 @@ from granratchet_md.spec import load_spec
 
 #: the state arrays the event loop touches
 HOT_ARRAYS = ("P", "R", "Q", "head", "hkey", "hid", "hpos", "roi_flag")
+#: cases with an N suffix
+SIZED = ("plain_N", "bath_N")
+
+
+def _size(case: str) -> int | None:
+    for prefix in SIZED:
+        if case.startswith(prefix) and case[len(prefix):].isdigit() and int(case[len(prefix):]) > 0:
+            return int(case[len(prefix):])
+    return None
 
 
 def case_name(case: str) -> str:
-    """Validate a case name (argparse type): one of CASES or ``plain_N<n>``."""
-    if case in CASES or (case.startswith("plain_N") and case[7:].isdigit() and int(case[7:]) > 0):
+    """Validate a case name (argparse type): one of CASES, ``plain_N<n>`` or ``bath_N<n>``."""
+    if case in CASES or _size(case) is not None:
         return case
-    raise argparse.ArgumentTypeError(f"unknown case {case!r}: one of {CASES} or plain_N<n>")
+    raise argparse.ArgumentTypeError(f"unknown case {case!r}: one of {CASES}, plain_N<n> or bath_N<n>")
 
 
 def case_spec(case: str, cell_size=None, phi=0.05, bath_factor=1.0):
-    n = int(case[7:]) if case.startswith("plain_N") else 2000
+    n = _size(case) or 2000
     d = {"gas": {"n_disks": n, "packing_fraction": phi, "restitution": 1.0},
          "bath": {"relaxation_time": "inf"}, "run": {"equilibration": 0.0, "duration": 1.0}}
-    if case == "triangle_bath":
+    if case == "triangle_bath" or case.startswith("bath_N"):
         d["gas"]["restitution"] = 0.9
         d["bath"]["relaxation_time"] = 137.5
+    if case == "triangle_bath":
         d["object"] = {"shape": "triangle", "side": 10.0, "mass_ratio": 0.01,
                        "restitution_left": 1.0, "restitution_right": 0.5}
     d["edmd"] = {} if cell_size is None else {"cell_size": cell_size}
@@ -112,7 +124,7 @@ CASES = ["plain", "triangle_bath", "plain_N1000", "plain_N10000", "plain_N100000
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--cases", nargs="+", default=CASES, type=case_name, metavar="CASE",
-                    help=f"cases to run: {', '.join(CASES)} or plain_N<n> (default: all listed)")
+                    help=f"cases to run: {', '.join(CASES)}, plain_N<n> or bath_N<n> (default: all listed)")
     ap.add_argument("--collisions", type=float, default=2e6, help="collisions per timing")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--cell-size", type=float, nargs="+", default=[None],
@@ -142,6 +154,13 @@ def main(argv=None):
                   f"{r['collisions_per_s']:>12.4g}{r['events_per_s']:>12.4g}"
                   f"{r['events_per_collision']:>8.2f}{r['kicks_per_collision']:>10.2f}{r['wall_seconds']:>8.2f}"
                   + extra)
+        rate = {r["case"]: r["collisions_per_s"] for r in rows if args.cell_size == [None]}
+        if "plain" in rate and "triangle_bath" in rate:
+            print(f"triangle_bath / plain: {rate['triangle_bath'] / rate['plain']:.3f} "
+                  f"(targets 0.8 M and 1.0 M coll/s)")
+        if "plain_N1000" in rate and "plain_N100000" in rate:
+            print(f"cost per collision N = 1e5 / 1e3: {rate['plain_N1000'] / rate['plain_N100000']:.2f}x "
+                  f"(target <= 1.25x)")
 
 
 if __name__ == "__main__":

@@ -34,7 +34,7 @@ from granratchet_md.edmd.layout import (ALPHA_DD, ALPHA_L, ALPHA_R, BATH_A, BATH
                                         ROIEV, SAMPLE_DT, SHIFT, SHIFTS, SIGMA2, T, TC, TCACT,
                                         TCELL, TDISK, TKICK, TLAST, TOBJ, TOFF, TSAMP, V_MIN, VX, VY,
                                         WX, WY, X, Y)
-from granratchet_md.edmd.prefetch import prefetch_next_event
+from granratchet_md.edmd.prefetch import PREFETCH_MIN_ENTRIES, prefetch_disk, prefetch_next_event
 
 INF = np.inf
 #: a disk-object event whose contact lies further than this in time uses the nearest-point normal
@@ -400,7 +400,7 @@ def _cell_crossing(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_
 
 
 @njit(cache=True, _nrt=False)
-def _bath_kick(P, Q, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
+def _bath_kick(P, Q, R, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                verts, normals, lengths, rng_state):
     """Eq. "bath" over one interval: exact Ornstein-Uhlenbeck update of the velocity of the
     disk due at time t, then the next kick is scheduled.
@@ -426,6 +426,8 @@ def _bath_kick(P, Q, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
         O[KROUND] += par[BATH_DT]
     cnt[KNEXT] = i
     O[TKICK] = O[KROUND] + (i + 0.5) * par[KICK_STEP]
+    if hkey.shape[0] >= PREFETCH_MIN_ENTRIES:   # the next kick's disk is known exactly
+        prefetch_disk(P, Q, R, head, i, ipar)
 
 
 @njit(cache=True, _nrt=False)
@@ -532,7 +534,7 @@ def advance(P, R, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_lis
             return BUDGET
         cnt[EVENTS] += 1
         if O[TKICK] < hkey[0]:
-            _bath_kick(P, Q, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
+            _bath_kick(P, Q, R, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                        verts, normals, lengths, rng_state)
             continue
         i = hid[0]
