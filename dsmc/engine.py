@@ -13,6 +13,7 @@ import numpy as np
 from granratchet_md.driver import RunInterrupted, drive
 from granratchet_md.observables import simulation_result
 
+from .kernel import STATE_LAYOUT
 from .stepper import DsmcStepper
 
 #: candidates per chunk (about a second of work)
@@ -42,6 +43,11 @@ def diagnostics(stepper: DsmcStepper, interrupted: bool, resumed: bool) -> dict:
             "final_velocity_kurtosis": kurtosis, "interrupted": interrupted, "resumed": resumed}
 
 
+def checkpoint_meta(spec, seed: int) -> dict:
+    """What identifies a DSMC run's checkpoint: spec hash, engine, seed and state layout."""
+    return {"spec_hash": spec.spec_hash, "engine": "dsmc", "seed": int(seed), "state_layout": STATE_LAYOUT}
+
+
 def run(spec, *, seed=None, progress=None, checkpoint=None):
     """Run the DSMC engine on ``spec``; ``seed=None`` takes ``spec.run.seed``.
 
@@ -52,7 +58,7 @@ def run(spec, *, seed=None, progress=None, checkpoint=None):
     stepper = DsmcStepper(spec, seed)
     outcome = drive(stepper, stepper.t_end, chunk_time=chunk_time(stepper), progress=progress,
                     checkpoint=checkpoint, label="dsmc",
-                    meta={"spec_hash": spec.spec_hash, "engine": "dsmc", "seed": seed})
+                    meta=checkpoint_meta(spec, seed))
     t_end = min(stepper.time, stepper.t_end)
     samples = stepper.samples
     if stepper.time < stepper.t_start or len(samples) < 2:

@@ -86,6 +86,8 @@ P_KICK_S = 16      # split bath: sqrt(T_b/m (1 - exp(-2 Gamma h)))
 N_PAR = 17
 
 # ------------------------------------------------------------------ scalar state slots (sc)
+#: version of the state layout below, stored with every checkpoint (another layout is refused)
+STATE_LAYOUT = 1
 S_TIME = 0         # current time (all events before it are done)
 S_T_NEXT = 1       # time of the next candidate (drawn, not yet processed)
 S_V = 2            # object velocity V

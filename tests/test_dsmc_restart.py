@@ -6,6 +6,7 @@ import pytest
 from granratchet_md.driver import save_checkpoint
 from granratchet_md.spec import load_spec
 import dsmc
+from dsmc.engine import checkpoint_meta
 from dsmc.stepper import DsmcStepper
 
 
@@ -53,8 +54,7 @@ def test_checkpoint_resume_is_bit_identical(spec, tmp_path):
     path = tmp_path / "run.ckpt.npz"
     mid = DsmcStepper(spec, spec.run.seed)
     mid.advance(777.0)
-    save_checkpoint(path, mid.get_state(), {"spec_hash": spec.spec_hash, "engine": "dsmc",
-                                            "seed": spec.run.seed})
+    save_checkpoint(path, mid.get_state(), checkpoint_meta(spec, spec.run.seed))
     resumed = dsmc.run(spec, progress=False, checkpoint=path)
     assert resumed.diagnostics["resumed"]
     for key in ["mean_V", "T_r", "eta", "T_g", "collision_rate", "events"]:

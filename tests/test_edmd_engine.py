@@ -5,7 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from granratchet_md.driver import CheckpointMismatch, load_checkpoint, save_checkpoint
 from granratchet_md.edmd import Stepper, run
+from granratchet_md.edmd.layout import STATE_LAYOUT
 from granratchet_md.edmd.engine import OverlapError
 from granratchet_md.spec import load_spec
 
@@ -163,6 +165,18 @@ def test_checkpoint_resume_gives_the_same_result(tmp_path):
     again = run(spec, progress=False, checkpoint=path)   # resumes at the end: nothing left to do
     assert again.diagnostics["resumed"] and again.summary["T_g"] == first.summary["T_g"]
     np.testing.assert_array_equal(again.collision_log, first.collision_log)
+
+
+def test_checkpoint_of_another_state_layout_is_refused(tmp_path):
+    """A checkpoint written by another state layout (e.g. before the kick schedule) is refused."""
+    spec = _bath_object_spec()
+    path = tmp_path / "edmd.npz"
+    run(spec, progress=False, checkpoint=path)
+    state, meta = load_checkpoint(path)
+    assert meta["state_layout"] == STATE_LAYOUT
+    save_checkpoint(path, state, dict(meta, state_layout=STATE_LAYOUT - 1))
+    with pytest.raises(CheckpointMismatch, match="state_layout"):
+        run(spec, progress=False, checkpoint=path)
 
 
 def test_run_summary_is_consistent():

@@ -342,7 +342,8 @@ def run(spec, *, seed: int | None = None, progress=None, checkpoint=None):
     k = stepper.knobs
     rate = spec.gas.n_disks / (2.0 * k["tau_dd"])
     chunk_time = max(spec.run.sample_interval, CHUNK_COLLISIONS / rate)
-    meta = {"engine": "edmd", "spec_hash": spec.spec_hash, "seed": stepper.seed}
+    meta = {"engine": "edmd", "spec_hash": spec.spec_hash, "seed": stepper.seed,
+            "state_layout": L.STATE_LAYOUT}
     outcome = drive(stepper, t_end, chunk_time=chunk_time, progress=progress,
                     checkpoint=checkpoint, meta=meta, label="edmd")
     t_stop = min(stepper.time, t_end)

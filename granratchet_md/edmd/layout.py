@@ -42,3 +42,6 @@ COUNTER_NAMES = ("events", "collisions", "object_collisions", "cell_crossings", 
 PLUS_X, MINUS_X, PLUS_Y, MINUS_Y = range(4)
 #: the clock is shifted back by SHIFT when the next event lies beyond 2 SHIFT (exact: Sterbenz)
 SHIFT = 1024.0
+#: version of this layout, stored with every checkpoint (a checkpoint of another layout is
+#: refused): 2 = bath kicks on the round-robin schedule (O[KROUND], O[TKICK], cnt[KNEXT])
+STATE_LAYOUT = 2
