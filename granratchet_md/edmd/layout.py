@@ -4,8 +4,8 @@
 clock ``t``, velocity, and the times of its candidate collision/crossing events (internal
 times, ``inf`` = none). ``R`` (N, R_COLS) float64: the rarely read time of the last collision
 (TC guard).
-``Q`` (N, Q_COLS) int64, one row per disk: cell, collision counter, candidate partner and the
-partner's counter at prediction, cell-crossing direction, cell-list links.
+``Q`` (N, Q_COLS) int32, one row per disk (32 bytes): cell, collision counter, candidate
+partner and the partner's counter at prediction, cell-crossing direction, cell-list links.
 ``O`` float64: the object and the run's clocks. ``par`` float64 / ``ipar`` int64: constants.
 ``cnt`` int64: counters and fill levels.
 """

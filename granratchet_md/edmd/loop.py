@@ -400,7 +400,7 @@ def _cell_crossing(P, R, Q, head, i, t, O, par, ipar, cnt, hkey, hid, hpos, roi_
 
 
 @njit(cache=True, _nrt=False)
-def _bath_kick(P, Q, R, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
+def _bath_kick(P, R, Q, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                verts, normals, lengths, rng_state):
     """Eq. "bath" over one interval: exact Ornstein-Uhlenbeck update of the velocity of the
     disk due at time t, then the next kick is scheduled.
@@ -534,7 +534,7 @@ def advance(P, R, Q, head, O, par, ipar, cnt, hkey, hid, hpos, roi_flag, roi_lis
             return BUDGET
         cnt[EVENTS] += 1
         if O[TKICK] < hkey[0]:
-            _bath_kick(P, Q, R, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
+            _bath_kick(P, R, Q, head, t, O, par, ipar, cnt, hkey, hid, hpos, roi_flag,
                        verts, normals, lengths, rng_state)
             continue
         i = hid[0]
