@@ -8,7 +8,8 @@ import pytest
 from granratchet_md.driver import CheckpointMismatch, load_checkpoint, save_checkpoint
 from granratchet_md.edmd import Stepper, run
 from granratchet_md.edmd.layout import STATE_LAYOUT
-from granratchet_md.edmd.engine import OverlapError
+from granratchet_md.edmd.cells import CELL_SIDE_FACTOR
+from granratchet_md.edmd.engine import OverlapError, edmd_parameters
 from granratchet_md.spec import load_spec
 
 
@@ -190,6 +191,18 @@ def test_run_summary_is_consistent():
     tau_dd = d["tc"] / 1e-5
     assert d["bath_interval"] == pytest.approx(min(math.sqrt(4e-3 * 10.0 * tau_dd), 0.05 * 10.0))
     assert d["min_gap_disks"] >= -1e-9 and d["min_gap_object"] >= -1e-9
+
+
+def test_cell_side_shrinks_with_the_kick_rate_and_is_capped():
+    """Default cell side: 0.55 n^-1/2 without a bath, smaller with kicks, never below half of it."""
+    sides = {}
+    for tau_b in ("inf", 137.5, 0.5):
+        spec = load_spec(spec_dict(n=2000, phi=0.01, tau_b=tau_b))
+        sides[tau_b] = edmd_parameters(spec)["cell_size"][0]
+    nominal = CELL_SIDE_FACTOR / math.sqrt(spec.gas.number_density)
+    assert nominal <= sides["inf"] < 1.1 * nominal
+    assert sides[137.5] < 0.8 * sides["inf"]            # rescan ratio ~ 7: side / ~1.9
+    assert 0.5 * nominal <= sides[0.5] < 0.55 * nominal  # ratio ~ 1e3, capped at 8: side / 2
 
 
 def test_engine_specific_limits_are_spec_errors():

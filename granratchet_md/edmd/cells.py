@@ -19,21 +19,26 @@ from granratchet_md.spec import SpecError
 #: default cell side in units of the mean interparticle distance n^(-1/2), from the benchmark
 #: scan in docs/edmd.md (best between 0.5 and 0.7 at phi = 0.01, 0.05, 0.1; no bath)
 CELL_SIDE_FACTOR = 0.55
+#: the kick-rate rule is measured up to a rescan ratio ~9 (docs/edmd.md); beyond it the side
+#: stays at half the no-bath side (at most ~13 cells per disk, so memory stays bounded)
+RESCAN_RATIO_MAX = 8.0
 
 
 def cell_grid(box, sigma: float, number_density: float, cell_size: float | None,
               rescan_ratio: float = 1.0):
     """Grid ``(ncx, ncy)`` for a box: cell side ``cell_size`` or the density-dependent default.
 
-    Default side ``max(sigma, CELL_SIDE_FACTOR / sqrt(n) / rescan_ratio^(1/3))``, where
-    ``rescan_ratio`` is the rate of full 3 x 3 re-predictions per disk over its collision rate
-    (``1 + tau_dd / dt`` with bath kicks every dt): crossings cost ~1/side and full scans
-    ~side^2, so the best side shrinks as rescan_ratio^(-1/3) (benchmark scan in docs/edmd.md).
+    Default side ``max(sigma, CELL_SIDE_FACTOR / sqrt(n) / r^(1/3))`` with
+    ``r = min(rescan_ratio, RESCAN_RATIO_MAX)``, where ``rescan_ratio`` is the rate of full 3 x 3
+    re-predictions per disk over its collision rate (``1 + tau_dd / dt`` with bath kicks every
+    dt): crossings cost ~1/side and full scans ~side^2, so the best side shrinks as r^(-1/3)
+    (benchmark scan in docs/edmd.md).
     Cells are never below sigma and there are at least 3 per direction (so the 3 x 3
     neighbourhood has no duplicates).
     """
+    shrink = min(rescan_ratio, RESCAN_RATIO_MAX) ** (1.0 / 3.0)
     side = cell_size if cell_size is not None else \
-        max(sigma, CELL_SIDE_FACTOR / math.sqrt(number_density) / rescan_ratio ** (1.0 / 3.0))
+        max(sigma, CELL_SIDE_FACTOR / math.sqrt(number_density) / shrink)
     if side < sigma:
         raise SpecError("edmd.cell_size", f"{side} is below the disk diameter {sigma}")
     ncx = int(math.floor(box[0] / side))
