@@ -47,6 +47,8 @@ CASES = {
     "triangle_sticky": spec_dict(obj=dict(TRIANGLE, restitution_right=0.0, mass_ratio=0.5),
                                  alpha_dd=0.0, tau_b=20.0),
     "rounded_polygon_dense": spec_dict(n=400, phi=0.25, obj=POLYGON, alpha_dd=0.5, tau_b=20.0),
+    # strong bath: ~50 kicks per collision, cells shrunk to sigma by the kick-rate rule
+    "polygon_strong_bath": spec_dict(n=400, phi=0.1, obj=POLYGON, alpha_dd=0.3, tau_b=1.0),
 }
 
 
