@@ -72,7 +72,7 @@ class RunInterrupted(KeyboardInterrupt):
 
 
 class CheckpointMismatch(ValueError):
-    """The checkpoint belongs to another spec, engine or seed."""
+    """The checkpoint belongs to another spec, engine, seed or state layout."""
 
 
 def _progress_bar(progress, total: float, initial: float, label: str):
@@ -90,8 +90,9 @@ def drive(stepper, t_end: float, *, chunk_time: float, progress=None, checkpoint
           meta: dict | None = None, checkpoint_every: float = 60.0, label: str = "") -> DriveOutcome:
     """Advance ``stepper`` to ``t_end`` in chunks; see the module docstring for the order of things.
 
-    ``meta`` identifies the run (spec hash, engine, seed); a checkpoint whose meta differs is
-    refused with :class:`CheckpointMismatch`.
+    ``meta`` identifies the run (spec hash, engine, seed, state layout: each engine's
+    ``checkpoint_meta``); a checkpoint whose meta differs is refused with
+    :class:`CheckpointMismatch`.
     """
     meta = dict(meta or {})
     resumed = False

@@ -327,6 +327,11 @@ def _with_room(rows: np.ndarray) -> np.ndarray:
     return out
 
 
+def checkpoint_meta(spec, seed: int) -> dict:
+    """What identifies an EDMD run's checkpoint: spec hash, engine, seed and state layout."""
+    return {"spec_hash": spec.spec_hash, "engine": "edmd", "seed": int(seed), "state_layout": L.STATE_LAYOUT}
+
+
 def run(spec, *, seed: int | None = None, progress=None, checkpoint=None):
     """Run the EDMD engine on ``spec`` (Spec, preset name, TOML path or dict) -> RunResult.
 
@@ -342,10 +347,8 @@ def run(spec, *, seed: int | None = None, progress=None, checkpoint=None):
     k = stepper.knobs
     rate = spec.gas.n_disks / (2.0 * k["tau_dd"])
     chunk_time = max(spec.run.sample_interval, CHUNK_COLLISIONS / rate)
-    meta = {"engine": "edmd", "spec_hash": spec.spec_hash, "seed": stepper.seed,
-            "state_layout": L.STATE_LAYOUT}
     outcome = drive(stepper, t_end, chunk_time=chunk_time, progress=progress,
-                    checkpoint=checkpoint, meta=meta, label="edmd")
+                    checkpoint=checkpoint, meta=checkpoint_meta(spec, stepper.seed), label="edmd")
     t_stop = min(stepper.time, t_end)
     if t_stop <= t_start:
         raise RunInterrupted(f"interrupted at t = {t_stop:.6g}, before the measurement started (t = {t_start:.6g})")

@@ -4,11 +4,12 @@ Above the L2 size (N >~ 1.4e4 disks) almost every row an event touches is a cach
 an event waits on two chains of them: its disk's rows, then the cell heads, then the
 neighbours (data), and the heap's levels in a sift (calendar). The loop prefetches the rows of
 the *next* event's disk and its cell heads while the current event runs (the heap's
-second-smallest entry is the next event ~99% of the time), the heap prefetches the
-grandchildren of each node it passes, and a bath kick prefetches the next kick's disk (known
-exactly from the round-robin schedule; +7-8% for a bath gas of 1e5 disks). Measured in docs/edmd.md: either alone gains nothing,
-both together ~20-30% at N = 1e5 (the event costs the longer of the two chains). A prefetch
-never faults and never changes a value, so it cannot change a trajectory.
+second-smallest entry is the next event ~99% of the time), and the heap prefetches the
+grandchildren of each node it passes. Measured in docs/edmd.md: either alone gains nothing,
+both together ~20-30% at N = 1e5 (the event costs the longer of the two chains). A bath kick
+also prefetches the next kick's disk, known exactly from the round-robin schedule (+7-8% for
+a bath gas of 1e5 disks). A prefetch never faults and never changes a value, so it cannot
+change a trajectory.
 """
 
 from __future__ import annotations
