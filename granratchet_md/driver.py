@@ -10,8 +10,8 @@ A *stepper* owns an engine's state (plain numpy arrays) and advances it with num
   state and the logs so far) as a dict of numpy arrays.
 
 :func:`drive` runs, in this order, for each chunk: ``advance`` to the next multiple of
-``chunk_time`` (capped at ``t_end``); update the progress bar (simulation time, collisions/s,
-ETA); write the checkpoint if ``checkpoint_every`` wall seconds have passed; stop if Ctrl-C was
+``chunk_time`` (capped at ``t_end``); report progress (:class:`granratchet_md.progress.Progress`:
+simulation time, collisions/s, ETA; a bar on a terminal, a line every 10 s elsewhere); write the checkpoint if ``checkpoint_every`` wall seconds have passed; stop if Ctrl-C was
 pressed. A first Ctrl-C finishes the current chunk, writes the checkpoint and returns with
 ``interrupted=True`` (the caller then builds a partial result); a second one aborts at once.
 Checkpoints are ``.npz`` files written to a temporary name and renamed, so a killed process
@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import signal
 import sys
 import threading
@@ -32,6 +31,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from .files import atomic_path
+from .progress import Progress
 
 _META = "__meta__"
 
@@ -47,15 +49,10 @@ class DriveOutcome:
 
 def save_checkpoint(path, state: dict, meta: dict) -> None:
     """Write ``state`` (dict of arrays) and ``meta`` (JSON-able dict) atomically to ``path``."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     arrays = {k: np.asarray(v) for k, v in state.items()}
     arrays[_META] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
-    with open(tmp, "wb") as f:
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
         np.savez(f, **arrays)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def load_checkpoint(path) -> tuple[dict, dict]:
@@ -73,17 +70,6 @@ class RunInterrupted(KeyboardInterrupt):
 
 class CheckpointMismatch(ValueError):
     """The checkpoint belongs to another spec, engine, seed or state layout."""
-
-
-def _progress_bar(progress, total: float, initial: float, label: str):
-    if progress is None:
-        progress = sys.stderr.isatty()
-    if not progress:
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, initial=initial, desc=label, unit="t", file=sys.stderr,
-                dynamic_ncols=True, bar_format="{l_bar}{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}{postfix}]")
 
 
 def drive(stepper, t_end: float, *, chunk_time: float, progress=None, checkpoint=None,
@@ -113,26 +99,22 @@ def drive(stepper, t_end: float, *, chunk_time: float, progress=None, checkpoint
 
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGINT, on_sigint)
-    bar = _progress_bar(progress, t_end, stepper.time, label)
+    report = Progress(t_end, initial=stepper.time, label=label, enabled=progress)
     wall0 = last_save = time.perf_counter()
     last_wall, last_coll = wall0, stepper.counters()["collisions"]
     try:
         while stepper.time < t_end and not stop.is_set():
             target = min(t_end, (math.floor(stepper.time / chunk_time + 1e-9) + 1) * chunk_time)
-            t_before = stepper.time
             stepper.advance(target)
             now = time.perf_counter()
-            if bar is not None:
-                coll = stepper.counters()["collisions"]
-                bar.set_postfix_str(f"{(coll - last_coll) / max(now - last_wall, 1e-9):.3g} coll/s", refresh=False)
-                bar.update(stepper.time - t_before)
-                last_wall, last_coll = now, coll
+            coll = stepper.counters()["collisions"]
+            report.update(stepper.time, f"{(coll - last_coll) / max(now - last_wall, 1e-9):.3g} coll/s")
+            last_wall, last_coll = now, coll
             if checkpoint is not None and (now - last_save >= checkpoint_every or stop.is_set()):
                 save_checkpoint(checkpoint, stepper.get_state(), meta)
                 last_save = now
     finally:
-        if bar is not None:
-            bar.close()
+        report.close()
         if previous is not None:
             signal.signal(signal.SIGINT, previous)
     if checkpoint is not None:

@@ -62,40 +62,71 @@ def polygon_vertices(shape: str, *, side: float | None = None, apex_angle: float
     raise ValueError(f"unknown shape {shape!r}")
 
 
-def convex_polygon_ccw(points: np.ndarray, *, tol: float = 1e-12) -> tuple[np.ndarray, bool]:
-    """Distinct vertices of a polygon in CCW order with collinear vertices dropped.
+class BodyError(ValueError):
+    """An outline that no rigid convex body has (the message says why)."""
 
-    Returns ``(vertices, convex)``: ``convex`` is False when the given cyclic order is not a
-    convex polygon (in either orientation) or has fewer than 2 distinct points. Collinear
-    points give the segment between the two extreme ones.
+
+def _cross(o, a, b) -> float:
+    return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+
+
+def _segments_meet(a, b, c, d, eps: float) -> bool:
+    """Whether the closed segments ab and cd share a point (``eps``: tolerance on the areas)."""
+    o1, o2, o3, o4 = _cross(a, b, c), _cross(a, b, d), _cross(c, d, a), _cross(c, d, b)
+    if ((o1 > eps and o2 < -eps) or (o1 < -eps and o2 > eps)) and \
+            ((o3 > eps and o4 < -eps) or (o3 < -eps and o4 > eps)):
+        return True
+    for p, q, r, o in ((a, b, c, o1), (a, b, d, o2), (c, d, a, o3), (c, d, b, o4)):
+        if abs(o) <= eps and min(p[0], q[0]) - 1e-12 <= r[0] <= max(p[0], q[0]) + 1e-12 \
+                and min(p[1], q[1]) - 1e-12 <= r[1] <= max(p[1], q[1]) + 1e-12:
+            return True
+    return False
+
+
+def outline(points, *, tol: float = 1e-12) -> np.ndarray:
+    """The outline of a body as CCW vertices: a segment (two distinct points) or a simple convex
+    polygon of positive area, given in either orientation.
+
+    Vertices lying on a straight edge are dropped. Raises :class:`BodyError` naming the defect:
+    fewer than two points, two vertices that coincide, all vertices on one line (zero area),
+    edges that cross (a self-intersecting outline, e.g. a bow-tie), or a reflex vertex.
     """
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    scale = max(float(np.max(np.abs(pts))), 1.0) if len(pts) else 1.0
-    keep = []
-    for p in pts:  # drop repeated consecutive vertices (and a closing repeat)
-        if not keep or np.hypot(*(p - keep[-1])) > tol * scale:
-            keep.append(p)
-    if len(keep) > 1 and np.hypot(*(keep[0] - keep[-1])) <= tol * scale:
-        keep.pop()
-    pts = np.array(keep)
-    if len(pts) < 2:
-        return pts, False
-    # signed area decides the orientation
+    n = len(pts)
+    if n < 2:
+        raise BodyError("needs at least 2 vertices (a segment) or 3 (a polygon)")
+    scale = max(float(np.max(np.abs(pts))), 1.0)
+    for i in range(n):
+        for j in range(i + 1, n):
+            if math.hypot(*(pts[i] - pts[j])) <= tol * scale:
+                raise BodyError(f"vertices {i} and {j} coincide at {tuple(pts[i].tolist())}")
+    if n == 2:
+        return pts
+    eps = tol * scale * scale
+    far = pts[int(np.argmax(np.hypot(*(pts - pts[0]).T)))]
+    if all(abs(_cross(pts[0], far, p)) <= eps for p in pts):
+        raise BodyError("the vertices lie on one line: the polygon has zero area "
+                        "(a flat body is shape = \"piston\")")
+    for i in range(n):
+        for j in range(i + 2, n):
+            if i == 0 and j == n - 1:
+                continue   # adjacent through the closing edge
+            if _segments_meet(pts[i], pts[(i + 1) % n], pts[j], pts[(j + 1) % n], eps):
+                raise BodyError(f"edges {i}-{(i + 1) % n} and {j}-{(j + 1) % n} cross: "
+                                "the outline intersects itself")
     x, y = pts[:, 0], pts[:, 1]
-    area2 = float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
-    if abs(area2) <= tol * scale * scale:
-        # degenerate: all points collinear -> the segment between the extreme points
-        direction = pts[-1] - pts[0] if np.hypot(*(pts[-1] - pts[0])) > 0 else pts[1] - pts[0]
-        s = pts @ direction
-        return np.array([pts[np.argmin(s)], pts[np.argmax(s)]]), True
+    area2 = float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))   # != 0: simple, not flat
     if area2 < 0:
         pts = pts[::-1]
-    prev, nxt = np.roll(pts, 1, axis=0), np.roll(pts, -1, axis=0)
-    cross = (pts[:, 0] - prev[:, 0]) * (nxt[:, 1] - pts[:, 1]) - (pts[:, 1] - prev[:, 1]) * (nxt[:, 0] - pts[:, 0])
-    lengths = np.hypot(*(pts - prev).T) * np.hypot(*(nxt - pts).T)
-    convex = bool(np.all(cross >= -tol * lengths))
-    strict = cross > tol * lengths
-    return pts[strict], convex
+    turn = np.array([_cross(pts[i - 1], pts[i], pts[(i + 1) % n]) for i in range(n)])
+    back = np.array([np.dot(pts[i] - pts[i - 1], pts[(i + 1) % n] - pts[i]) for i in range(n)])
+    lengths = np.hypot(*(pts - np.roll(pts, 1, axis=0)).T) * np.hypot(*(np.roll(pts, -1, axis=0) - pts).T)
+    flat = np.abs(turn) <= tol * lengths
+    for i in range(n):
+        if turn[i] < -tol * lengths[i] or (flat[i] and back[i] < 0.0):
+            k = i if area2 > 0 else n - 1 - i
+            raise BodyError(f"not convex at vertex {k} {tuple(np.asarray(points, float).reshape(-1, 2)[k].tolist())}")
+    return pts[~flat]
 
 
 def _centroid(vertices: np.ndarray) -> np.ndarray:
@@ -151,12 +182,12 @@ class Body:
     # ----------------------------------------------------------------- construction
     @classmethod
     def from_object(cls, obj, disk_diameter: float) -> "Body":
-        """Body of an ``ObjectSpec`` (see ``granratchet_md.spec``) for disks of ``disk_diameter``."""
+        """Body of an ``ObjectSpec`` (see ``granratchet_md.spec``) for disks of ``disk_diameter``.
+
+        Raises :class:`BodyError` for an outline no body has (:func:`outline`)."""
         raw = polygon_vertices(obj.shape, side=obj.side, apex_angle=obj.apex_angle,
                                vertices=obj.vertices)
-        verts, convex = convex_polygon_ccw(raw)
-        if not convex or len(verts) < 2:
-            raise ValueError("object vertices do not form a convex polygon with >= 2 distinct vertices")
+        verts = outline(raw)
         verts = verts - _centroid(verts)
         return cls(verts, 0.5 * disk_diameter + obj.vertex_radius,
                    float(obj.restitution_left), float(obj.restitution_right))

@@ -20,13 +20,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from . import __version__
+from .files import atomic_path
 
 #: keys every summary carries (contract); ``None`` where not applicable
 SUMMARY_KEYS = (
@@ -132,8 +132,7 @@ class RunResult:
         import h5py
 
         path = Path(path)
-        tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-        with h5py.File(tmp, "w") as f:
+        with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
             h5 = f.create_group("h5md")
             h5.attrs["version"] = np.array([1, 1])
             f.create_group("h5md/author").attrs["name"] = author
@@ -172,7 +171,6 @@ class RunResult:
                 for name in ("edges_from", "edges_to", "rate", "counts", "time_at"):
                     if getattr(self.W, name) is not None:
                         g[name] = getattr(self.W, name)
-        os.replace(tmp, path)
         return path
 
     @classmethod

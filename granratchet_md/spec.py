@@ -365,16 +365,19 @@ class Spec:
         return cls.from_dict(data)
 
     def _check_consistency(self) -> None:
-        from .geometry import Body  # geometry depends on nothing here; imported lazily
+        from .geometry import Body, BodyError  # geometry depends on nothing here; imported lazily
 
         gas = self.gas
         free_area = gas.area
         if self.object is not None:
+            if self.object.shape == "polygon" and len(self.object.vertices) < 3:
+                raise SpecError("object.vertices", f"a polygon needs at least 3 vertices, got "
+                                f"{len(self.object.vertices)} (a flat body is shape = \"piston\")")
             try:
                 body = Body.from_object(self.object, gas.diameter)
-            except ValueError:
+            except BodyError as exc:
                 key = "vertices" if self.object.shape == "polygon" else "shape"
-                raise SpecError(f"object.{key}", "must be a convex polygon with at least 2 distinct vertices") from None
+                raise SpecError(f"object.{key}", f"no convex body has this outline: {exc}") from None
             xmin, xmax, ymin, ymax = body.contact_extent
             for axis, extent, length in (("x", xmax - xmin, gas.box[0]), ("y", ymax - ymin, gas.box[1])):
                 if extent >= length:

@@ -99,6 +99,19 @@ BAD = [
      "object.vertices", "non-convex polygon"),
     ({"object.shape": "polygon", "object.side": None, "object.vertices": [[1, 1], [1, 1], [1, 1]]},
      "object.vertices", "fewer than 2 distinct vertices"),
+    ({"object.shape": "polygon", "object.side": None, "object.vertices": [[0, 0], [3, 3], [3, 0], [0, 3]]},
+     "object.vertices", "self-intersecting bow-tie"),
+    ({"object.shape": "polygon", "object.side": None,
+      "object.vertices": [[0.0, 2.0], [-1.18, -1.62], [1.9, 0.62], [-1.9, 0.62], [1.18, -1.62]]},
+     "object.vertices", "five-pointed star: every turn convex, wound twice"),
+    ({"object.shape": "polygon", "object.side": None, "object.vertices": [[0, 0], [2, 0]]},
+     "object.vertices", "two vertices: a segment is a piston"),
+    ({"object.shape": "polygon", "object.side": None, "object.vertices": [[0, 0], [1, 1], [3, 3]]},
+     "object.vertices", "collinear vertices: zero area"),
+    ({"object.shape": "polygon", "object.side": None, "object.vertices": [[0, 0], [3, 0], [3, 3], [3, 0], [0, 3]]},
+     "object.vertices", "repeated vertex"),
+    ({"object.shape": "polygon", "object.side": None, "object.vertices": [[0, 0], [3, 0], [3, 3], [0, 0]]},
+     "object.vertices", "closing vertex repeated"),
     ({"object.shape": "polygon", "object.side": None, "object.vertices": [[0, 0], [1]]},
      "object.vertices", "malformed vertices"),
     ({"object.side": 59.5}, "object", "object does not fit in the box"),
@@ -143,3 +156,25 @@ def test_bad_toml_and_missing_file(tmp_path):
         load_spec(tmp_path / "missing.toml")
     with pytest.raises(SpecError, match="no preset"):
         load_spec("no-such-preset")
+
+
+@pytest.mark.parametrize("vertices,reason", [
+    ([[0, 0], [3, 3], [3, 0], [0, 3]], "intersects itself"),
+    ([[0.0, 2.0], [-1.18, -1.62], [1.9, 0.62], [-1.9, 0.62], [1.18, -1.62]], "intersects itself"),
+    ([[0, 0], [2, 0]], "at least 3 vertices"),
+    ([[0, 0], [1, 1], [3, 3]], "zero area"),
+    ([[0, 0], [3, 0], [3, 3], [3, 0], [0, 3]], "coincide"),
+    ([[0, 0], [2, 0], [1, 0.2], [2, 2], [0, 2]], "not convex at vertex 2"),
+])
+def test_bodies_that_cannot_exist_say_why(vertices, reason):
+    with pytest.raises(SpecError, match=reason) as info:
+        Spec.from_dict(small_dict(**{"object.shape": "polygon", "object.side": None, "object.vertices": vertices}))
+    assert info.value.field == "object.vertices"
+
+
+def test_redundant_vertex_on_an_edge_is_dropped():
+    spec = Spec.from_dict(small_dict(**{"object.shape": "polygon", "object.side": None,
+                                        "object.vertices": [[0, 0], [1.5, 0], [3, 0], [3, 3], [0, 3]]}))
+    from granratchet_md.geometry import Body
+
+    assert Body.from_spec(spec).n_vertices == 4

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from granratchet_md.geometry import Body, convex_polygon_ccw, polygon_vertices
+from granratchet_md.geometry import Body, outline, polygon_vertices
 from theory.collision_integrals import CollisionModel
 from theory.limits import (heavy_eta, heavy_mean_velocity, isosceles_mean_velocity, piston_heavy_drift,
                            piston_mean_velocity)
@@ -19,7 +19,7 @@ def _model(body, e2):
 
 
 def _isosceles(alpha, apex_deg=40.0):
-    v, _ = convex_polygon_ccw(polygon_vertices("isosceles", side=10.0, apex_angle=apex_deg))
+    v = outline(polygon_vertices("isosceles", side=10.0, apex_angle=apex_deg))
     return Body(v - v.mean(axis=0), 0.0, alpha, alpha)         # sharp (r_e = 0), as in eq. "isosc"
 
 

@@ -39,8 +39,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
+from granratchet_md.files import write_text
+from granratchet_md.progress import Progress
 from granratchet_md.spec import Spec, SpecError, load_spec
 
 SWEEP_KEYS = ("name", "base", "set", "grid", "engines", "replicas", "base_seed")
@@ -234,14 +235,9 @@ def run_dir(out_dir: Path, spec_hash: str, engine: str) -> Path:
     return Path(out_dir) / "runs" / spec_hash / engine.replace(":", "_").replace("/", "_")
 
 
-def _atomic_write(path: Path, write) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    write(tmp)
-    os.replace(tmp, path)
-
-
 def write_json(path: Path, data) -> None:
-    _atomic_write(path, lambda tmp: tmp.write_text(json.dumps(data, indent=1, default=_jsonable)))
+    """``data`` as indented JSON, written atomically."""
+    write_text(path, json.dumps(data, indent=1, default=_jsonable))
 
 
 def _jsonable(value):
@@ -384,8 +380,8 @@ def run_sweep(
 
     `executor`: any concurrent.futures.Executor; otherwise one is opened by `open_executor`
     (local spawn pool of `workers`, or Dask at `scheduler`). Results are written as they
-    complete; failures are recorded and the others go on. `progress`: a tqdm bar counting
-    points (None: when stderr is a terminal).
+    complete; failures are recorded and the others go on. `progress`: points done
+    (granratchet_md.progress.Progress; False: silent).
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -400,14 +396,8 @@ def run_sweep(
     left = {}
     for point, _, _ in pending:
         left[point.key] = left.get(point.key, 0) + 1
-    bar = tqdm(
-        total=len(sweep.points),
-        initial=len(sweep.points) - len(left),
-        unit="point",
-        desc=sweep.name,
-        disable=(not sys.stderr.isatty()) if progress is None else not progress,
-        file=sys.stderr,
-    )
+    bar = Progress(len(sweep.points), initial=len(sweep.points) - len(left), label=sweep.name,
+                   unit="point", enabled=progress)
     with bar:
         if not pending:
             return outcome
@@ -452,7 +442,7 @@ def _collect(sweep: Sweep, futures: dict, out_dir: Path, outcome: SweepOutcome, 
             bar.write(f"{sweep.name}: {engine} failed on {point.label or point.key}: {result['error']}")
         left[point.key] -= 1
         if left[point.key] == 0:
-            bar.update(1)
+            bar.update(bar.done + 1)
 
 
 @dataclass(frozen=True)
