@@ -86,8 +86,9 @@ P_KICK_S = 16      # split bath: sqrt(T_b/m (1 - exp(-2 Gamma h)))
 N_PAR = 17
 
 # ------------------------------------------------------------------ scalar state slots (sc)
-#: version of the state layout below, stored with every checkpoint (another layout is refused)
-STATE_LAYOUT = 1
+#: version of the state layout below, stored with every checkpoint (another layout is refused):
+#: 2 = 1 / W carried in the state (S_INV_W)
+STATE_LAYOUT = 2
 S_TIME = 0         # current time (all events before it are done)
 S_T_NEXT = 1       # time of the next candidate (drawn, not yet processed)
 S_V = 2            # object velocity V
@@ -101,7 +102,9 @@ S_S2 = 9           # sum_i w_i^2 |v_i|^2
 S_S0 = 10          # sum_i w_i^2
 S_W_NOW = 11       # the weight W = exp(Gamma (t_w - t_ref)) of the last candidate ...
 S_T_W = 12         # ... at time t_w (exact bath: W is carried from candidate to candidate)
-N_SC = 13
+S_INV_W = 13       # 1 / W, carried alongside (part of the state: recomputing it at a chunk
+                   # boundary would change the trajectory by round-off)
+N_SC = 14
 
 # ------------------------------------------------------------------ counters (cnt)
 C_CAND_DD = 0      # disk-disk candidates
@@ -178,7 +181,7 @@ def resum(gas, sc, par, t):
     sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = s1x, s1y, s2, s0
     if gamma > 0.0:
         sc[S_T_REF] = t
-    sc[S_W_NOW], sc[S_T_W] = 1.0, t
+    sc[S_W_NOW], sc[S_T_W], sc[S_INV_W] = 1.0, t, 1.0
 
 
 @njit(cache=True, inline="always")
@@ -227,8 +230,7 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
     viol_dd, viol_obj, k_sample = cnt[C_VIOL_DD], cnt[C_VIOL_OBJ], cnt[C_SAMPLE]
     kick_h, kick_a, kick_s = par[P_KICK_H], par[P_KICK_A], par[P_KICK_S]
     t_kick = (cnt[C_KICK] + 0.5) * kick_h if kick_h > 0.0 else math.inf
-    w_now, t_w = sc[S_W_NOW], sc[S_T_W]
-    inv_w = 1.0 / w_now
+    w_now, t_w, inv_w = sc[S_W_NOW], sc[S_T_W], sc[S_INV_W]
     inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)   # 1 / R, the candidate rate
     if cnt[C_RING] < 0:
         for k in range(PREFETCH_DEPTH):
@@ -412,7 +414,7 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
         t_next = t + exponential(rs) * inv_rate
     sc[S_TIME], sc[S_T_NEXT], sc[S_V], sc[S_G_MAX], sc[S_W_MAX] = t, t_next, V, g_max, w_max
     sc[S_T_REF], sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = t_ref, s1x, s1y, s2, s0
-    sc[S_W_NOW], sc[S_T_W] = w_now, t_w
+    sc[S_W_NOW], sc[S_T_W], sc[S_INV_W] = w_now, t_w, inv_w
     cnt[C_RING_HEAD] = ring_head
     cnt[C_CAND_DD], cnt[C_COLL_DD], cnt[C_CAND_OBJ], cnt[C_COLL_OBJ] = cand_dd, coll_dd, cand_obj, coll_obj
     cnt[C_VIOL_DD], cnt[C_VIOL_OBJ], cnt[C_SAMPLE] = viol_dd, viol_obj, k_sample

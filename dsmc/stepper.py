@@ -20,8 +20,6 @@ from granratchet_md.results import COLLISION_LOG_DTYPE
 
 from . import kernel as K
 
-#: rng streams of a run: initial condition and dynamics
-STREAM_INIT, STREAM_DYNAMICS = 1, 0
 LOG_BUFFER = 1 << 16
 SAMPLE_BUFFER = 1 << 14
 
@@ -90,7 +88,7 @@ class DsmcStepper:
     def _initial_state(self):
         """Maxwellian gas at T_b (and V Maxwellian at T_b / M), first candidate time drawn."""
         spec, n = self.spec, int(self.par[K.P_N])
-        init = rng.seed_state(self.seed, STREAM_INIT)
+        init = rng.seed_state(self.seed, rng.STREAM_INIT)
         self.gas = np.empty((n, 3))
         K.fill_maxwellian(self.gas, init, math.sqrt(self.par[K.P_TB_M]))
         self.sc[:] = 0.0
@@ -99,7 +97,7 @@ class DsmcStepper:
         self.sc[K.S_V_START] = math.nan
         self.cnt[:] = 0
         self.cnt[K.C_RING:] = -1
-        self.rng = rng.seed_state(self.seed, STREAM_DYNAMICS)
+        self.rng = rng.seed_state(self.seed, rng.STREAM_DYNAMICS)
         K.resum(self.gas, self.sc, self.par, 0.0)
         K.refresh_bounds(self.sc, self.par, 0.0)
         self.sc[K.S_T_NEXT] = rng.exponential(self.rng) / self.total_rate()

@@ -7,24 +7,30 @@ regime-map, report, validate) are plugged in by other packages through the entry
 subparser and sets ``handler=fn`` with ``fn(args) -> int``.
 
 Bad input of any kind prints one line ``granratchet: error: ...`` on stderr and exits with
-status 2; stdout carries only results (with ``--json``: exactly one JSON object). A run
-stopped by Ctrl-C still prints and writes its partial result, then exits with status 130.
+status 2; outputs (``--out``, ``--checkpoint``, ``-o``) that cannot be written are refused the
+same way before any work starts. stdout carries only results (with ``--json``: exactly one JSON
+object). A run stopped by Ctrl-C still prints and writes its partial result, then exits with
+status 130; a closed stdout (``| head``) ends the command quietly with status 141.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from importlib.metadata import entry_points
 
 from . import __version__
 from .engines import ENGINES, EngineNotAvailable, get_engine
-from .spec import SpecError, load_spec, preset_names, preset_text
+from .files import writable_file
+from .spec import SpecError, load_spec, preset_description, preset_names, preset_text
 
 EXIT_BAD_INPUT = 2
 #: Ctrl-C: a partial result was still printed and written
 EXIT_INTERRUPTED = 130
+#: stdout was closed by its reader (128 + SIGPIPE, as a killed C tool would report)
+EXIT_BROKEN_PIPE = 141
 
 
 class UsageError(ValueError):
@@ -48,6 +54,10 @@ def cmd_run(args) -> int:
     """``granratchet run``: one engine on one spec; summary table or JSON on stdout."""
     spec = load_spec(args.spec)
     run = get_engine(args.engine)
+    if args.out:
+        writable_file(args.out, "--out")
+    if args.checkpoint:
+        writable_file(args.checkpoint, "--checkpoint")
     progress = False if args.quiet else None
     result = run(spec, seed=args.seed, progress=progress, checkpoint=args.checkpoint)
     if args.out:
@@ -103,8 +113,7 @@ def cmd_presets(args) -> int:
         print(preset_text(args.name), end="")
         return 0
     for name in preset_names():
-        first = next((line[1:].strip() for line in preset_text(name).splitlines() if line.startswith("#")), "")
-        print(f"{name:12s} {first}")
+        print(f"{name:10s} {preset_description(name)}")
     return 0
 
 
@@ -143,6 +152,10 @@ def main(argv=None) -> int:
     except (SpecError, EngineNotAvailable, UsageError) as exc:
         print(f"granratchet: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:  # the reader of stdout left (e.g. `| head`): stop quietly
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())   # the interpreter's final flush must not fail again
+        return EXIT_BROKEN_PIPE
     except OSError as exc:
         print(f"granratchet: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

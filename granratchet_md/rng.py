@@ -26,6 +26,11 @@ import numpy as np
 from numba import njit
 
 
+#: stream numbers of a simulation, the same in every engine: the initial condition, and the
+#: dynamics (EDMD: bath kicks; DSMC: candidates and the bath)
+STREAM_INIT, STREAM_DYNAMICS = 0, 1
+
+
 def seed_state(seed: int, stream: int = 0) -> np.ndarray:
     """Fresh xoshiro256** state (uint64[4]) for ``seed`` and stream number ``stream``."""
     state = np.random.SeedSequence(int(seed), spawn_key=(int(stream),)).generate_state(4, np.uint64)

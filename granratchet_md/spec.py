@@ -501,6 +501,16 @@ def preset_text(name: str) -> str:
     return resources.files("granratchet_md.presets").joinpath(f"{name}.toml").read_text()
 
 
+def preset_description(name: str) -> str:
+    """The leading comment block of a preset, as one line of text."""
+    lines = []
+    for line in preset_text(name).splitlines():
+        if not line.startswith("#"):
+            break
+        lines.append(line[1:].strip())
+    return " ".join(lines)
+
+
 def load_spec(source: "str | Path | dict | Spec") -> Spec:
     """A validated :class:`Spec` from a preset name, a TOML path, a dict, or a Spec."""
     if isinstance(source, Spec):

@@ -3,7 +3,8 @@
 
 Each ``register_*(subparsers)`` adds one subparser whose handler returns the exit status:
 0 on success, 1 if some runs failed (they are recorded and listed), 2 for bad input (raised as
-SpecError, which the CLI prints as one line).
+SpecError, which the CLI prints as one line), an output directory that cannot be written
+included: it is checked before any run starts.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import dataclasses
 import sys
 
 from granratchet_md.engines import ENGINES, available_engines
+from granratchet_md.files import writable_dir
 from granratchet_md.spec import SpecError
 
 
@@ -58,6 +60,7 @@ def cmd_sweep(args) -> int:
     from .sweep import load_sweep, run_sweep
 
     sweep = load_sweep(args.sweep)
+    writable_dir(args.out, "-o")
     sweep = dataclasses.replace(sweep, engines=tuple(usable_engines(_requested(args, sweep.engines))))
     return _finish(run_sweep(sweep, args.out, **_sweep_kwargs(args)), "sweep")
 
@@ -66,6 +69,7 @@ def cmd_regime_map(args) -> int:
     from .regime_map import load_map, run_map
 
     sweep, _ = load_map(args.map)
+    writable_dir(args.out, "-o")
     outcome = run_map(args.map, args.out, engines=usable_engines(_requested(args, sweep.engines)),
                       **_sweep_kwargs(args))
     print((outcome.out_dir / "regime_map.md").read_text())
@@ -75,6 +79,7 @@ def cmd_regime_map(args) -> int:
 def cmd_report(args) -> int:
     from .report import build_report
 
+    writable_dir(args.out, "-o")
     index = build_report(args.dir, args.out)
     print(index)
     return 0
@@ -85,6 +90,7 @@ def cmd_validate(args) -> int:
 
     preset = PRESETS[args.preset]
     engines = usable_engines(_requested(args, preset["engines"]))
+    writable_dir(args.out, "-o")
     from .compare import compare_records, format_pair_summary
     from .sweep import load_runs
 

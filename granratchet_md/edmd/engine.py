@@ -20,8 +20,6 @@ from granratchet_md.results import COLLISION_LOG_DTYPE
 from granratchet_md.spec import SpecError, load_spec
 from granratchet_md.timescales import timescales
 
-#: random streams of a run (rng.seed_state(seed, stream))
-STREAM_INIT, STREAM_BATH = 0, 1
 #: default bath interval dt = min(sqrt(BATH_EPSILON tau_b tau_dd), BATH_CAP tau_b): the bias
 #: of the kick scheme, measured as ~0.1 (T_b - T_g) dt^2 / (tau_b tau_dd) (docs/edmd.md), is
 #: then ~4e-4 (T_b - T_g)
@@ -81,7 +79,7 @@ class Stepper:
         self.body = Body.from_spec(spec)
         self.knobs = edmd_parameters(spec)
         k = self.knobs
-        init = rng.seed_state(self.seed, STREAM_INIT)
+        init = rng.seed_state(self.seed, rng.STREAM_INIT)
 
         par = np.zeros(L.PAR_LEN)
         ipar = np.zeros(L.IPAR_LEN, dtype=np.int64)
@@ -148,7 +146,7 @@ class Stepper:
         self.hkey = np.empty(n + 1)
         self.hid = np.empty(n + 1, dtype=np.int32)
         self.hpos = np.empty(n + 1, dtype=np.int32)
-        self.rng_state = rng.seed_state(self.seed, STREAM_BATH)
+        self.rng_state = rng.seed_state(self.seed, rng.STREAM_DYNAMICS)
         self.log = np.zeros((1024, 5))
         self.samples = np.zeros((1024, 5))
         self.V0 = float(O[L.OV])
