@@ -27,7 +27,7 @@ from numba import njit
 
 from granratchet_md import rng
 from granratchet_md.spec import load_spec
-from dsmc.stepper import DsmcStepper
+from dsmc.stepper import Stepper
 
 SIZES = (2000, 100_000, 1_000_000)
 PHI = 0.05
@@ -70,14 +70,14 @@ def spec_for(n: int, case: str):
 
 def time_dsmc(n: int, case: str, collisions: float) -> tuple[float, float, int]:
     """(collisions per second, wall seconds, state bytes) of one timed stretch on a fresh stepper."""
-    stepper = DsmcStepper(spec_for(n, case), seed=1)
+    stepper = Stepper(spec_for(n, case), seed=1)
     t_span = collisions / (0.5 * n * 2 * 0.05 * 4 / math.pi * math.sqrt(math.pi))  # ~ at T = T_b
-    c0 = stepper.counters()["disk_collisions"]
+    c0 = stepper.counters()["collisions"]
     t0, c0_cpu = time.perf_counter(), time.process_time()
     stepper.advance(t_span)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0_cpu
     state_bytes = sum(a.nbytes for a in stepper.get_state().values())
-    return (stepper.counters()["disk_collisions"] - c0) / cpu, wall, state_bytes
+    return (stepper.counters()["collisions"] - c0) / cpu, wall, state_bytes
 
 
 def time_baseline(n: int, collisions: float) -> float:

@@ -25,7 +25,7 @@ import time
 import numpy as np
 from numba import njit
 
-from granratchet_md.edmd.engine import Stepper, edmd_parameters
+from granratchet_md.edmd.stepper import Stepper, edmd_parameters
 from granratchet_md.spec import load_spec
 
 #: the state arrays the event loop touches
@@ -113,7 +113,7 @@ def measure(case: str, collisions: float, repeat: int, cell_size=None, phi=0.05,
             "bath_kicks": stepper.counters()["bath_kicks"],
             "kicks_per_collision": stepper.counters()["bath_kicks"] / max(stepper.counters()["collisions"], 1)}
     if latency:
-        row["state_bytes"] = sum(getattr(stepper, name).nbytes for name in HOT_ARRAYS)
+        row["state_bytes"] = sum(getattr(stepper.state, name).nbytes for name in HOT_ARRAYS)
         row["load_latency_ns"] = load_latency(row["state_bytes"])
     return row
 

@@ -65,64 +65,11 @@ from granratchet_md.geometry import sample_surface
 from granratchet_md.prefetch import prefetch_row
 from granratchet_md.rng import exponential, next_uint64, normal, normal_pair, uniform
 
-# ------------------------------------------------------------------ parameter slots (par)
-P_N = 0            # number of disks
-P_MASS = 1         # m
-P_ALPHA_DD = 2     # alpha_dd (eq. "rulesdd")
-P_TB_M = 3         # T_b / m
-P_GAMMA = 4        # Gamma = 1 / tau_b (0: bath off)
-P_EPS2 = 5         # eps^2 = m / M
-P_RATE_DD = 6      # sigma N (N-1) chi_dd / A: R_dd = P_RATE_DD * g_max
-P_RATE_OBJ = 7     # C~ N chi_wall / A: R_obj = P_RATE_OBJ * w_max (0 without object)
-P_K = 8            # majorant factor k
-P_T_START = 9      # start of the measured window
-P_T_END = 10       # end of the measured window
-P_DT_SAMPLE = 11   # sample interval
-P_REBASE = 12      # rebase the OU weights when Gamma (t - t_ref) exceeds this
-P_N_INTERVALS = 13 # K: samples at t_start + k dt for k < K and at t_end for k = K
-P_KICK_H = 14      # split bath: OU(h) kick of every disk at (k + 1/2) h (0: exact lazy bath)
-P_KICK_A = 15      # split bath: exp(-Gamma h)
-P_KICK_S = 16      # split bath: sqrt(T_b/m (1 - exp(-2 Gamma h)))
-N_PAR = 17
-
-# ------------------------------------------------------------------ scalar state slots (sc)
-#: version of the state layout below, stored with every checkpoint (another layout is refused):
-#: 2 = 1 / W carried in the state (S_INV_W)
-STATE_LAYOUT = 2
-S_TIME = 0         # current time (all events before it are done)
-S_T_NEXT = 1       # time of the next candidate (drawn, not yet processed)
-S_V = 2            # object velocity V
-S_V_START = 3      # V at t_start (NaN until then)
-S_G_MAX = 4        # disk-disk majorant of |g|
-S_W_MAX = 5        # object majorant of the approach speed
-S_T_REF = 6        # reference time of the OU weights w_i
-S_S1X = 7          # sum_i w_i v_x,i   (gas sums of the lazy state, see the module docstring)
-S_S1Y = 8          # sum_i w_i v_y,i
-S_S2 = 9           # sum_i w_i^2 |v_i|^2
-S_S0 = 10          # sum_i w_i^2
-S_W_NOW = 11       # the weight W = exp(Gamma (t_w - t_ref)) of the last candidate ...
-S_T_W = 12         # ... at time t_w (exact bath: W is carried from candidate to candidate)
-S_INV_W = 13       # 1 / W, carried alongside (part of the state: recomputing it at a chunk
-                   # boundary would change the trajectory by round-off)
-N_SC = 14
-
-# ------------------------------------------------------------------ counters (cnt)
-C_CAND_DD = 0      # disk-disk candidates
-C_COLL_DD = 1      # accepted disk-disk collisions
-C_CAND_OBJ = 2     # object candidates
-C_COLL_OBJ = 3     # object-disk collisions
-C_VIOL_DD = 4      # disk-disk candidates above g_max
-C_VIOL_OBJ = 5     # object candidates above w_max
-C_SAMPLE = 6       # index k of the next sample (time t_start + k dt)
-C_REBASES = 7      # recomputations of the gas sums
-C_KICK = 8         # index k of the next split-bath kick (time (k + 1/2) h)
-C_RING_HEAD = 9    # the pairs of the next PREFETCH_DEPTH disk-disk candidates are drawn early,
-C_RING = 10        # so their rows can be prefetched: a ring of (i, j) from C_RING (-1: not drawn)
-PREFETCH_DEPTH = 4
-#: prefetch only from this many disks on (24 B each: below, the gas sits in the L1/L2 cache and
-#: the prefetches only cost instructions, -8% at N = 2000; +20% at N = 1e5, measured)
-PREFETCH_MIN_DISKS = 8192
-N_CNT = C_RING + 2 * PREFETCH_DEPTH
+from .layout import (C_CAND_DD, C_CAND_OBJ, C_COLL_DD, C_COLL_OBJ, C_KICK, C_REBASES, C_RING, C_RING_HEAD, C_SAMPLE,
+                     C_VIOL_DD, C_VIOL_OBJ, P_ALPHA_DD, P_DT_SAMPLE, P_EPS2, P_GAMMA, P_K, P_KICK_A, P_KICK_H,
+                     P_KICK_S, P_N, P_N_INTERVALS, P_PREFETCH, P_RATE_DD, P_RATE_OBJ, P_REBASE, P_T_END,
+                     P_T_START, P_TB_M, PREFETCH_DEPTH, S_G_MAX, S_INV_W, S_S0, S_S1X, S_S1Y, S_S2, S_T_NEXT,
+                     S_T_REF, S_T_W, S_TIME, S_V, S_V_START, S_W_MAX, S_W_NOW)
 
 REFRESH_EVERY = 16          # candidates between refreshes of the majorants
 #: below this Gamma dt the weight is carried by the cubic Taylor factor (error x^4/24 < 1e-17)
@@ -203,19 +150,133 @@ def _pair(rs, n):
     return i, j
 
 
+@njit(cache=True, _nrt=False, inline="always")
+def _write_sample(samples, k, t, sx, sy, sv2, coll_dd):
+    """Row k of the gas samples: time, E sum v_x, E sum v_y, E sum |v|^2, disk collisions so far."""
+    samples[k, 0] = t
+    samples[k, 1] = sx
+    samples[k, 2] = sy
+    samples[k, 3] = sv2
+    samples[k, 4] = coll_dd
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _split_kick(gas, rs, kick_a, kick_s):
+    """Split bath (Strang: C(h/2) OU(h) C(h/2) per step): exact OU(h) of every disk; returns the
+    new plain sums (weights are all 1 with the split bath)."""
+    s1x = s1y = s2 = 0.0
+    for i in range(gas.shape[0]):
+        vx = kick_a * gas[i, 0] + kick_s * normal(rs)
+        vy = kick_a * gas[i, 1] + kick_s * normal(rs)
+        gas[i, 0] = vx
+        gas[i, 1] = vy
+        s1x += vx
+        s1y += vy
+        s2 += vx * vx + vy * vy
+    return s1x, s1y, s2
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _disk_candidate(gas, cnt, rs, slot, sums, g_max, w_now, inv_w, tb_m, half_1pa, bath, prefetch):
+    """Eq. "rulesdd" on the pre-drawn pair of ring ``slot`` (replaced by a fresh pair), accepted
+    with probability |g| / g_max. Returns (gas sums, accepted, violated)."""
+    s1x, s1y, s2, s0 = sums
+    i, j = cnt[slot], cnt[slot + 1]
+    next_i, next_j = _pair(rs, gas.shape[0])
+    cnt[slot], cnt[slot + 1] = next_i, next_j
+    if prefetch:
+        prefetch_row(gas, next_i)
+        prefetch_row(gas, next_j)
+    vix, viy, wi = gas[i, 0], gas[i, 1], gas[i, 2]
+    vjx, vjy, wj = gas[j, 0], gas[j, 1], gas[j, 2]
+    u = uniform(rs) * g_max
+    if bath:
+        s1x -= wi * vix + wj * vjx
+        s1y -= wi * viy + wj * vjy
+        s2 -= wi * wi * (vix * vix + viy * viy) + wj * wj * (vjx * vjx + vjy * vjy)
+        s0 -= wi * wi + wj * wj
+        vix, viy = _ou(vix, viy, wi * inv_w, tb_m, rs)
+        vjx, vjy = _ou(vjx, vjy, wj * inv_w, tb_m, rs)
+    gx, gy = vix - vjx, viy - vjy
+    g2 = gx * gx + gy * gy
+    violated = g2 > g_max * g_max
+    accepted = u * u < g2
+    if accepted:
+        s = 2.0 * uniform(rs) - 1.0          # sin of the impact angle (uniform b)
+        c = math.sqrt(1.0 - s * s)
+        f = half_1pa * c                    # (1+alpha)/2 (g.n) n = f (c g + s g_perp)
+        dx = f * (c * gx - s * gy)
+        dy = f * (c * gy + s * gx)
+        if not bath:
+            s2 -= vix * vix + viy * viy + vjx * vjx + vjy * vjy
+        vix -= dx
+        viy -= dy
+        vjx += dx
+        vjy += dy
+        if not bath:
+            s2 += vix * vix + viy * viy + vjx * vjx + vjy * vjy
+            gas[i, 0], gas[i, 1], gas[j, 0], gas[j, 1] = vix, viy, vjx, vjy
+    if bath:
+        gas[i, 0], gas[i, 1], gas[i, 2] = vix, viy, w_now
+        gas[j, 0], gas[j, 1], gas[j, 2] = vjx, vjy, w_now
+        s1x += w_now * (vix + vjx)
+        s1y += w_now * (viy + vjy)
+        s2 += w_now * w_now * (vix * vix + viy * viy + vjx * vjx + vjy * vjy)
+        s0 += 2.0 * w_now * w_now
+    return (s1x, s1y, s2, s0), accepted, violated
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _object_candidate(gas, rs, table, sums, V, w_max, w_now, inv_w, tb_m, eps2, bath):
+    """Eq. "rules" between a random disk and a surface element theta ~ F(theta), accepted with
+    probability max(0, -(v - V x).k_perp) / w_max. Returns (gas sums, V after, accepted,
+    violated, n_x, n_y) with n the contact normal."""
+    s1x, s1y, s2, s0 = sums
+    j = np.int64(uniform(rs) * gas.shape[0])
+    theta, alpha = sample_surface(table, uniform(rs), uniform(rs))
+    sin_t, cos_t = math.sin(theta), math.cos(theta)
+    vx, vy, wj = gas[j, 0], gas[j, 1], gas[j, 2]
+    u = uniform(rs) * w_max
+    s1x -= wj * vx
+    s1y -= wj * vy
+    s2 -= wj * wj * (vx * vx + vy * vy)
+    s0 -= wj * wj
+    if bath:
+        vx, vy = _ou(vx, vy, wj * inv_w, tb_m, rs)
+    w = (vx - V) * sin_t - vy * cos_t        # (v - V x) . k_perp, < 0 when approaching
+    violated = -w > w_max
+    accepted = u < -w
+    V_after = V
+    if accepted:
+        f = (1.0 + alpha) * w / (1.0 + eps2 * sin_t * sin_t)
+        V_after = V + eps2 * sin_t * f
+        vx -= sin_t * f
+        vy += cos_t * f
+    gas[j, 0], gas[j, 1], gas[j, 2] = vx, vy, w_now
+    s1x += w_now * vx
+    s1y += w_now * vy
+    s2 += w_now * w_now * (vx * vx + vy * vy)
+    s0 += w_now * w_now
+    return (s1x, s1y, s2, s0), V_after, accepted, violated, sin_t, -cos_t
+
+
 @njit(cache=True, _nrt=False)
-def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
+def advance(s, t_target, log, n_log, samples, n_samples):
     """Process every candidate and sample with time <= t_target (or until a buffer is full).
 
-    ``gas`` (N, 3): v_x, v_y, w per disk; ``sc``, ``cnt``, ``par``: slots above; ``rs``: rng
-    state; ``table``: :attr:`Body.surface_table`; ``log`` (L, 5): object collisions (time,
-    V_before, V_after, n_x, n_y) in the measured window; ``samples`` (S, 5): time, E sum v_x,
-    E sum v_y, E sum |v|^2, disk-disk collisions so far. Returns (n_log, n_samples, done).
-    The state at the stop is the state after the last processed event: the next candidate time
-    is already drawn, so stopping never changes the trajectory.
+    ``s``: the :class:`layout.State`; ``log`` (L, 5): object collisions (time, V_before,
+    V_after, n_x, n_y) in the measured window, rows from ``n_log`` on; ``samples`` (S, 5):
+    time, E sum v_x, E sum v_y, E sum |v|^2, disk-disk collisions so far, rows from
+    ``n_samples`` on. Returns (n_log, n_samples, done): the rows now in use, and whether
+    t_target was reached (False: a buffer is full; grow it and call again). The state at the
+    stop is the state after the last processed event: the next candidate time is already
+    drawn, so stopping never changes the trajectory.
+
+    Each turn of the loop handles the earliest of: a gas sample, a split-bath kick, a candidate
+    (disk-disk or object, chosen with probability R_dd / R), or the end of the chunk.
     """
-    n = gas.shape[0]
-    nf = float(n)
+    gas, sc, cnt, par, rs, table = s.gas, s.sc, s.cnt, s.par, s.rng, s.table
+    nf = float(gas.shape[0])
     gamma, tb_m, k_major = par[P_GAMMA], par[P_TB_M], par[P_K]
     half_1pa = 0.5 * (1.0 + par[P_ALPHA_DD])
     eps2 = par[P_EPS2]
@@ -223,9 +284,10 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
     t_start, t_end, dt_sample = par[P_T_START], par[P_T_END], par[P_DT_SAMPLE]
     n_intervals = int(par[P_N_INTERVALS])
     bath = gamma > 0.0
+    prefetch = par[P_PREFETCH] != 0.0
     # hot state in locals, written back at the end
     t_next, V, g_max, w_max, t_ref = sc[S_T_NEXT], sc[S_V], sc[S_G_MAX], sc[S_W_MAX], sc[S_T_REF]
-    s1x, s1y, s2, s0 = sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0]
+    sums = (sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0])
     cand_dd, coll_dd, cand_obj, coll_obj = cnt[C_CAND_DD], cnt[C_COLL_DD], cnt[C_CAND_OBJ], cnt[C_COLL_OBJ]
     viol_dd, viol_obj, k_sample = cnt[C_VIOL_DD], cnt[C_VIOL_OBJ], cnt[C_SAMPLE]
     kick_h, kick_a, kick_s = par[P_KICK_H], par[P_KICK_A], par[P_KICK_S]
@@ -234,59 +296,42 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
     inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)   # 1 / R, the candidate rate
     if cnt[C_RING] < 0:
         for k in range(PREFETCH_DEPTH):
-            cnt[C_RING + 2 * k], cnt[C_RING + 2 * k + 1] = _pair(rs, n)
+            cnt[C_RING + 2 * k], cnt[C_RING + 2 * k + 1] = _pair(rs, gas.shape[0])
     ring_head = cnt[C_RING_HEAD]
-    prefetch = n >= PREFETCH_MIN_DISKS
     t = sc[S_TIME]
-    n_log = 0
-    n_samples = 0
     done = False
     t_sample = t_start + k_sample * dt_sample if k_sample < n_intervals else t_end
     while True:
         if k_sample <= n_intervals and t_sample <= t_next and t_sample <= t_target and t_sample < t_kick:
+            # ------------------------------------------------ gas sample (conditional expectation)
             if n_samples == samples.shape[0]:
                 break
             if k_sample == 0:
                 sc[S_V_START] = V
-            sx, sy, sv2 = _expected(s1x, s1y, s2, s0, t_sample, t_ref, gamma, tb_m, nf)
-            samples[n_samples, 0] = t_sample
-            samples[n_samples, 1] = sx
-            samples[n_samples, 2] = sy
-            samples[n_samples, 3] = sv2
-            samples[n_samples, 4] = coll_dd
+            sx, sy, sv2 = _expected(sums[0], sums[1], sums[2], sums[3], t_sample, t_ref, gamma, tb_m, nf)
+            _write_sample(samples, n_samples, t_sample, sx, sy, sv2, coll_dd)
             n_samples += 1
             k_sample += 1
             t_sample = t_start + k_sample * dt_sample if k_sample < n_intervals else t_end
             continue
         if t_kick <= t_next and t_kick <= t_target:
-            # split bath (Strang: C(h/2) OU(h) C(h/2) per step): exact OU(h) for every disk.
+            # ------------------------------------------------ split-bath kick
             # A sample at the kick time takes the mean of the values just before and after it
             # (T_g jumps there), so grids commensurate with h stay symmetric.
             tie = k_sample <= n_intervals and t_sample == t_kick
             if tie and n_samples == samples.shape[0]:
                 break
             t = t_kick
-            sx0, sy0, sv20 = s1x, s1y, s2
-            s1x = s1y = s2 = 0.0                     # weights are all 1: the sums are plain
-            for i in range(n):
-                vx = kick_a * gas[i, 0] + kick_s * normal(rs)
-                vy = kick_a * gas[i, 1] + kick_s * normal(rs)
-                gas[i, 0] = vx
-                gas[i, 1] = vy
-                s1x += vx
-                s1y += vy
-                s2 += vx * vx + vy * vy
-            g_max, w_max = _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, nf, k_major)
+            s1x, s1y, s2 = _split_kick(gas, rs, kick_a, kick_s)
+            before, sums = sums, (s1x, s1y, s2, sums[3])
+            g_max, w_max = _bounds(sums[0], sums[1], sums[2], sums[3], t, t_ref, V, gamma, tb_m, nf, k_major)
             inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)
             t_next = t + exponential(rs) * inv_rate
             if tie:
                 if k_sample == 0:
                     sc[S_V_START] = V
-                samples[n_samples, 0] = t
-                samples[n_samples, 1] = 0.5 * (sx0 + s1x)
-                samples[n_samples, 2] = 0.5 * (sy0 + s1y)
-                samples[n_samples, 3] = 0.5 * (sv20 + s2)
-                samples[n_samples, 4] = coll_dd
+                _write_sample(samples, n_samples, t, 0.5 * (before[0] + s1x), 0.5 * (before[1] + s1y),
+                              0.5 * (before[2] + s2), coll_dd)
                 n_samples += 1
                 k_sample += 1
                 t_sample = t_start + k_sample * dt_sample if k_sample < n_intervals else t_end
@@ -313,107 +358,44 @@ def advance(gas, sc, cnt, par, rs, table, t_target, log, samples):
             t_w = t
         r_dd = rate_dd * g_max
         if rate_obj == 0.0 or uniform(rs) * (r_dd + rate_obj * w_max) < r_dd:
-            # ------------------------------------------------ disk-disk candidate, eq. "rulesdd"
+            # ------------------------------------------------ disk-disk candidate
             cand_dd += 1
-            slot = C_RING + 2 * ring_head
-            i, j = cnt[slot], cnt[slot + 1]
-            next_i, next_j = _pair(rs, n)
-            cnt[slot], cnt[slot + 1] = next_i, next_j
-            if prefetch:
-                prefetch_row(gas, next_i)
-                prefetch_row(gas, next_j)
+            sums, accepted, violated = _disk_candidate(gas, cnt, rs, C_RING + 2 * ring_head, sums, g_max,
+                                                       w_now, inv_w, tb_m, half_1pa, bath, prefetch)
             ring_head = (ring_head + 1) % PREFETCH_DEPTH
-            vix, viy, wi = gas[i, 0], gas[i, 1], gas[i, 2]
-            vjx, vjy, wj = gas[j, 0], gas[j, 1], gas[j, 2]
-            u = uniform(rs) * g_max
-            if bath:
-                s1x -= wi * vix + wj * vjx
-                s1y -= wi * viy + wj * vjy
-                s2 -= wi * wi * (vix * vix + viy * viy) + wj * wj * (vjx * vjx + vjy * vjy)
-                s0 -= wi * wi + wj * wj
-                vix, viy = _ou(vix, viy, wi * inv_w, tb_m, rs)
-                vjx, vjy = _ou(vjx, vjy, wj * inv_w, tb_m, rs)
-            gx, gy = vix - vjx, viy - vjy
-            g2 = gx * gx + gy * gy
-            if g2 > g_max * g_max:
-                viol_dd += 1
-            if u * u < g2:
-                coll_dd += 1
-                s = 2.0 * uniform(rs) - 1.0          # sin of the impact angle (uniform b)
-                c = math.sqrt(1.0 - s * s)
-                f = half_1pa * c                    # (1+alpha)/2 (g.n) n = f (c g + s g_perp)
-                dx = f * (c * gx - s * gy)
-                dy = f * (c * gy + s * gx)
-                if not bath:
-                    s2 -= vix * vix + viy * viy + vjx * vjx + vjy * vjy
-                vix -= dx
-                viy -= dy
-                vjx += dx
-                vjy += dy
-                if not bath:
-                    s2 += vix * vix + viy * viy + vjx * vjx + vjy * vjy
-                    gas[i, 0], gas[i, 1], gas[j, 0], gas[j, 1] = vix, viy, vjx, vjy
-            if bath:
-                gas[i, 0], gas[i, 1], gas[i, 2] = vix, viy, w_now
-                gas[j, 0], gas[j, 1], gas[j, 2] = vjx, vjy, w_now
-                s1x += w_now * (vix + vjx)
-                s1y += w_now * (viy + vjy)
-                s2 += w_now * w_now * (vix * vix + viy * viy + vjx * vjx + vjy * vjy)
-                s0 += 2.0 * w_now * w_now
+            viol_dd += violated
+            coll_dd += accepted
         else:
-            # ------------------------------------------------ object candidate, eq. "rules"
+            # ------------------------------------------------ object candidate
             cand_obj += 1
-            j = np.int64(uniform(rs) * n)
-            theta, alpha = sample_surface(table, uniform(rs), uniform(rs))
-            sin_t, cos_t = math.sin(theta), math.cos(theta)
-            vx, vy, wj = gas[j, 0], gas[j, 1], gas[j, 2]
-            u = uniform(rs) * w_max
-            s1x -= wj * vx
-            s1y -= wj * vy
-            s2 -= wj * wj * (vx * vx + vy * vy)
-            s0 -= wj * wj
-            if bath:
-                vx, vy = _ou(vx, vy, wj * inv_w, tb_m, rs)
-            w = (vx - V) * sin_t - vy * cos_t        # (v - V x) . k_perp, < 0 when approaching
-            if -w > w_max:
-                viol_obj += 1
-            if u < -w:
+            sums, V_after, accepted, violated, nx, ny = _object_candidate(gas, rs, table, sums, V, w_max, w_now,
+                                                                          inv_w, tb_m, eps2, bath)
+            viol_obj += violated
+            if accepted:
                 coll_obj += 1
-                f = (1.0 + alpha) * w / (1.0 + eps2 * sin_t * sin_t)
-                V_after = V + eps2 * sin_t * f
-                vx -= sin_t * f
-                vy += cos_t * f
                 if t >= t_start and t <= t_end:
                     log[n_log, 0] = t
                     log[n_log, 1] = V
                     log[n_log, 2] = V_after
-                    log[n_log, 3] = sin_t
-                    log[n_log, 4] = -cos_t
+                    log[n_log, 3] = nx
+                    log[n_log, 4] = ny
                     n_log += 1
                 V = V_after
-                g_max, w_max = _bounds(s1x + w_now * vx, s1y + w_now * vy,
-                                       s2 + w_now * w_now * (vx * vx + vy * vy), s0 + w_now * w_now,
-                                       t, t_ref, V, gamma, tb_m, nf, k_major)
+                g_max, w_max = _bounds(sums[0], sums[1], sums[2], sums[3], t, t_ref, V, gamma, tb_m, nf, k_major)
                 inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)
-            gas[j, 0], gas[j, 1], gas[j, 2] = vx, vy, w_now
-            s1x += w_now * vx
-            s1y += w_now * vy
-            s2 += w_now * w_now * (vx * vx + vy * vy)
-            s0 += w_now * w_now
         candidates = cand_dd + cand_obj
         if candidates % RESUM_EVERY == 0 or gamma * (t - t_ref) > par[P_REBASE]:
-            sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], sc[S_T_REF] = s1x, s1y, s2, s0, t_ref
+            sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], sc[S_T_REF] = sums[0], sums[1], sums[2], sums[3], t_ref
             resum(gas, sc, par, t)
-            s1x, s1y, s2, s0, t_ref = sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], sc[S_T_REF]
-            w_now, t_w = sc[S_W_NOW], sc[S_T_W]
-            inv_w = 1.0
+            sums = (sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0])
+            t_ref, w_now, t_w, inv_w = sc[S_T_REF], sc[S_W_NOW], sc[S_T_W], sc[S_INV_W]
             cnt[C_REBASES] += 1
         if candidates % REFRESH_EVERY == 0:
-            g_max, w_max = _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, nf, k_major)
+            g_max, w_max = _bounds(sums[0], sums[1], sums[2], sums[3], t, t_ref, V, gamma, tb_m, nf, k_major)
             inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)
         t_next = t + exponential(rs) * inv_rate
     sc[S_TIME], sc[S_T_NEXT], sc[S_V], sc[S_G_MAX], sc[S_W_MAX] = t, t_next, V, g_max, w_max
-    sc[S_T_REF], sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = t_ref, s1x, s1y, s2, s0
+    sc[S_T_REF], sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = t_ref, sums[0], sums[1], sums[2], sums[3]
     sc[S_W_NOW], sc[S_T_W], sc[S_INV_W] = w_now, t_w, inv_w
     cnt[C_RING_HEAD] = ring_head
     cnt[C_CAND_DD], cnt[C_COLL_DD], cnt[C_CAND_OBJ], cnt[C_COLL_OBJ] = cand_dd, coll_dd, cand_obj, coll_obj
@@ -444,8 +426,3 @@ def fill_maxwellian(gas, rs, scale):
         gas[i, 0] = scale * z1
         gas[i, 1] = scale * z2
         gas[i, 2] = 1.0
-
-
-def new_arrays():
-    """Zeroed ``sc``, ``cnt`` and ``par`` arrays (numpy) of the slot layouts above."""
-    return np.zeros(N_SC), np.zeros(N_CNT, dtype=np.int64), np.zeros(N_PAR)

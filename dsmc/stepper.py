@@ -1,27 +1,23 @@
-"""The DSMC state and its stepper (the protocol of :func:`granratchet_md.driver.drive`).
-
-State: ``gas`` (N, 3) rows ``v_x, v_y, w`` (one row per disk, see :mod:`dsmc.kernel`), the
-scalar slots ``sc`` (time, next candidate time, V, majorants, gas sums), the counters ``cnt``,
-the xoshiro state ``rng`` and the object collision log and gas samples recorded so far. All of
-it is plain numpy arrays, so a checkpoint is exact and a resumed run continues bit-identically.
-"""
+"""The DSMC stepper: a spec's initial state as a :class:`layout.State`, advanced by the kernel in
+chunks (the stepper protocol of :mod:`granratchet_md.simulation`)."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
-from numpy.lib.recfunctions import unstructured_to_structured
 
 from granratchet_md import rng
 from granratchet_md.geometry import Body
-from granratchet_md.observables import SAMPLE_DTYPE
-from granratchet_md.results import COLLISION_LOG_DTYPE
+from granratchet_md.records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE, RowBuffer
 
 from . import kernel as K
+from . import layout as L
 
-LOG_BUFFER = 1 << 16
-SAMPLE_BUFFER = 1 << 14
+#: candidates per chunk (about a second of work)
+CANDIDATES_PER_CHUNK = 2.0e7
+#: the surface table of a gas without object (never sampled: its candidate rate is 0)
+NO_BODY_TABLE = np.array([1.0, 0.0, 1.0, 1.0, 1.0, 0.0, 1.0])
 
 
 def henderson_contact(phi: float) -> float:
@@ -41,142 +37,160 @@ def n_sample_intervals(duration: float, dt: float) -> int:
     return max(1, int(round(q)) if abs(q - round(q)) < 1e-9 * max(q, 1.0) else int(math.ceil(q)))
 
 
-class DsmcStepper:
-    """DSMC of ``spec`` with ``seed``: homogeneous gas of N velocities plus the object velocity V."""
+def constants(spec, body, chi_dd: float, chi_wall: float) -> np.ndarray:
+    """``par``: the gas, the bath (exact lazy OU, or the split step), the rates and the window."""
+    gas, bath, run = spec.gas, spec.bath, spec.run
+    n = gas.n_disks
+    p = np.zeros(L.N_PAR)
+    p[L.P_N] = n
+    p[L.P_MASS] = gas.mass
+    p[L.P_ALPHA_DD] = gas.restitution
+    p[L.P_TB_M] = bath.temperature / gas.mass
+    bath_step = spec.dsmc.bath_step if bath.enabled else None
+    if bath_step is None:
+        p[L.P_GAMMA] = bath.gamma          # exact lazy OU (0: bath off)
+    else:                                  # Strang splitting: OU(h) kicks of every disk
+        p[L.P_KICK_H] = bath_step
+        p[L.P_KICK_A] = math.exp(-bath.gamma * bath_step)
+        p[L.P_KICK_S] = math.sqrt(p[L.P_TB_M] * -math.expm1(-2.0 * bath.gamma * bath_step))
+    p[L.P_EPS2] = spec.mass_ratio if body is not None else 0.0
+    p[L.P_RATE_DD] = gas.diameter * n * (n - 1) * chi_dd / gas.area
+    p[L.P_RATE_OBJ] = body.perimeter * n * chi_wall / gas.area if body is not None else 0.0
+    p[L.P_K] = spec.dsmc.majorant_factor
+    p[L.P_T_START] = run.equilibration
+    p[L.P_T_END] = run.equilibration + run.duration
+    p[L.P_DT_SAMPLE] = run.sample_interval
+    p[L.P_REBASE] = 20.0
+    p[L.P_N_INTERVALS] = n_sample_intervals(run.duration, run.sample_interval)
+    p[L.P_PREFETCH] = n >= L.PREFETCH_MIN_DISKS
+    return p
 
-    def __init__(self, spec, seed: int):
-        gas, bath, run = spec.gas, spec.bath, spec.run
-        n = gas.n_disks
-        if n < 2:
+
+def initial_state(spec, seed: int, body, par) -> L.State:
+    """Maxwellian gas at T_b and V Maxwellian at T_b / M (stream ``rng.STREAM_INIT``), the first
+    candidate time drawn from the dynamics' stream ``rng.STREAM_DYNAMICS``."""
+    init = rng.seed_state(seed, rng.STREAM_INIT)
+    sc, cnt, _ = L.new_arrays()
+    s = L.State(gas=np.empty((spec.gas.n_disks, 3)), sc=sc, cnt=cnt, par=par,
+                rng=rng.seed_state(seed, rng.STREAM_DYNAMICS),
+                table=body.surface_table if body is not None else NO_BODY_TABLE)
+    K.fill_maxwellian(s.gas, init, math.sqrt(par[L.P_TB_M]))
+    sc[L.S_V] = rng.normal(init) * math.sqrt(spec.bath.temperature / spec.object.mass) if body is not None else 0.0
+    sc[L.S_V_START] = math.nan
+    cnt[L.C_RING:] = -1
+    K.resum(s.gas, sc, par, 0.0)
+    K.refresh_bounds(sc, par, 0.0)
+    sc[L.S_T_NEXT] = rng.exponential(s.rng) / total_rate(s)
+    return s
+
+
+def total_rate(s: L.State) -> float:
+    """Current candidate rate R = R_dd + R_obj (1/time)."""
+    return float(s.par[L.P_RATE_DD] * s.sc[L.S_G_MAX] + s.par[L.P_RATE_OBJ] * s.sc[L.S_W_MAX])
+
+
+class Stepper:
+    """DSMC of ``spec`` with ``seed``: a homogeneous gas of N velocities plus the object velocity V
+    (the stepper protocol of :mod:`granratchet_md.simulation`)."""
+
+    #: version of the checkpoint layout (layout.STATE_LAYOUT)
+    STATE_LAYOUT = L.STATE_LAYOUT
+
+    def __init__(self, spec, seed: int | None = None):
+        """``seed``: of every random stream (None: ``run.seed``)."""
+        if spec.gas.n_disks < 2:
             raise ValueError("DSMC needs at least two disks")
-        self.spec, self.seed = spec, int(seed)
-        body = Body.from_spec(spec)
-        self.body = body
-        phi = gas.packing_fraction
+        self.spec, self.seed = spec, spec.run.seed if seed is None else int(seed)
+        self.body = Body.from_spec(spec)
+        phi = spec.gas.packing_fraction
         self.chi_dd = henderson_contact(phi) if spec.dsmc.enskog else 1.0
         self.chi_wall = wall_contact(phi) if spec.dsmc.enskog else 1.0
-        self.t_start = run.equilibration
-        self.t_end = run.equilibration + run.duration
-        self.sc, self.cnt, self.par = K.new_arrays()
-        p = self.par
-        p[K.P_N] = n
-        p[K.P_MASS] = gas.mass
-        p[K.P_ALPHA_DD] = gas.restitution
-        p[K.P_TB_M] = bath.temperature / gas.mass
-        self.bath_step = spec.dsmc.bath_step if bath.enabled else None
-        if self.bath_step is None:
-            p[K.P_GAMMA] = bath.gamma          # exact lazy OU (0: bath off)
-        else:                                  # Strang splitting: OU(h) kicks of every disk
-            h = self.bath_step
-            p[K.P_KICK_H] = h
-            p[K.P_KICK_A] = math.exp(-bath.gamma * h)
-            p[K.P_KICK_S] = math.sqrt(p[K.P_TB_M] * -math.expm1(-2.0 * bath.gamma * h))
-        p[K.P_EPS2] = spec.mass_ratio if body is not None else 0.0
-        p[K.P_RATE_DD] = gas.diameter * n * (n - 1) * self.chi_dd / gas.area
-        p[K.P_RATE_OBJ] = body.perimeter * n * self.chi_wall / gas.area if body is not None else 0.0
-        p[K.P_K] = spec.dsmc.majorant_factor
-        p[K.P_T_START] = self.t_start
-        p[K.P_T_END] = self.t_end
-        p[K.P_DT_SAMPLE] = run.sample_interval
-        p[K.P_REBASE] = 20.0
-        p[K.P_N_INTERVALS] = n_sample_intervals(run.duration, run.sample_interval)
-        self.table = body.surface_table if body is not None else np.array([1.0, 0.0, 1.0, 1.0, 1.0, 0.0, 1.0])
-        self._log_buf = np.zeros((LOG_BUFFER, 5))
-        self._sample_buf = np.zeros((SAMPLE_BUFFER, 5))
-        self._initial_state()
+        self.bath_step = spec.dsmc.bath_step if spec.bath.enabled else None
+        self.state = initial_state(spec, self.seed, self.body, constants(spec, self.body, self.chi_dd, self.chi_wall))
+        self.log = RowBuffer(COLLISION_LOG_DTYPE, 1 << 16)
+        self.samples = RowBuffer(SAMPLE_DTYPE, 1 << 14)
 
-    def _initial_state(self):
-        """Maxwellian gas at T_b (and V Maxwellian at T_b / M), first candidate time drawn."""
-        spec, n = self.spec, int(self.par[K.P_N])
-        init = rng.seed_state(self.seed, rng.STREAM_INIT)
-        self.gas = np.empty((n, 3))
-        K.fill_maxwellian(self.gas, init, math.sqrt(self.par[K.P_TB_M]))
-        self.sc[:] = 0.0
-        self.sc[K.S_V] = rng.normal(init) * math.sqrt(spec.bath.temperature / spec.object.mass) \
-            if self.body is not None else 0.0
-        self.sc[K.S_V_START] = math.nan
-        self.cnt[:] = 0
-        self.cnt[K.C_RING:] = -1
-        self.rng = rng.seed_state(self.seed, rng.STREAM_DYNAMICS)
-        K.resum(self.gas, self.sc, self.par, 0.0)
-        K.refresh_bounds(self.sc, self.par, 0.0)
-        self.sc[K.S_T_NEXT] = rng.exponential(self.rng) / self.total_rate()
-        self._logs, self._samples = [], []
-
-    # ------------------------------------------------------------------ driver protocol
+    # ------------------------------------------------------------------ stepper protocol
     @property
     def time(self) -> float:
-        return float(self.sc[K.S_TIME])
+        """Simulation time reached (every candidate before it is done)."""
+        return float(self.state.sc[L.S_TIME])
 
-    def total_rate(self) -> float:
-        """Current candidate rate R = R_dd + R_obj (1/time)."""
-        return float(self.par[K.P_RATE_DD] * self.sc[K.S_G_MAX] + self.par[K.P_RATE_OBJ] * self.sc[K.S_W_MAX])
+    def chunk_time(self) -> float:
+        """About CANDIDATES_PER_CHUNK candidates (at most the whole run)."""
+        t_end = self.spec.run.equilibration + self.spec.run.duration
+        return min(t_end, CANDIDATES_PER_CHUNK / total_rate(self.state))
 
     def advance(self, t_target: float) -> None:
         """Run the kernel until simulation time ``t_target`` (chunking never changes the trajectory)."""
         while True:
-            n_log, n_samples, done = K.advance(self.gas, self.sc, self.cnt, self.par, self.rng,
-                                               self.table, float(t_target), self._log_buf, self._sample_buf)
-            if n_log:
-                self._logs.append(self._log_buf[:n_log].copy())
-            if n_samples:
-                self._samples.append(self._sample_buf[:n_samples].copy())
+            self.log.n, self.samples.n, done = K.advance(self.state, float(t_target), self.log.array, self.log.n,
+                                                         self.samples.array, self.samples.n)
             if done:
                 return
+            if self.log.n == len(self.log.array):
+                self.log.grow()
+            if self.samples.n == len(self.samples.array):
+                self.samples.grow()
 
     def counters(self) -> dict:
-        c = self.cnt
-        return {"events": int(c[K.C_CAND_DD] + c[K.C_CAND_OBJ]),
-                "collisions": int(c[K.C_COLL_DD] + c[K.C_COLL_OBJ]),
-                "disk_collisions": int(c[K.C_COLL_DD]), "object_collisions": int(c[K.C_COLL_OBJ]),
-                "disk_candidates": int(c[K.C_CAND_DD]), "object_candidates": int(c[K.C_CAND_OBJ]),
-                "disk_violations": int(c[K.C_VIOL_DD]), "object_violations": int(c[K.C_VIOL_OBJ]),
-                "resums": int(c[K.C_REBASES]), "bath_kicks": int(c[K.C_KICK])}
+        """Event counts: events (candidates), collisions (disk-disk), object_collisions, ..."""
+        c = self.state.cnt
+        return {"events": int(c[L.C_CAND_DD] + c[L.C_CAND_OBJ]), "collisions": int(c[L.C_COLL_DD]),
+                "object_collisions": int(c[L.C_COLL_OBJ]),
+                "disk_candidates": int(c[L.C_CAND_DD]), "object_candidates": int(c[L.C_CAND_OBJ]),
+                "disk_violations": int(c[L.C_VIOL_DD]), "object_violations": int(c[L.C_VIOL_OBJ]),
+                "resums": int(c[L.C_REBASES]), "bath_kicks": int(c[L.C_KICK])}
 
     def get_state(self) -> dict:
-        return {"gas": self.gas.copy(), "sc": self.sc.copy(), "cnt": self.cnt.copy(),
-                "rng": self.rng.copy(), "log": self._raw(self._logs), "samples": self._raw(self._samples)}
+        """Exact copy of the state (numpy arrays), incl. the RNG and the logs."""
+        s = self.state
+        return {"gas": s.gas.copy(), "sc": s.sc.copy(), "cnt": s.cnt.copy(), "rng": s.rng.copy(),
+                "log": self.log.raw(), "samples": self.samples.raw()}
 
     def set_state(self, state: dict) -> None:
-        if state["gas"].shape != self.gas.shape:
+        """Restore a state from :meth:`get_state` (same spec and seed)."""
+        if state["gas"].shape != self.state.gas.shape:
             raise ValueError("checkpoint has a different number of disks")
-        self.gas = np.array(state["gas"], dtype=float)
-        self.sc = np.array(state["sc"], dtype=float)
-        self.cnt = np.array(state["cnt"], dtype=np.int64)
-        self.rng = np.array(state["rng"], dtype=np.uint64)
-        self._logs = [np.array(state["log"], dtype=float).reshape(-1, 5)]
-        self._samples = [np.array(state["samples"], dtype=float).reshape(-1, 5)]
+        for name in ("gas", "sc", "cnt", "rng"):
+            getattr(self.state, name)[...] = state[name]
+        self.log.restore(state["log"])
+        self.samples.restore(state["samples"])
 
-    # ------------------------------------------------------------------ outputs
-    @staticmethod
-    def _raw(chunks) -> np.ndarray:
-        return np.concatenate(chunks) if chunks else np.zeros((0, 5))
+    def measured(self):
+        """``(log, samples, V_start)`` of the measured window (the kernel records nothing before it)."""
+        return self.log.records(), self.samples.records(), float(self.state.sc[L.S_V_START])
 
-    @property
-    def log(self) -> np.ndarray:
-        """Object collision log of the measured window (``COLLISION_LOG_DTYPE``)."""
-        return unstructured_to_structured(self._raw(self._logs), COLLISION_LOG_DTYPE, copy=True)
+    def diagnostics(self) -> dict:
+        """Counters, acceptance, bound violations and the final velocity statistics."""
+        c = self.counters()
+        cand_dd, cand_obj = max(c["disk_candidates"], 1), max(c["object_candidates"], 1)
+        u = self.velocities()
+        u = u - u.mean(axis=0)
+        scheme = ("exact: uniformisation + lazy exact Ornstein-Uhlenbeck bath" if self.bath_step is None
+                  else f"Strang splitting of the bath, step {self.bath_step}")
+        return {**c, "time_scheme": scheme,
+                "disk_acceptance": c["collisions"] / cand_dd,
+                "object_acceptance": c["object_collisions"] / cand_obj,
+                "disk_violation_fraction": c["disk_violations"] / cand_dd,
+                "object_violation_fraction": c["object_violations"] / cand_obj,
+                "enskog_chi_dd": self.chi_dd, "enskog_chi_wall": self.chi_wall,
+                "final_velocity_kurtosis": float(np.mean(u ** 4) / np.mean(u ** 2) ** 2)}
 
-    @property
-    def samples(self) -> np.ndarray:
-        """Gas samples of the measured window (``SAMPLE_DTYPE``; sums are conditional expectations)."""
-        return unstructured_to_structured(self._raw(self._samples), SAMPLE_DTYPE, copy=True)
+    def frames(self):
+        """None: DSMC has no positions."""
+        return None
 
+    # ------------------------------------------------------------------ views (no state change)
     @property
     def V(self) -> float:
-        return float(self.sc[K.S_V])
-
-    @property
-    def V_start(self) -> float:
-        return float(self.sc[K.S_V_START])
+        """The object's velocity now."""
+        return float(self.state.sc[L.S_V])
 
     def velocities(self) -> np.ndarray:
-        """(N, 2) disk velocities at the current time: advances every disk (consumes RNG)."""
-        K.synchronise(self.gas, self.sc, self.par, self.rng)
-        return self.gas[:, :2].copy()
-
-    def expected_temperature(self) -> float:
-        """E[T_g] at the current time from the gas sums (no RNG)."""
-        sx, sy, s2 = K.expected_sums(self.sc, self.par, self.time)
-        n = self.par[K.P_N]
-        return 0.5 * self.par[K.P_MASS] * (s2 / n - (sx * sx + sy * sy) / n ** 2)
+        """(N, 2) disk velocities at the current time: a draw of the lazily updated disks from a
+        copy of the state (the same draw every call; the stepper's state is not touched)."""
+        s = self.state
+        gas, sc = s.gas.copy(), s.sc.copy()
+        K.synchronise(gas, sc, s.par, s.rng.copy())
+        return gas[:, :2]

@@ -1,36 +1,77 @@
-"""Engines by name. Each is a module function
+"""The engine registry: every engine's entry point and what the rest of the suite needs to know
+about it, in one table (:data:`ENGINES`).
+
+An engine is a module function
 
     run(spec, *, seed=None, progress=None, checkpoint=None) -> RunResult
 
 imported lazily, so a missing engine is reported as "not available yet" instead of failing the
-import of everything else.
+import of everything else. Each :class:`Engine` record says whether the engine simulates a
+stochastic process (its numbers carry statistical errors) or solves equations, the systematic
+allowance its numbers get in comparisons (a fraction of the observable's scale,
+:mod:`validation.compare`), and its place in tables and plots (theory first, then simulations).
+Validation, the CLI and the report read these records and nothing else.
 """
 
 from __future__ import annotations
 
 import importlib
+from dataclasses import dataclass
 
-#: engine name -> "module:function" (DESIGN.md engine names)
-ENGINES = {
-    "edmd": "granratchet_md.edmd:run",
-    "dsmc": "dsmc:run",
-    "moments": "theory.moments:run_moments",
-    "gc": "theory.moments:run_gc",
-    "master": "theory.master:run",
-}
-#: engines that sample a stochastic process (have statistical errors)
-SIMULATION_ENGINES = ("edmd", "dsmc")
+
+@dataclass(frozen=True)
+class Engine:
+    """One engine of the suite."""
+
+    name: str
+    entry: str              #: "module:function" of its run function
+    simulation: bool        #: True: samples a stochastic process (statistical errors, no allowance)
+    systematic: float       #: allowance in comparisons, fraction of the observable's scale
+    description: str
+
+
+#: every engine, in display order (DESIGN.md engine names)
+ENGINES = {e.name: e for e in (
+    Engine("moments", "theory.moments:run_moments", False, 0.05,
+           "the paper's closed, linearised moment equations (avequations1-6, corrected)"),
+    Engine("gc", "theory.moments:run_gc", False, 0.05,
+           "the same Gram-Charlier closure with exact, non-linearised collision integrals"),
+    Engine("master", "theory.master:run", False, 0.02,
+           "exact stationary master equation of the object, Maxwellian gas at fixed T_g (Markov limit)"),
+    Engine("dsmc", "dsmc:run", True, 0.0, "Direct Simulation Monte Carlo (molecular chaos)"),
+    Engine("edmd", "granratchet_md.edmd:run", True, 0.0, "exact event-driven molecular dynamics"),
+)}
+#: engines that sample a stochastic process, in display order
+SIMULATION_ENGINES = tuple(name for name, e in ENGINES.items() if e.simulation)
+#: engines that solve equations (no statistical error)
+THEORY_ENGINES = tuple(name for name, e in ENGINES.items() if not e.simulation)
 
 
 class EngineNotAvailable(LookupError):
     """The engine name is unknown, or the engine is not built yet."""
 
 
+def display_rank(name: str) -> tuple:
+    """Sort key: registry order, unknown engines (``module:function`` plug-ins) last by name."""
+    order = list(ENGINES)
+    return (order.index(name) if name in ENGINES else len(order), name)
+
+
+def systematic(name: str) -> float:
+    """The comparison allowance of an engine (0 for unknown plug-ins)."""
+    return ENGINES[name].systematic if name in ENGINES else 0.0
+
+
+def is_simulation(name: str) -> bool:
+    """Whether an engine's numbers carry statistical errors (unknown plug-ins: assumed so)."""
+    return ENGINES[name].simulation if name in ENGINES else True
+
+
 def get_engine(name: str):
     """The ``run`` function of engine ``name``."""
     if name not in ENGINES:
         raise EngineNotAvailable(f"unknown engine {name!r}; engines: {', '.join(ENGINES)}")
-    module_name, _, func_name = ENGINES[name].partition(":")
+    module_name, _, func_name = ENGINES[name].entry.partition(":")
     try:
         module = importlib.import_module(module_name)
     except ModuleNotFoundError as exc:

@@ -9,7 +9,7 @@ from scipy.optimize import brentq
 from granratchet_md.spec import load_spec
 from granratchet_md.statistics import block_average, jackknife
 from granratchet_md.timescales import disk_collision_frequency
-from dsmc.stepper import DsmcStepper, henderson_contact
+from dsmc.stepper import Stepper, henderson_contact
 
 
 def gas_spec(alpha, tau_b, *, n=2000, phi=0.05, duration=3000.0, equilibration=200.0, dt=1.0,
@@ -21,9 +21,9 @@ def gas_spec(alpha, tau_b, *, n=2000, phi=0.05, duration=3000.0, equilibration=2
 
 
 def run_gas(spec):
-    stepper = DsmcStepper(spec, spec.run.seed)
-    stepper.advance(stepper.t_end)
-    return stepper, stepper.samples
+    stepper = Stepper(spec, spec.run.seed)
+    stepper.advance(spec.run.equilibration + spec.run.duration)
+    return stepper, stepper.measured()[1]
 
 
 def omega(spec, T, chi=1.0):
@@ -100,7 +100,7 @@ def test_haff_law_without_bath():
 def test_elastic_gas_is_maxwellian_at_bath_temperature():
     """Kurtosis <u^4>/<u^2>^2 = 3 per component and T_g = T_b (errors from snapshot series)."""
     spec = gas_spec(1.0, 20.0, n=1000, duration=1e4, equilibration=0.0)
-    stepper = DsmcStepper(spec, 11)
+    stepper = Stepper(spec, 11)
     kurt, temp = [], []
     for k in range(1, 101):
         stepper.advance(50.0 * k)
@@ -124,7 +124,7 @@ def test_results_do_not_depend_on_the_majorant():
         T, T_err = gas_temperature(spec, samples)
         rate, rate_err = block_average(2.0 * np.diff(samples["n_dd"]) / (n * np.diff(samples["time"])))
         c = stepper.counters()
-        out.append((T, T_err, rate, rate_err, c["disk_collisions"] / c["disk_candidates"]))
+        out.append((T, T_err, rate, rate_err, c["collisions"] / c["disk_candidates"]))
         assert c["disk_violations"] < 1e-3 * c["disk_candidates"]
     (T4, e4, r4, re4, acc4), (T7, e7, r7, re7, acc7) = out
     assert abs(T4 - T7) < 3 * math.hypot(e4, e7)

@@ -7,7 +7,7 @@ import pytest
 
 from granratchet_md.spec import load_spec
 import dsmc
-from dsmc.stepper import DsmcStepper
+from dsmc.stepper import Stepper
 
 
 def elastic_triangle(**extra):
@@ -60,11 +60,11 @@ def test_momentum_exact_and_energy_bookkeeping_without_bath(alpha_dd, alpha_2):
     object is held in y); energy never grows and is conserved when everything is elastic."""
     spec = (elastic_triangle(**{"gas.restitution": alpha_dd, "object.restitution_right": alpha_2})
             .replace("bath.relaxation_time", "inf").replace("run.duration", 200.0))
-    stepper = DsmcStepper(spec, 5)
+    stepper = Stepper(spec, 5)
     M, m = spec.object.mass, spec.gas.mass
 
     def invariants():
-        v = stepper.gas[:, :2]
+        v = stepper.state.gas[:, :2]
         return M * stepper.V + m * v[:, 0].sum(), 0.5 * M * stepper.V ** 2 + 0.5 * m * np.sum(v * v)
 
     px0, e0 = invariants()
@@ -72,7 +72,7 @@ def test_momentum_exact_and_energy_bookkeeping_without_bath(alpha_dd, alpha_2):
     for t in np.linspace(20.0, 300.0, 15):
         stepper.advance(t)
         px, e = invariants()
-        assert abs(px - px0) < 1e-10 * (1 + abs(px0)) * math.sqrt(len(stepper.gas))
+        assert abs(px - px0) < 1e-10 * (1 + abs(px0)) * math.sqrt(len(stepper.state.gas))
         energies.append(e)
     assert stepper.counters()["object_collisions"] > 50
     if alpha_dd == 1.0 and alpha_2 == 1.0:

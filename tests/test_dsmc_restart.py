@@ -6,8 +6,8 @@ import pytest
 from granratchet_md.driver import save_checkpoint
 from granratchet_md.spec import load_spec
 import dsmc
-from dsmc.engine import checkpoint_meta
-from dsmc.stepper import DsmcStepper
+from granratchet_md.simulation import checkpoint_meta
+from dsmc.stepper import Stepper
 
 
 @pytest.fixture
@@ -33,9 +33,9 @@ def test_same_seed_same_numbers_and_other_seed_differs(spec):
 
 
 def test_chunking_does_not_change_the_trajectory(spec):
-    one = DsmcStepper(spec, 9)
+    one = Stepper(spec, 9)
     one.advance(1500.0)
-    many = DsmcStepper(spec, 9)
+    many = Stepper(spec, 9)
     for t in np.linspace(0.0, 1500.0, 77)[1:]:
         many.advance(t)
     assert_same_state(one.get_state(), many.get_state())
@@ -43,18 +43,18 @@ def test_chunking_does_not_change_the_trajectory(spec):
 
 def test_checkpoint_resume_is_bit_identical(spec, tmp_path):
     full = dsmc.run(spec, progress=False)
-    half = DsmcStepper(spec, spec.run.seed)
+    half = Stepper(spec, spec.run.seed)
     half.advance(1234.5)
-    restored = DsmcStepper(spec, spec.run.seed)
+    restored = Stepper(spec, spec.run.seed)
     restored.set_state(half.get_state())
     half.advance(2100.0)
     restored.advance(2100.0)
     assert_same_state(half.get_state(), restored.get_state())
     # through the engine: a checkpoint written mid-run is picked up by dsmc.run
     path = tmp_path / "run.ckpt.npz"
-    mid = DsmcStepper(spec, spec.run.seed)
+    mid = Stepper(spec, spec.run.seed)
     mid.advance(777.0)
-    save_checkpoint(path, mid.get_state(), checkpoint_meta(spec, spec.run.seed))
+    save_checkpoint(path, mid.get_state(), checkpoint_meta("dsmc", spec, spec.run.seed, Stepper.STATE_LAYOUT))
     resumed = dsmc.run(spec, progress=False, checkpoint=path)
     assert resumed.diagnostics["resumed"]
     for key in ["mean_V", "T_r", "eta", "T_g", "collision_rate", "events"]:
@@ -64,14 +64,14 @@ def test_checkpoint_resume_is_bit_identical(spec, tmp_path):
 
 def test_interrupted_run_returns_the_partial_window(spec, monkeypatch):
     """Ctrl-C (simulated: the driver stops mid-run) gives a result up to the last gas sample."""
+    from granratchet_md import simulation
     from granratchet_md.driver import DriveOutcome
-    import dsmc.engine
 
     def stopped_drive(stepper, t_end, **kwargs):
         stepper.advance(1000.3)
         return DriveOutcome(interrupted=True, wall_seconds=0.1, resumed=False)
 
-    monkeypatch.setattr(dsmc.engine, "drive", stopped_drive)
+    monkeypatch.setattr(simulation, "drive", stopped_drive)
     result = dsmc.run(spec, progress=False)
     assert result.diagnostics["interrupted"]
     assert result.summary["duration"] == 1000.0 - spec.run.equilibration
@@ -85,15 +85,15 @@ def test_cli_reports_an_interrupted_run_with_status_130(spec, monkeypatch, tmp_p
     Ctrl-C during equilibration: one line, exit 130, nothing printed on stdout."""
     import json
 
+    from granratchet_md import simulation
     from granratchet_md.cli import main
     from granratchet_md.driver import DriveOutcome
-    import dsmc.engine
 
     def stopped_drive(stepper, t_end, **kwargs):
         stepper.advance(stop_at)
         return DriveOutcome(interrupted=True, wall_seconds=0.1, resumed=False)
 
-    monkeypatch.setattr(dsmc.engine, "drive", stopped_drive)
+    monkeypatch.setattr(simulation, "drive", stopped_drive)
     path = tmp_path / "spec.toml"
     path.write_text(spec.to_toml())
     out = tmp_path / "run.h5"
@@ -110,13 +110,13 @@ def test_carried_ou_weight_agrees_with_its_exponential():
     """The exact bath carries W = exp(Gamma (t - t_ref)) from candidate to candidate by a cubic
     Taylor factor; after ~1e6 candidates and across a rebase it must still equal the directly
     computed exponential to round-off."""
-    from dsmc import kernel as K
+    from dsmc import layout as K
     spec = load_spec({"gas": {"n_disks": 1000, "packing_fraction": 0.1, "restitution": 0.8},
                       "bath": {"relaxation_time": 50.0}, "run": {"duration": 1500.0, "equilibration": 0.0}})
-    stepper = DsmcStepper(spec, 2)
+    stepper = Stepper(spec, 2)
     for t in (100.0, 650.0, 1500.0):
         stepper.advance(t)
-        sc, gamma = stepper.sc, stepper.par[K.P_GAMMA]
+        sc, gamma = stepper.state.sc, stepper.state.par[K.P_GAMMA]
         direct = np.exp(gamma * (sc[K.S_T_W] - sc[K.S_T_REF]))
         assert abs(sc[K.S_W_NOW] / direct - 1.0) < 1e-12
     assert stepper.counters()["resums"] >= 1 and stepper.counters()["events"] > 8e5

@@ -11,14 +11,14 @@ import math
 import numpy as np
 
 from tests.test_dsmc_gas import gas_spec, gas_temperature, run_gas
-from dsmc.stepper import DsmcStepper
+from dsmc.stepper import Stepper
 
 
 def stationary_T(h):
     spec = gas_spec(0.7, 137.5, duration=12000.0).replace("dsmc.bath_step", h)
     stepper, samples = run_gas(spec)
     if h != "auto":
-        assert stepper.counters()["bath_kicks"] == int(stepper.t_end / h + 0.5)
+        assert stepper.counters()["bath_kicks"] == int((spec.run.equilibration + spec.run.duration) / h + 0.5)
     return gas_temperature(spec, samples)
 
 
@@ -40,12 +40,12 @@ def test_split_bath_converges_as_h_squared():
 
 def test_split_bath_chunking_and_restart_are_exact():
     spec = gas_spec(0.9, 137.5, n=500, duration=300.0, equilibration=10.0).replace("dsmc.bath_step", 1.3)
-    one = DsmcStepper(spec, 4)
+    one = Stepper(spec, 4)
     one.advance(250.0)
-    many = DsmcStepper(spec, 4)
+    many = Stepper(spec, 4)
     for t in np.linspace(0.0, 250.0, 41)[1:]:
         many.advance(t)
-    other = DsmcStepper(spec, 4)
+    other = Stepper(spec, 4)
     other.set_state(many.get_state())
     for key, value in one.get_state().items():
         np.testing.assert_array_equal(value, other.get_state()[key], err_msg=key)

@@ -9,7 +9,7 @@ from granratchet_md.driver import CheckpointMismatch, load_checkpoint, save_chec
 from granratchet_md.edmd import Stepper, run
 from granratchet_md.edmd.layout import STATE_LAYOUT
 from granratchet_md.edmd.cells import CELL_SIDE_FACTOR
-from granratchet_md.edmd.engine import OverlapError, edmd_parameters
+from granratchet_md.edmd.stepper import OverlapError, edmd_parameters
 from granratchet_md.spec import load_spec
 
 
@@ -75,7 +75,7 @@ def test_runtime_overlap_check_flags_an_overlap():
     spec = load_spec(spec_dict(check_overlap=True))
     stepper = Stepper(spec)
     stepper.advance(1.0)                 # clean run passes the check
-    stepper.P[1, :5] = stepper.P[0, :5]  # force an overlap: same position, velocity and clock
+    stepper.state.P[1, :5] = stepper.state.P[0, :5]  # force an overlap: same position, velocity and clock
     with pytest.raises(OverlapError):
         stepper.advance(1.0)
 
@@ -87,7 +87,7 @@ def test_elastic_no_bath_conserves_energy_and_momentum():
     spec = load_spec(spec_dict(n=2000, phi=0.05, obj=obj))
     stepper = Stepper(spec)
     e0, p0 = stepper.kinetic_energy(), stepper.momentum_x()
-    p_scale = spec.gas.mass * np.sum(np.abs(stepper.P[:, 2]))
+    p_scale = spec.gas.mass * np.sum(np.abs(stepper.state.P[:, 2]))
     rate = 2000 / (2 * stepper.knobs["tau_dd"])
     t_end = 1.02e6 / rate
     for k in range(1, 11):

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from validation.compare import OBSERVABLES, SYSTEMATIC, Z_MAX, combine, compare, engine_pairs
+from granratchet_md.engines import systematic
+from validation.compare import OBSERVABLES, Z_MAX, combine, compare, engine_pairs
 
 
 def summary(**values):
@@ -30,7 +31,7 @@ def test_theory_gets_only_its_stated_allowance():
     close = compare([summary(eta=0.83)], sim, "moments", "dsmc")
     (row,) = close.rows
     assert row.a.err == 0.0
-    assert row.sigma == pytest.approx(math.hypot(0.01, SYSTEMATIC["moments"] * 0.80))
+    assert row.sigma == pytest.approx(math.hypot(0.01, systematic("moments") * 0.80))
     assert close.passed
     far = compare([summary(eta=0.80 + 1.01 * Z_MAX * row.sigma)], sim, "moments", "dsmc")
     assert not far.passed
@@ -43,7 +44,7 @@ def test_mean_V_is_scaled_by_the_thermal_velocity():
     c = compare(theory, sim, "master", "dsmc", object_mass=M)
     row = next(r for r in c.rows if r.observable == "mean_V")
     assert row.relative == pytest.approx(0.002 / math.sqrt(1.0 / M))  # not 200 %
-    assert row.sigma == pytest.approx(math.hypot(0.002, SYSTEMATIC["master"] * 0.5))
+    assert row.sigma == pytest.approx(math.hypot(0.002, systematic("master") * 0.5))
 
 
 def test_replicas_combine_as_independent_means():

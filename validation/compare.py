@@ -5,7 +5,8 @@ Verdict rule (stated once, used by the table, the regime map and the report):
 * For each observable present in both engines, ``d = a - b`` and
   ``sigma = sqrt(err_a^2 + err_b^2 + sys_a^2 + sys_b^2)``, where ``err`` is the engine's
   statistical standard error (correlated-sample estimate of the engine; combined over
-  replicas) and ``sys`` is a systematic allowance, ``SYSTEMATIC[engine] * scale``.
+  replicas) and ``sys`` is a systematic allowance, ``engines.systematic(engine) * scale``
+  (the allowances live in the engine registry, :mod:`granratchet_md.engines`).
 * Theory engines (`moments`, `gc`, `master`) have no statistical error (err = 0); their
   approximation is covered only by the allowance: 5 % of the observable's scale for the
   closed moment equations (`moments`, `gc`: Gram-Charlier truncation, molecular chaos), 2 % for
@@ -26,16 +27,12 @@ import math
 from dataclasses import dataclass, field
 from itertools import combinations
 
+from granratchet_md.engines import ENGINES, display_rank, is_simulation, systematic
+
 #: Observables compared, in table order (keys of the RunResult summary; errors under "<key>_err").
 OBSERVABLES = ("mean_V", "T_r", "xi", "T_g", "eta", "collision_rate")
-#: Engines whose numbers carry no statistical error.
-THEORY_ENGINES = frozenset({"moments", "gc", "master"})
-#: Systematic allowance of each engine, as a fraction of the observable's scale.
-SYSTEMATIC = {"moments": 0.05, "gc": 0.05, "master": 0.02}
 #: Pass threshold in combined standard deviations.
 Z_MAX = 3.0
-#: Canonical order of engines (theory first, then simulations) for pairs and plots.
-ENGINE_ORDER = ("moments", "gc", "master", "dsmc", "edmd")
 
 
 @dataclass(frozen=True)
@@ -95,7 +92,7 @@ def combine(summaries: list, key: str, engine: str) -> Estimate | None:
     if not values or any(v is None or not math.isfinite(v) for v in values):
         return None
     n = len(values)
-    if engine in THEORY_ENGINES:
+    if not is_simulation(engine):
         err = 0.0
     else:
         errs = [s.get(f"{key}_err") for s in summaries]
@@ -124,7 +121,7 @@ def compare(summaries_a: list, summaries_b: list, engine_a: str, engine_b: str, 
     est_a = {k: e for k in observables if (e := combine(summaries_a, k, engine_a)) is not None}
     est_b = {k: e for k in observables if (e := combine(summaries_b, k, engine_b)) is not None}
     # the scale is taken from the simulation side when there is one (it has the measured T_r)
-    reference = est_a if engine_a not in THEORY_ENGINES and engine_b in THEORY_ENGINES else est_b
+    reference = est_a if is_simulation(engine_a) and not is_simulation(engine_b) else est_b
     rows = []
     for key in observables:
         if key not in est_a or key not in est_b:
@@ -134,8 +131,8 @@ def compare(summaries_a: list, summaries_b: list, engine_a: str, engine_b: str, 
         if not math.isfinite(size):
             continue
         difference = a.value - b.value
-        sys_a = SYSTEMATIC.get(engine_a, 0.0) * size
-        sys_b = SYSTEMATIC.get(engine_b, 0.0) * size
+        sys_a = systematic(engine_a) * size
+        sys_b = systematic(engine_b) * size
         sigma = math.sqrt(a.err ** 2 + b.err ** 2 + sys_a ** 2 + sys_b ** 2)
         if sigma > 0:
             z = difference / sigma
@@ -148,9 +145,8 @@ def compare(summaries_a: list, summaries_b: list, engine_a: str, engine_b: str, 
 
 
 def engine_pairs(engines) -> list:
-    """All pairs of the given engines, each ordered by ENGINE_ORDER (unknown engines last)."""
-    rank = {e: i for i, e in enumerate(ENGINE_ORDER)}
-    ordered = sorted(dict.fromkeys(engines), key=lambda e: (rank.get(e, len(rank)), e))
+    """All pairs of the given engines, each in registry order (unknown engines last)."""
+    ordered = sorted(dict.fromkeys(engines), key=display_rank)
     return list(combinations(ordered, 2))
 
 
@@ -232,7 +228,7 @@ def format_table(comparisons) -> str:
 
 def thresholds_text() -> str:
     """The verdict rule in one paragraph (printed under every table)."""
-    allowances = ", ".join(f"{e} {f:.0%}" for e, f in SYSTEMATIC.items())
+    allowances = ", ".join(f"{e.name} {e.systematic:.0%}" for e in ENGINES.values() if e.systematic)
     return (f"Pass: |a - b| <= {Z_MAX:g} sigma for every observable, sigma^2 = err_a^2 + err_b^2 + "
             f"sys_a^2 + sys_b^2; theory engines have err = 0 and a systematic allowance of "
             f"({allowances}) of the observable's scale (sqrt(T_r/M) for mean_V, (T_r/M)^1.5 for xi, "

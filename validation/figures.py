@@ -18,7 +18,9 @@ import numpy as np  # noqa: E402
 
 from granratchet_md.results import TransitionRates  # noqa: E402
 
-from .compare import ENGINE_ORDER, THEORY_ENGINES, combine  # noqa: E402
+from granratchet_md.engines import display_rank, is_simulation  # noqa: E402
+
+from .compare import combine  # noqa: E402
 
 #: the mass ratios of the paper's Figs. 3-4, and of Fig. 2's rows
 FIG3_MASS_RATIOS = (10.0, 1.0, 0.1, 0.01)
@@ -28,10 +30,6 @@ V_TH = {"text": (2.0, "V_th = sqrt(2 T_r/M) (paper text)"),
         "caption": (1.0, "V_th = sqrt(T_r/M) (paper Fig. 3 caption)")}
 MARKERS = {"dsmc": "o", "edmd": "s"}
 LINESTYLES = {"moments": "-", "gc": "--", "master": ":"}
-
-
-def _engine_rank(engine):
-    return (ENGINE_ORDER.index(engine) if engine in ENGINE_ORDER else len(ENGINE_ORDER), engine)
 
 
 def specs_by_hash(manifests) -> dict:
@@ -84,7 +82,7 @@ def _alpha_figure(series, masses, quantity, ylabel, title, path):
     for i, eps2 in enumerate(eps2_all):
         colour = colours[i % len(colours)]
         mass = masses[eps2]
-        for engine in sorted(series[eps2], key=_engine_rank):
+        for engine in sorted(series[eps2], key=display_rank):
             pts = [(a, quantity(s, engine, mass)) for a, s in series[eps2][engine]]
             pts = [(a, v) for a, v in pts if v is not None]
             if not pts:
@@ -93,7 +91,7 @@ def _alpha_figure(series, masses, quantity, ylabel, title, path):
             y = np.array([v[0] for _, v in pts])
             e = np.array([v[1] for _, v in pts])
             label = f"eps^2={eps2:g} {engine}"
-            if engine in THEORY_ENGINES:
+            if not is_simulation(engine):
                 ax.plot(x, y, LINESTYLES.get(engine, "-."), color=colour, label=label)
             else:
                 ax.errorbar(x, y, yerr=e, fmt=MARKERS.get(engine, "^"), color=colour, ms=5,
@@ -205,11 +203,11 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
                     W = r.load_result().W
                     if W is not None:
                         by_engine.setdefault(r.engine, []).append(W)
-                for engine in sorted(by_engine, key=_engine_rank):
+                for engine in sorted(by_engine, key=display_rank):
                     x, rate, err, fixed = _section(pooled_W(by_engine[engine]), along)
                     fixed_name = "V" if along == "from" else "V'"
                     label = f"{engine} ({fixed_name}={fixed:.3g})"
-                    if engine in THEORY_ENGINES:
+                    if not is_simulation(engine):
                         ax.plot(x, rate, LINESTYLES.get(engine, "-"), color="k", label=label)
                     else:
                         ax.errorbar(x, rate, yerr=err, fmt=MARKERS.get(engine, "^"), ms=3, capsize=1,

@@ -30,7 +30,7 @@ import json
 import math
 from pathlib import Path
 
-from granratchet_md.engines import SIMULATION_ENGINES
+from granratchet_md.engines import is_simulation
 from granratchet_md.spec import SpecError
 
 from .compare import compare_records, engine_pairs, thresholds_text
@@ -133,7 +133,7 @@ def map_data(out_dir) -> tuple:
     points = stored["points"]
     for p in points:
         p["measured"] = {r.engine: m for r in records
-                         if r.physics_key == p["physics_key"] and r.replica == 0 and r.engine in SIMULATION_ENGINES
+                         if r.physics_key == p["physics_key"] and r.replica == 0 and is_simulation(r.engine)
                          and (m := _measured(r.summary)) is not None}
     return points, [tuple(p) for p in stored["pairs"]], comparisons
 

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from granratchet_md.engines import available_engines
+from granratchet_md.engines import available_engines, is_simulation
 
 from . import figures, regime_map
-from .compare import THEORY_ENGINES, compare_records, format_table, pair_summary, thresholds_text
+from .compare import compare_records, format_table, pair_summary, thresholds_text
 from .sweep import load_runs
 
 STYLE = """
@@ -95,7 +95,7 @@ def centre_of_mass_section(records) -> str:
     """Finite-N diagnostic: the gas centre-of-mass velocity noise a heavy object follows (COM_NOTE)."""
     rows = []
     for r in records:
-        if r.engine in THEORY_ENGINES or r.object_mass is None:
+        if not is_simulation(r.engine) or r.object_mass is None:
             continue
         result = r.load_result()
         u = np.asarray(result.series.get("mean_vx", []), dtype=float)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from granratchet_md.engines import SIMULATION_ENGINES
+from granratchet_md.engines import ENGINES, is_simulation
 from granratchet_md.spec import load_spec
 
 from .figures import FIG3_MASS_RATIOS
@@ -29,7 +29,7 @@ from .report import build_report
 from .sweep import apply_overrides, load_sweep, open_executor, run_sweep
 
 _THEORY_ALPHAS = [round(0.1 * k, 1) for k in range(0, 11)]
-_ENGINES = ["moments", "gc", "master", "dsmc", "edmd"]
+_ENGINES = list(ENGINES)
 
 PRESETS = {
     "quick": {
@@ -86,12 +86,12 @@ def fig_sweeps(preset: dict, engines) -> list:
     base = spec_with_tau_b_over_tau_dd(base, preset["tau_b_over_tau_dd"])
     grid = {"object.mass_ratio": preset["mass_ratios"]}
     sweeps = []
-    theory = [e for e in engines if e not in SIMULATION_ENGINES]
+    theory = [e for e in engines if not is_simulation(e)]
     if theory:
         sweeps.append(load_sweep({"name": "fig_theory", "base": base.to_dict(), "engines": theory,
                                   "base_seed": 2012,
                                   "grid": dict(grid, **{"object.restitution_right": preset["theory_alphas"]})}))
-    for engine in (e for e in engines if e in SIMULATION_ENGINES):
+    for engine in (e for e in engines if is_simulation(e)):
         sweeps.append(load_sweep({"name": f"fig_{engine}", "base": base.to_dict(), "engines": [engine],
                                   "set": preset.get("sim_run", {}).get(engine, {}),
                                   "replicas": preset["replicas"], "base_seed": 2012,

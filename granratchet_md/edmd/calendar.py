@@ -7,8 +7,9 @@ shrinks: an event is handled at the top and the particle's new key is set with
 :func:`heap_update`. Every key change is followed at once by its sift (updating two keys before
 sifting either corrupts the heap). Children of position ``p`` are ``4p+1 .. 4p+4``: half the
 depth of a binary heap with the four keys in one cache line (1.4x faster sift-downs, measured).
-In heaps of at least ``PREFETCH_MIN_ENTRIES`` a sift-down prefetches the grandchildren of every
-node it passes (at large N the heap's lower levels are cache misses). Kernels are compiled with
+With ``prefetch`` set (the kernel sets it for heaps of at least ``kernel.PREFETCH_MIN_ENTRIES``)
+a sift-down prefetches the grandchildren of every node it passes (at large N the heap's lower
+levels are cache misses). Kernels are compiled with
 ``_nrt=False``: they take arrays but never allocate, and without the runtime's atomic reference
 counting on every array argument the event loop runs 2.6x faster.
 """
@@ -17,7 +18,6 @@ from __future__ import annotations
 
 from numba import njit
 
-from granratchet_md.edmd.prefetch import PREFETCH_MIN_ENTRIES
 from granratchet_md.prefetch import prefetch_row
 
 
@@ -37,11 +37,11 @@ def _sift_up(hkey, hid, hpos, p, key, i):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _sift_down(hkey, hid, hpos, p, key, i):
+def _sift_down(hkey, hid, hpos, p, key, i, prefetch):
     n = hkey.shape[0]
     while True:
         c = 4 * p + 1
-        if n >= PREFETCH_MIN_ENTRIES:   # the 16 grandchildren (2-3 lines) while the children compare
+        if prefetch:   # the 16 grandchildren (2-3 lines) while the children compare
             g = 16 * p + 5
             prefetch_row(hkey, g)
             prefetch_row(hkey, g + 8)
@@ -78,13 +78,14 @@ def _sift_down(hkey, hid, hpos, p, key, i):
 
 
 @njit(cache=True, _nrt=False)
-def heap_update(hkey, hid, hpos, i, key):
-    """Set the key of particle ``i`` to ``key`` and restore the heap order."""
+def heap_update(hkey, hid, hpos, i, key, prefetch=False):
+    """Set the key of particle ``i`` to ``key`` and restore the heap order (``prefetch``: see
+    the module docstring; it never changes the order)."""
     p = hpos[i]
     if key < hkey[p]:
         _sift_up(hkey, hid, hpos, p, key, i)
     else:
-        _sift_down(hkey, hid, hpos, p, key, i)
+        _sift_down(hkey, hid, hpos, p, key, i, prefetch)
 
 
 @njit(cache=True, _nrt=False)

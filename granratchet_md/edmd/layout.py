@@ -1,4 +1,5 @@
-"""Column layout of the engine's state arrays (module constants, compile-time in numba).
+"""The engine's state: its arrays (:class:`State`) and their column layout (module constants,
+compile-time in numba).
 
 ``P`` (N, P_COLS) float64, one row per disk (64 bytes, one cache line): position at its own
 clock ``t``, velocity, and the times of its candidate collision/crossing events (internal
@@ -7,8 +8,17 @@ times, ``inf`` = none). ``R`` (N, R_COLS) float64: the rarely read time of the l
 ``Q`` (N, Q_COLS) int32, one row per disk (32 bytes): cell, collision counter, candidate
 partner and the partner's counter at prediction, cell-crossing direction, cell-list links.
 ``O`` float64: the object and the run's clocks. ``par`` float64 / ``ipar`` int64: constants.
-``cnt`` int64: counters and fill levels.
+``cnt`` int64: counters and fill levels. The heap (``hkey``, ``hid``, ``hpos``), the cells
+(``head``, ``roi_flag``, ``roi_list``, ``scratch``), the body (``verts``, ``normals``,
+``lengths``) and the bath's random stream ``rng_state`` complete the state.
 """
+
+from collections import namedtuple
+
+#: every array of an EDMD state, handed to the kernels as one container (numba reads a
+#: namedtuple of arrays field by field, and caches kernels taking it: it pickles by reference)
+State = namedtuple("State", ["P", "R", "Q", "head", "O", "par", "ipar", "cnt", "hkey", "hid", "hpos",
+                             "roi_flag", "roi_list", "scratch", "verts", "normals", "lengths", "rng_state"])
 
 # P columns
 X, Y, VX, VY, T, TCELL, TDISK, TOBJ = range(8)
@@ -29,9 +39,9 @@ O_LEN = 12
 (LX, LY, WX, WY, SIGMA2, ALPHA_DD, EPS2, TC, BATH_DT, BATH_A, BATH_B, MARGIN, R_E,
  ALPHA_L, ALPHA_R, EXT_XMIN, EXT_XMAX, EXT_YMIN, EXT_YMAX, SAMPLE_DT, V_MIN, KICK_STEP) = range(22)
 PAR_LEN = 22
-# ipar entries
-NCX, NCY, HAS_OBJ, HAS_BATH = range(4)
-IPAR_LEN = 4
+# ipar entries (PREFETCH: software prefetch on, set from the state size, see kernel.py)
+NCX, NCY, HAS_OBJ, HAS_BATH, PREFETCH = range(5)
+IPAR_LEN = 5
 # cnt entries
 # (KNEXT: the disk kicked next; disk i is kicked at KROUND + (i + 1/2) KICK_STEP)
 (EVENTS, DD, OBJC, CROSS, KICK, INVALID, TCACT, ROIEV, SHIFTS, NLOG, NSAMP, NROI, KNEXT) = range(13)

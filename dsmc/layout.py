@@ -1,0 +1,81 @@
+"""The DSMC state: its arrays (:class:`State`) and the slot layout of ``par``, ``sc`` and ``cnt``.
+
+``gas`` (N, 3) float64: one row per disk, ``v_x, v_y, w`` with ``w = exp(Gamma (t_i - t_ref))``
+of the time t_i the disk was last touched (:mod:`dsmc.kernel`). ``par`` float64: constants.
+``sc`` float64: the scalar state (time, next candidate, V, majorants, the lazy gas sums).
+``cnt`` int64: counters, the sample and kick indices, the ring of pre-drawn pairs. ``rng``: the
+xoshiro256** state of the dynamics. ``table``: the body's surface table
+(:attr:`granratchet_md.geometry.Body.surface_table`).
+"""
+
+from collections import namedtuple
+
+import numpy as np
+
+#: every array of a DSMC state, handed to the kernels as one container
+State = namedtuple("State", ["gas", "sc", "cnt", "par", "rng", "table"])
+
+# ------------------------------------------------------------------ parameter slots (par)
+P_N = 0            # number of disks
+P_MASS = 1         # m
+P_ALPHA_DD = 2     # alpha_dd (eq. "rulesdd")
+P_TB_M = 3         # T_b / m
+P_GAMMA = 4        # Gamma = 1 / tau_b (0: bath off)
+P_EPS2 = 5         # eps^2 = m / M
+P_RATE_DD = 6      # sigma N (N-1) chi_dd / A: R_dd = P_RATE_DD * g_max
+P_RATE_OBJ = 7     # C~ N chi_wall / A: R_obj = P_RATE_OBJ * w_max (0 without object)
+P_K = 8            # majorant factor k
+P_T_START = 9      # start of the measured window
+P_T_END = 10       # end of the measured window
+P_DT_SAMPLE = 11   # sample interval
+P_REBASE = 12      # rebase the OU weights when Gamma (t - t_ref) exceeds this
+P_N_INTERVALS = 13 # K: samples at t_start + k dt for k < K and at t_end for k = K
+P_KICK_H = 14      # split bath: OU(h) kick of every disk at (k + 1/2) h (0: exact lazy bath)
+P_KICK_A = 15      # split bath: exp(-Gamma h)
+P_KICK_S = 16      # split bath: sqrt(T_b/m (1 - exp(-2 Gamma h)))
+P_PREFETCH = 17    # 1: prefetch the rows of the pre-drawn pairs (set from PREFETCH_MIN_DISKS)
+N_PAR = 18
+
+# ------------------------------------------------------------------ scalar state slots (sc)
+#: version of the state layout below, stored with every checkpoint (another layout is refused):
+#: 2 = 1 / W carried in the state (S_INV_W)
+STATE_LAYOUT = 2
+S_TIME = 0         # current time (all events before it are done)
+S_T_NEXT = 1       # time of the next candidate (drawn, not yet processed)
+S_V = 2            # object velocity V
+S_V_START = 3      # V at t_start (NaN until then)
+S_G_MAX = 4        # disk-disk majorant of |g|
+S_W_MAX = 5        # object majorant of the approach speed
+S_T_REF = 6        # reference time of the OU weights w_i
+S_S1X = 7          # sum_i w_i v_x,i   (gas sums of the lazy state, see the module docstring)
+S_S1Y = 8          # sum_i w_i v_y,i
+S_S2 = 9           # sum_i w_i^2 |v_i|^2
+S_S0 = 10          # sum_i w_i^2
+S_W_NOW = 11       # the weight W = exp(Gamma (t_w - t_ref)) of the last candidate ...
+S_T_W = 12         # ... at time t_w (exact bath: W is carried from candidate to candidate)
+S_INV_W = 13       # 1 / W, carried alongside (part of the state: recomputing it at a chunk
+                   # boundary would change the trajectory by round-off)
+N_SC = 14
+
+# ------------------------------------------------------------------ counters (cnt)
+C_CAND_DD = 0      # disk-disk candidates
+C_COLL_DD = 1      # accepted disk-disk collisions
+C_CAND_OBJ = 2     # object candidates
+C_COLL_OBJ = 3     # object-disk collisions
+C_VIOL_DD = 4      # disk-disk candidates above g_max
+C_VIOL_OBJ = 5     # object candidates above w_max
+C_SAMPLE = 6       # index k of the next sample (time t_start + k dt)
+C_REBASES = 7      # recomputations of the gas sums
+C_KICK = 8         # index k of the next split-bath kick (time (k + 1/2) h)
+C_RING_HEAD = 9    # the pairs of the next PREFETCH_DEPTH disk-disk candidates are drawn early,
+C_RING = 10        # so their rows can be prefetched: a ring of (i, j) from C_RING (-1: not drawn)
+PREFETCH_DEPTH = 4
+#: prefetch only from this many disks on (24 B each: below, the gas sits in the L1/L2 cache and
+#: the prefetches only cost instructions, -8% at N = 2000; +20% at N = 1e5, measured)
+PREFETCH_MIN_DISKS = 8192
+N_CNT = C_RING + 2 * PREFETCH_DEPTH
+
+
+def new_arrays():
+    """Zeroed ``sc``, ``cnt`` and ``par`` arrays (numpy) of the slot layouts above."""
+    return np.zeros(N_SC), np.zeros(N_CNT, dtype=np.int64), np.zeros(N_PAR)

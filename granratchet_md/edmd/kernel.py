@@ -1,0 +1,426 @@
+"""The event loop: ``@njit`` kernels that run the exact dynamics between two times.
+
+One pending event per disk (the earliest of its candidate disk-disk collision, object
+collision and cell crossing, :mod:`.predict`) sits in the heap of :mod:`.calendar`; the object
+owns one more heap entry (id N), the update of its region of interest (ROI). Bath kicks follow a
+fixed round-robin schedule outside the heap (:func:`_bath_kick`). Disks move on straight lines
+between events and carry their own clock (lazy update). Disk-disk candidates are invalidated
+lazily: an event stores the partner's collision counter and is discarded when it pops with a
+changed counter. Object candidates are re-predicted eagerly for every disk of the ROI whenever
+the object's velocity changes.
+
+:func:`advance` pops the earliest event and hands it to one small handler per event type
+(disk-disk collision, stale candidate, object collision, cell crossing, ROI update, bath kick).
+Every kernel takes the state as one :class:`layout.State` container ``s``. The state at a stop
+is never touched (no synchronisation), so chunking a run into several ``advance`` calls gives
+the identical trajectory.
+
+Prefetch (``ipar[PREFETCH]``, on from ``PREFETCH_MIN_ENTRIES`` heap entries): above the L2 size
+(N >~ 1.4e4 disks) almost every row an event touches is a cache miss, and an event waits on two
+chains of them: its disk's rows, then the cell heads, then the neighbours, and the heap's
+levels in a sift. The loop prefetches the rows and cell heads of the *next* event's disk (the
+heap's second-smallest entry ~99% of the time) while the current event runs, the heap
+prefetches the grandchildren of each node it passes, and a bath kick prefetches the next kick's
+disk (known exactly from the schedule). A prefetch never faults and never changes a value.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from granratchet_md import rng
+from granratchet_md.edmd.calendar import heap_build
+from granratchet_md.edmd.cells import cell_insert, cell_remove
+from granratchet_md.edmd.collision import contact_normal, object_impulse, object_time, surface_alpha
+from granratchet_md.edmd.layout import (ALPHA_DD, ALPHA_L, ALPHA_R, BATH_A, BATH_B, BATH_DT, CDIR, CNT,
+                                        CROSS, CX, CY, DD, E_BATH, E_DD, E_OBJ, EPS2, EVENTS, HAS_OBJ,
+                                        INVALID, KICK, KICK_STEP, KNEXT, KROUND, LX, LY, MINUS_X, NCX,
+                                        NCY, NEXT, NLOG, NROI, NSAMP, OBJC, OT, OV, OX, OXREF, OY, PART,
+                                        PCNT, PLUS_X, PLUS_Y, PREFETCH, R_E, ROIEV, SAMPLE_DT, SHIFT,
+                                        SHIFTS, T, TC, TCACT, TCELL, TDISK, TKICK, TLAST, TOBJ, TOFF,
+                                        TSAMP, V_MIN, VX, VY, WX, WY, X, Y)
+from granratchet_md.edmd.predict import (cell_index, key, move, object_at, predict_all, predict_cell,
+                                         predict_disks, predict_object, region_time, scan_cell,
+                                         set_region, store_partner, update, wrap)
+from granratchet_md.prefetch import prefetch_row
+
+INF = np.inf
+#: a disk-object event whose contact lies further than this in time uses the nearest-point normal
+CONTACT_SLACK = 1e-9
+#: status codes of :func:`advance`
+REACHED, LOG_FULL, SAMPLES_FULL, BUDGET = 0, 1, 2, 3
+#: below this many calendar entries the state sits in the L2 cache and prefetching only costs
+#: instructions (the state is ~140 bytes per disk, L2 2 MB; docs/edmd.md)
+PREFETCH_MIN_ENTRIES = 8192
+
+
+# ----------------------------------------------------------------------------- prefetch
+@njit(cache=True, _nrt=False, inline="always")
+def _prefetch_disk(s, j):
+    """Prefetch the rows of disk j and its 3 x 3 cell heads (reads its cell from ``Q``)."""
+    prefetch_row(s.P, j)
+    prefetch_row(s.Q, j)
+    prefetch_row(s.R, j)
+    ncx = s.ipar[NCX]
+    c = s.Q[j, CX] + ncx * s.Q[j, CY]
+    for row in (c - ncx, c, c + ncx):   # rows of the neighbourhood (a periodic wrap just misses)
+        prefetch_row(s.head, row - 1)
+        prefetch_row(s.head, row + 1)
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _prefetch_next_event(s):
+    """Prefetch the rows and cell heads of the disk of the heap's second-smallest key."""
+    hkey = s.hkey
+    a = 1 if hkey[1] <= hkey[2] else 2
+    b = 3 if hkey[3] <= hkey[4] else 4
+    j = s.hid[a] if hkey[a] <= hkey[b] else s.hid[b]
+    if j < s.P.shape[0]:   # not the object's region update
+        _prefetch_disk(s, j)
+
+
+# ----------------------------------------------------------------------------- set-up
+@njit(cache=True)
+def initialise(s, t):
+    """Cells, ROI, every disk's events and the heap, for disks whose clocks all read ``t``."""
+    P, Q, par, ipar = s.P, s.Q, s.par, s.ipar
+    n = P.shape[0]
+    s.head[:] = -1
+    for i in range(n):
+        Q[i, CX] = min(int(P[i, X] / par[WX]), ipar[NCX] - 1)
+        Q[i, CY] = min(int(P[i, Y] / par[WY]), ipar[NCY] - 1)
+        cell_insert(s.head, Q, i, Q[i, CX] + ipar[NCX] * Q[i, CY])
+    s.roi_flag[:] = 0
+    s.cnt[NROI] = 0
+    if ipar[HAS_OBJ]:
+        s.O[OXREF] = object_at(s.O, t)
+        set_region(s)
+        for a in range(s.cnt[NROI]):
+            s.roi_flag[s.roi_list[a]] = 1
+    keys = np.empty(n + 1)
+    for i in range(n):
+        predict_all(s, i, t)
+        keys[i] = key(P, i)
+    keys[n] = region_time(s.O, t, par) if ipar[HAS_OBJ] else INF
+    heap_build(s.hkey, s.hid, s.hpos, keys)
+
+
+# ----------------------------------------------------------------------------- events
+@njit(cache=True, _nrt=False, inline="always")
+def _disk_collision(s, i, j, t):
+    """Eq. "rulesdd" between disks i and j at time t, with the TC guard."""
+    P, R, Q, par, cnt = s.P, s.R, s.Q, s.par, s.cnt
+    move(P, i, t)
+    move(P, j, t)
+    dx = wrap(P[j, X] - P[i, X], par[LX])
+    dy = wrap(P[j, Y] - P[i, Y], par[LY])
+    inv = 1.0 / math.sqrt(dx * dx + dy * dy)
+    nx = dx * inv
+    ny = dy * inv
+    alpha = par[ALPHA_DD]
+    if alpha < 1.0 and (t - R[i, TLAST] < par[TC] or t - R[j, TLAST] < par[TC]):
+        alpha = 1.0
+        cnt[TCACT] += 1
+    e0 = P[i, VX] ** 2 + P[i, VY] ** 2 + P[j, VX] ** 2 + P[j, VY] ** 2
+    g = 0.5 * (1.0 + alpha) * ((P[i, VX] - P[j, VX]) * nx + (P[i, VY] - P[j, VY]) * ny)
+    P[i, VX] -= g * nx
+    P[i, VY] -= g * ny
+    P[j, VX] += g * nx
+    P[j, VY] += g * ny
+    s.O[E_DD] += P[i, VX] ** 2 + P[i, VY] ** 2 + P[j, VX] ** 2 + P[j, VY] ** 2 - e0
+    R[i, TLAST] = t
+    R[j, TLAST] = t
+    Q[i, CNT] += 1
+    Q[j, CNT] += 1
+    cnt[DD] += 1
+    predict_all(s, i, t)
+    update(s, i, key(P, i))
+    predict_all(s, j, t)
+    update(s, j, key(P, j))
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _stale_candidate(s, i, t):
+    """Disk i's partner collided since the prediction: rescan its neighbourhood."""
+    s.cnt[INVALID] += 1
+    move(s.P, i, t)
+    predict_disks(s, i, t)
+    update(s, i, key(s.P, i))
+
+
+@njit(cache=True, _nrt=False)
+def _repredict_region(s, skip, t):
+    """New object candidates for every disk of the ROI but ``skip`` (object velocity changed)."""
+    for a in range(s.cnt[NROI]):
+        k = s.head[s.roi_list[a]]
+        while k >= 0:
+            if k != skip:
+                s.P[k, TOBJ] = predict_object(s, k, t)
+                update(s, k, key(s.P, k))
+            k = s.Q[k, NEXT]
+
+
+@njit(cache=True, _nrt=False)
+def _object_collision(s, i, t, log):
+    """Eq. "rules" between disk i and the object at time t: exact x-impulse on the object."""
+    P, R, O, par, cnt = s.P, s.R, s.O, s.par, s.cnt
+    n = P.shape[0]
+    move(P, i, t)
+    O[OX] = object_at(O, t)
+    O[OT] = t
+    rx = wrap(P[i, X] - O[OX], par[LX])
+    ry = wrap(P[i, Y] - O[OY], par[LY])
+    v_before = O[OV]
+    # the normal of the feature the prediction found (so an approaching contact always
+    # collides); the nearest-point normal if round-off left the disk short of the surface
+    dt, nx, ny = object_time(rx, ry, P[i, VX] - v_before, P[i, VY], s.verts, s.normals, s.lengths,
+                             par[R_E], par[V_MIN])
+    if dt > CONTACT_SLACK:
+        nx, ny = contact_normal(rx, ry, s.verts)
+    alpha = surface_alpha(nx, par[ALPHA_L], par[ALPHA_R])
+    g = object_impulse(P[i, VX] - v_before, P[i, VY], nx, ny, 1.0, par[EPS2])
+    if g < 0.0:  # approaching (a grazing contact that round-off turned receding is skipped)
+        if alpha < 1.0 and t - R[i, TLAST] < par[TC]:
+            alpha = 1.0
+            cnt[TCACT] += 1
+        g *= 0.5 * (1.0 + alpha)
+        e0 = P[i, VX] ** 2 + P[i, VY] ** 2 + v_before ** 2 / par[EPS2]
+        P[i, VX] -= g * nx
+        P[i, VY] -= g * ny
+        O[OV] = v_before + par[EPS2] * g * nx
+        O[E_OBJ] += P[i, VX] ** 2 + P[i, VY] ** 2 + O[OV] ** 2 / par[EPS2] - e0
+        k = cnt[NLOG]
+        log[k, 0] = t + O[TOFF]
+        log[k, 1] = v_before
+        log[k, 2] = O[OV]
+        log[k, 3] = nx
+        log[k, 4] = ny
+        cnt[NLOG] = k + 1
+        cnt[OBJC] += 1
+        R[i, TLAST] = t
+        _repredict_region(s, i, t)
+        update(s, n, region_time(O, t, par))
+    s.Q[i, CNT] += 1
+    predict_all(s, i, t)
+    update(s, i, key(P, i))
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _cell_crossing(s, i, t):
+    """Disk i leaves its cell: relink it, scan only the newly adjacent row of cells."""
+    P, Q, par, ipar = s.P, s.Q, s.par, s.ipar
+    ncx = ipar[NCX]
+    ncy = ipar[NCY]
+    move(P, i, t)
+    cx = Q[i, CX]
+    cy = Q[i, CY]
+    old = cx + ncx * cy
+    d = Q[i, CDIR]
+    if d == PLUS_X:
+        cx += 1
+        if cx == ncx:
+            cx = 0
+            P[i, X] -= par[LX]
+    elif d == MINUS_X:
+        cx -= 1
+        if cx < 0:
+            cx = ncx - 1
+            P[i, X] += par[LX]
+    elif d == PLUS_Y:
+        cy += 1
+        if cy == ncy:
+            cy = 0
+            P[i, Y] -= par[LY]
+    else:
+        cy -= 1
+        if cy < 0:
+            cy = ncy - 1
+            P[i, Y] += par[LY]
+    new = cx + ncx * cy
+    cell_remove(s.head, Q, i, old)
+    cell_insert(s.head, Q, i, new)
+    Q[i, CX] = cx
+    Q[i, CY] = cy
+    s.cnt[CROSS] += 1
+    predict_cell(s, i, t)
+    # Scan only the newly adjacent row of cells against the stored candidate, even a stale
+    # one: its time stays a valid lower bound for every unchanged old neighbour (all were
+    # later at the last full scan), and it triggers the full rescan when it pops.
+    best_t = P[i, TDISK]
+    best_k = Q[i, PART]
+    # the column (x crossing) or row (y crossing) of three cells beyond the new cell
+    if d == PLUS_X or d == MINUS_X:
+        xx = cell_index(cx + (1 if d == PLUS_X else -1), ncx)
+        c0, c1, c2 = (xx + ncx * cell_index(cy - 1, ncy), xx + ncx * cy,
+                      xx + ncx * cell_index(cy + 1, ncy))
+    else:
+        row = ncx * cell_index(cy + (1 if d == PLUS_Y else -1), ncy)
+        c0, c1, c2 = row + cell_index(cx - 1, ncx), row + cx, row + cell_index(cx + 1, ncx)
+    for c in (c0, c1, c2):
+        best_t, best_k = scan_cell(s, i, c, t, best_t, best_k)
+    if best_t < P[i, TDISK]:
+        store_partner(s, i, best_t, best_k)
+    if s.roi_flag[new]:
+        if not s.roi_flag[old]:
+            P[i, TOBJ] = predict_object(s, i, t)
+    else:
+        P[i, TOBJ] = INF
+    update(s, i, key(P, i))
+
+
+@njit(cache=True, _nrt=False)
+def _bath_kick(s, t):
+    """Eq. "bath" over one interval: exact Ornstein-Uhlenbeck update of the velocity of the
+    disk due at time t, then the next kick is scheduled.
+
+    Kicks run round-robin over the disks (disk i at ``KROUND + (i + 1/2) KICK_STEP`` in each
+    round of length BATH_DT), a fixed schedule outside the heap: in Morton order, so
+    consecutive kicks touch neighbouring memory.
+    """
+    P, O, par, cnt = s.P, s.O, s.par, s.cnt
+    i = cnt[KNEXT]
+    move(P, i, t)
+    z1, z2 = rng.normal_pair(s.rng_state)
+    e0 = P[i, VX] ** 2 + P[i, VY] ** 2
+    P[i, VX] = par[BATH_A] * P[i, VX] + par[BATH_B] * z1
+    P[i, VY] = par[BATH_A] * P[i, VY] + par[BATH_B] * z2
+    O[E_BATH] += P[i, VX] ** 2 + P[i, VY] ** 2 - e0
+    s.Q[i, CNT] += 1
+    cnt[KICK] += 1
+    predict_all(s, i, t)
+    update(s, i, key(P, i))
+    i += 1
+    if i == P.shape[0]:
+        i = 0
+        O[KROUND] += par[BATH_DT]
+    cnt[KNEXT] = i
+    O[TKICK] = O[KROUND] + (i + 0.5) * par[KICK_STEP]
+    if s.ipar[PREFETCH]:   # the next kick's disk is known exactly
+        _prefetch_disk(s, i)
+
+
+@njit(cache=True, _nrt=False)
+def _region_update(s, t):
+    """The object moved MARGIN from the ROI reference: move the ROI with it."""
+    P, O, par = s.P, s.O, s.par
+    n = P.shape[0]
+    x = object_at(O, t)
+    if x >= par[LX]:
+        x -= par[LX]
+    elif x < 0.0:
+        x += par[LX]
+    O[OX] = x
+    O[OT] = t
+    O[OXREF] = x
+    n_new, n_left = set_region(s)
+    for a in range(n_new):
+        c = s.scratch[a]
+        if s.roi_flag[c] == 2:
+            k = s.head[c]
+            while k >= 0:
+                P[k, TOBJ] = predict_object(s, k, t)
+                update(s, k, key(P, k))
+                k = s.Q[k, NEXT]
+        s.roi_flag[c] = 1
+    for a in range(n_left):
+        k = s.head[s.scratch[n_new + a]]
+        while k >= 0:
+            P[k, TOBJ] = INF
+            update(s, k, key(P, k))
+            k = s.Q[k, NEXT]
+    s.cnt[ROIEV] += 1
+    update(s, n, region_time(O, t, par))
+
+
+@njit(cache=True, _nrt=False)
+def _shift_clock(s):
+    """Subtract SHIFT from every stored time (keeps the clock's precision over long runs)."""
+    P, R, O, hkey = s.P, s.R, s.O, s.hkey
+    for i in range(P.shape[0]):
+        for col in (T, TCELL, TDISK, TOBJ):
+            P[i, col] -= SHIFT
+        R[i, TLAST] -= SHIFT
+    for p in range(hkey.shape[0]):
+        hkey[p] -= SHIFT
+    O[OT] -= SHIFT
+    O[TSAMP] -= SHIFT
+    O[KROUND] -= SHIFT
+    O[TKICK] -= SHIFT
+    O[TOFF] += SHIFT
+
+
+@njit(cache=True, _nrt=False)
+def _sample(s, samples):
+    """Gas sums at time O[TSAMP]: velocities are constant between events."""
+    P, cnt = s.P, s.cnt
+    sx = 0.0
+    sy = 0.0
+    s2 = 0.0
+    for i in range(P.shape[0]):
+        vx = P[i, VX]
+        vy = P[i, VY]
+        sx += vx
+        sy += vy
+        s2 += vx * vx + vy * vy
+    k = cnt[NSAMP]
+    samples[k, 0] = s.O[TSAMP] + s.O[TOFF]
+    samples[k, 1] = sx
+    samples[k, 2] = sy
+    samples[k, 3] = s2
+    samples[k, 4] = cnt[DD]
+    cnt[NSAMP] = k + 1
+
+
+@njit(cache=True, _nrt=False)
+def advance(s, log, samples, t_stop, max_events):
+    """Process every event before absolute time ``t_stop`` and every sample up to it.
+
+    A sample at time ts is taken when no event before ts is pending (events at exactly ts
+    come after it), whatever the chunking.
+
+    Returns REACHED, LOG_FULL / SAMPLES_FULL when a log needs more room (the caller grows it
+    and calls again: the trajectory does not depend on where the kernel stopped), or BUDGET
+    once the event counter reaches ``max_events``.
+    """
+    O, cnt, hkey = s.O, s.cnt, s.hkey
+    n = s.P.shape[0]
+    while True:
+        t = min(hkey[0], O[TKICK])   # a kick and a heap event at the same time: the event first
+        if t > 2.0 * SHIFT and t < INF:
+            _shift_clock(s)
+            cnt[SHIFTS] += 1
+            t = min(hkey[0], O[TKICK])
+        t_target = t_stop - O[TOFF]
+        while O[TSAMP] <= t and O[TSAMP] <= t_target:
+            if cnt[NSAMP] >= samples.shape[0]:
+                return SAMPLES_FULL
+            _sample(s, samples)
+            O[TSAMP] += s.par[SAMPLE_DT]
+        if t >= t_target:
+            return REACHED
+        if cnt[NLOG] >= log.shape[0]:
+            return LOG_FULL
+        if cnt[EVENTS] >= max_events:
+            return BUDGET
+        cnt[EVENTS] += 1
+        if O[TKICK] < hkey[0]:
+            _bath_kick(s, t)
+            continue
+        i = s.hid[0]
+        if s.ipar[PREFETCH]:
+            _prefetch_next_event(s)
+        if i == n:
+            _region_update(s, t)
+        elif s.P[i, TDISK] == t:
+            j = s.Q[i, PART]
+            if s.Q[j, CNT] == s.Q[i, PCNT]:
+                _disk_collision(s, i, j, t)
+            else:
+                _stale_candidate(s, i, t)
+        elif s.P[i, TOBJ] == t:
+            _object_collision(s, i, t, log)
+        else:
+            _cell_crossing(s, i, t)

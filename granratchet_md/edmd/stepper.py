@@ -1,0 +1,347 @@
+"""The EDMD stepper: a spec's initial state as a :class:`layout.State`, advanced by the kernel in
+chunks (the stepper protocol of :mod:`granratchet_md.simulation`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from granratchet_md import rng
+from granratchet_md.edmd import layout as L
+from granratchet_md.edmd.cells import cell_grid, morton_order
+from granratchet_md.edmd.collision import GRAZE
+from granratchet_md.edmd.kernel import BUDGET, LOG_FULL, PREFETCH_MIN_ENTRIES, REACHED, SAMPLES_FULL, advance, initialise
+from granratchet_md.edmd.placement import maxwell_scale, maxwellian, object_mask, place_disks
+from granratchet_md.geometry import Body
+from granratchet_md.records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE, RowBuffer
+from granratchet_md.spec import SpecError
+from granratchet_md.timescales import timescales
+
+#: default bath interval dt = min(sqrt(BATH_EPSILON tau_b tau_dd), BATH_CAP tau_b): the bias
+#: of the kick scheme, measured as ~0.1 (T_b - T_g) dt^2 / (tau_b tau_dd) (docs/edmd.md), is
+#: then ~4e-4 (T_b - T_g)
+BATH_EPSILON = 4e-3
+BATH_CAP = 0.05
+#: default TC-model time t_c in units of tau_dd
+TC_FRACTION = 1e-5
+#: a gap below -OVERLAP_TOLERANCE * sigma is an overlap (round-off is ~1e-13)
+OVERLAP_TOLERANCE = 1e-9
+#: a chunk of the driver holds about this many disk-disk collisions
+CHUNK_COLLISIONS = 5e5
+#: the arrays of the state that a checkpoint holds (the rest is constant for a spec)
+_CHECKPOINT_ARRAYS = ("P", "R", "Q", "head", "O", "cnt", "hkey", "hid", "hpos", "roi_flag", "roi_list",
+                      "rng_state")
+
+
+class OverlapError(RuntimeError):
+    """The runtime overlap check (``edmd.check_overlap``) found overlapping bodies."""
+
+
+def edmd_parameters(spec) -> dict:
+    """Resolved ``[edmd]`` knobs: bath_interval, tc, cell grid (the "auto" defaults filled in).
+
+    ``bath_interval = min(sqrt(BATH_EPSILON tau_b tau_dd), BATH_CAP tau_b)`` and
+    ``tc = TC_FRACTION tau_dd`` with tau_dd at T_g = T_b; the cell side follows the density and
+    the kick rate (:func:`cells.cell_grid`, rescan ratio ``1 + tau_dd / bath_interval``).
+    """
+    ts = timescales(spec, T_g=spec.bath.temperature)
+    knobs = spec.edmd
+    bath_interval = None
+    if spec.bath.enabled:
+        tau_b = spec.bath.relaxation_time
+        bath_interval = knobs.bath_interval or min(math.sqrt(BATH_EPSILON * tau_b * ts.tau_dd), BATH_CAP * tau_b)
+    tc = knobs.tc if knobs.tc is not None else TC_FRACTION * ts.tau_dd
+    rescan_ratio = 1.0 if bath_interval is None else 1.0 + ts.tau_dd / bath_interval
+    ncx, ncy = cell_grid(spec.gas.box, spec.gas.diameter, spec.gas.number_density, knobs.cell_size,
+                         rescan_ratio)
+    return {"bath_interval": bath_interval, "tc": tc, "ncx": ncx, "ncy": ncy,
+            "cell_size": (spec.gas.box[0] / ncx, spec.gas.box[1] / ncy), "tau_dd": ts.tau_dd}
+
+
+def _constants(spec, knobs: dict, body) -> tuple[np.ndarray, np.ndarray]:
+    """``par`` and ``ipar``: the box, cells, restitutions, bath kicks and the body's extent."""
+    gas, bath = spec.gas, spec.bath
+    par = np.zeros(L.PAR_LEN)
+    ipar = np.zeros(L.IPAR_LEN, dtype=np.int64)
+    par[L.LX], par[L.LY] = gas.box
+    par[L.WX], par[L.WY] = knobs["cell_size"]
+    par[L.SIGMA2] = gas.diameter ** 2
+    par[L.ALPHA_DD] = gas.restitution
+    par[L.TC] = knobs["tc"]
+    par[L.SAMPLE_DT] = spec.run.sample_interval
+    par[L.V_MIN] = GRAZE * maxwell_scale(bath.temperature, gas.mass)
+    par[L.MARGIN] = max(knobs["cell_size"])
+    ipar[L.NCX], ipar[L.NCY] = knobs["ncx"], knobs["ncy"]
+    ipar[L.PREFETCH] = gas.n_disks + 1 >= PREFETCH_MIN_ENTRIES
+    if body is not None:
+        xmin, xmax, ymin, ymax = body.contact_extent
+        if (xmax - xmin) + 2 * par[L.MARGIN] + 2 * par[L.WX] > par[L.LX] or \
+                (ymax - ymin) + 2 * par[L.MARGIN] + 2 * par[L.WY] > par[L.LY]:
+            raise SpecError("object", "too large for the box: EDMD needs its contact surface "
+                            "plus two cells on each side within one period")
+        ipar[L.HAS_OBJ] = 1
+        par[L.EPS2] = spec.mass_ratio
+        par[L.R_E] = body.r_e
+        par[L.ALPHA_L], par[L.ALPHA_R] = body.alpha_left, body.alpha_right
+        par[L.EXT_XMIN], par[L.EXT_XMAX], par[L.EXT_YMIN], par[L.EXT_YMAX] = xmin, xmax, ymin, ymax
+    if knobs["bath_interval"] is not None:
+        dt = knobs["bath_interval"]
+        ipar[L.HAS_BATH] = 1
+        par[L.BATH_DT] = dt
+        par[L.BATH_A] = math.exp(-dt / bath.relaxation_time)
+        par[L.BATH_B] = math.sqrt(bath.temperature / gas.mass * -math.expm1(-2.0 * dt / bath.relaxation_time))
+        par[L.KICK_STEP] = dt / gas.n_disks   # staggered phases: disk i at (k + (i + 1/2) / n) dt
+    return par, ipar
+
+
+def _initial_disks(spec, knobs: dict, body, O, init) -> tuple[np.ndarray, np.ndarray]:
+    """``P`` (positions in Morton order, Maxwellian velocities at T_b) and ``R``."""
+    gas = spec.gas
+    n, box = gas.n_disks, gas.box
+    outside = object_mask(body, (O[L.OX], O[L.OY]), box) if body is not None else None
+    pos = place_disks(n, box, gas.diameter, init, outside)
+    pos = pos[morton_order(pos, box, max(knobs["cell_size"]))]
+    vel = maxwellian(init, n, maxwell_scale(spec.bath.temperature, gas.mass))
+    P = _aligned_zeros((n, L.P_COLS))
+    P[:, L.X], P[:, L.Y] = pos[:, 0], pos[:, 1]
+    P[:, L.VX], P[:, L.VY] = vel[:, 0], vel[:, 1]
+    R = np.zeros((n, L.R_COLS))
+    R[:, L.TLAST] = -np.inf
+    return P, R
+
+
+def initial_state(spec, seed: int, knobs: dict, body, object_position=None) -> L.State:
+    """The state at t = 0 for ``seed`` (stream ``rng.STREAM_INIT`` places the disks and draws the
+    velocities; ``rng.STREAM_DYNAMICS`` drives the bath), events predicted and in the heap."""
+    n = spec.gas.n_disks
+    par, ipar = _constants(spec, knobs, body)
+    O = np.zeros(L.O_LEN)
+    O[L.OX], O[L.OY] = (0.5 * par[L.LX], 0.5 * par[L.LY]) if object_position is None else object_position
+    init = rng.seed_state(seed, rng.STREAM_INIT)
+    P, R = _initial_disks(spec, knobs, body, O, init)
+    if body is not None:
+        O[L.OV] = maxwell_scale(spec.bath.temperature, spec.object.mass) * rng.normal(init)
+    O[L.TKICK] = 0.5 * par[L.KICK_STEP] if ipar[L.HAS_BATH] else np.inf
+    O[L.TSAMP] = spec.run.equilibration      # samples at t_start + k * sample_interval
+    ncells = knobs["ncx"] * knobs["ncy"]
+    s = L.State(P=P, R=R, Q=np.zeros((n, L.Q_COLS), dtype=np.int32), head=np.full(ncells, -1, dtype=np.int32),
+                O=O, par=par, ipar=ipar, cnt=np.zeros(L.CNT_LEN, dtype=np.int64), hkey=np.empty(n + 1),
+                hid=np.empty(n + 1, dtype=np.int32), hpos=np.empty(n + 1, dtype=np.int32),
+                roi_flag=np.zeros(ncells, dtype=np.int8), roi_list=np.zeros(ncells, dtype=np.int64),
+                scratch=np.zeros(2 * ncells, dtype=np.int64),
+                verts=np.ascontiguousarray(body.vertices) if body is not None else np.zeros((2, 2)),
+                normals=np.ascontiguousarray(body.normals) if body is not None else np.zeros((2, 2)),
+                lengths=np.ascontiguousarray(body.edge_lengths) if body is not None else np.zeros(2),
+                rng_state=rng.seed_state(seed, rng.STREAM_DYNAMICS))
+    initialise(s, 0.0)
+    return s
+
+
+class Stepper:
+    """Exact event-driven dynamics of a spec, advanced in chunks (the stepper protocol of
+    :mod:`granratchet_md.simulation`).
+
+    ``time`` is the simulation time reached; ``advance(t)`` runs every event before ``t``.
+    The state (``get_state``) holds every array including the heap, the RNG and the logs, so a
+    restored stepper continues bit-identically.
+    """
+
+    #: version of the checkpoint layout (layout.STATE_LAYOUT)
+    STATE_LAYOUT = L.STATE_LAYOUT
+
+    def __init__(self, spec, seed: int | None = None, object_position=None):
+        """``seed``: of every random stream (None: ``run.seed``); ``object_position``: initial
+        (X, Y) of the object (default: the box centre)."""
+        self.spec, self.seed = spec, spec.run.seed if seed is None else int(seed)
+        self.body = Body.from_spec(spec)
+        self.knobs = edmd_parameters(spec)
+        self.state = initial_state(spec, self.seed, self.knobs, self.body, object_position)
+        self.log = RowBuffer(COLLISION_LOG_DTYPE)
+        self.samples = RowBuffer(SAMPLE_DTYPE)
+        self.V0 = float(self.state.O[L.OV])
+        self.time = 0.0
+        self.frame_interval = spec.edmd.frame_interval
+        self.frame_list = {"time": [], "disks": [], "object": []}
+        self.next_frame = 0.0
+
+    # ------------------------------------------------------------------ stepper protocol
+    def chunk_time(self) -> float:
+        """About CHUNK_COLLISIONS disk-disk collisions (at least one sample interval)."""
+        rate = self.spec.gas.n_disks / (2.0 * self.knobs["tau_dd"])
+        return max(self.spec.run.sample_interval, CHUNK_COLLISIONS / rate)
+
+    def advance(self, t_target: float) -> None:
+        """Run every event before simulation time ``t_target`` (state at the stop untouched).
+
+        Position frames (``edmd.frame_interval``) are taken by stopping at their times, which
+        leaves the trajectory unchanged; with ``edmd.check_overlap`` the exact overlap check
+        runs at the end and raises :class:`OverlapError`.
+        """
+        t_target = float(t_target)
+        while self.frame_interval is not None and self.next_frame <= t_target:
+            self._run_kernel(self.next_frame)
+            self.time = max(self.time, self.next_frame)
+            self._take_frame()
+            self.next_frame += self.frame_interval
+        self._run_kernel(t_target)
+        self.time = max(self.time, t_target)
+        if self.spec.edmd.check_overlap:
+            gap_dd, gap_obj = self.min_gaps()
+            if min(gap_dd, gap_obj) < -OVERLAP_TOLERANCE * self.spec.gas.diameter:
+                raise OverlapError(f"overlap at t = {self.time}: min disk-disk gap {gap_dd:.3g}, "
+                                   f"min disk-object gap {gap_obj:.3g}")
+
+    def _run_kernel(self, t_target: float, max_events: int = 2 ** 62) -> int:
+        """Kernel calls until ``t_target`` (or the event budget) is reached; returns the status."""
+        cnt = self.state.cnt
+        while True:
+            status = advance(self.state, self.log.array, self.samples.array, t_target, max_events)
+            self.log.n, self.samples.n = int(cnt[L.NLOG]), int(cnt[L.NSAMP])
+            if status == REACHED or status == BUDGET:
+                return status
+            if status == LOG_FULL:
+                self.log.grow()
+            elif status == SAMPLES_FULL:
+                self.samples.grow()
+
+    def counters(self) -> dict:
+        """Event counts: events, collisions (disk-disk), object_collisions, ... (layout.COUNTER_NAMES)."""
+        return {name: int(self.state.cnt[i]) for i, name in enumerate(L.COUNTER_NAMES)}
+
+    def get_state(self) -> dict:
+        """Exact copy of the full state (numpy arrays), incl. heap, RNG, logs and frames."""
+        state = {name: getattr(self.state, name).copy() for name in _CHECKPOINT_ARRAYS}
+        state["log"] = self.log.raw()
+        state["samples"] = self.samples.raw()
+        state["time"] = np.array(self.time)
+        state["next_frame"] = np.array(self.next_frame)
+        n = self.spec.gas.n_disks
+        state["frames_time"] = np.array(self.frame_list["time"], dtype=float)
+        state["frames_disks"] = np.array(self.frame_list["disks"], dtype=float).reshape(-1, n, 2)
+        state["frames_object"] = np.array(self.frame_list["object"], dtype=float).reshape(-1, 2)
+        return state
+
+    def set_state(self, state: dict) -> None:
+        """Restore a state from :meth:`get_state` (same spec and seed)."""
+        for name in _CHECKPOINT_ARRAYS:
+            getattr(self.state, name)[...] = state[name]
+        self.log.restore(state["log"])
+        self.samples.restore(state["samples"])
+        self.time = float(state["time"])
+        self.next_frame = float(state["next_frame"])
+        self.frame_list = {"time": list(state["frames_time"]), "disks": list(state["frames_disks"]),
+                           "object": [tuple(p) for p in state["frames_object"]]}
+
+    def measured(self):
+        """``(log, samples, V_start)`` from ``run.equilibration`` on (V_start: V at that time)."""
+        t_start = self.spec.run.equilibration
+        log = self.log.records()
+        before = log["time"] < t_start
+        V_start = float(log["V_after"][before][-1]) if before.any() else self.V0
+        samples = self.samples.records()
+        return log[~before], samples[samples["time"] >= t_start], V_start
+
+    def diagnostics(self) -> dict:
+        """Counters, the resolved knobs, the exact overlap check and the energy ledger."""
+        gap_dd, gap_obj = self.min_gaps()
+        k = self.knobs
+        return {"counters": self.counters(), "bath_interval": k["bath_interval"], "tc": k["tc"],
+                "cell_size": list(k["cell_size"]), "min_gap_disks": gap_dd,
+                "min_gap_object": gap_obj if math.isfinite(gap_obj) else None,
+                "kinetic_energy": self.kinetic_energy(), "energy_ledger": self.energy_ledger()}
+
+    def frames(self) -> dict | None:
+        """Position frames taken so far (``RunResult.frames``), None without any."""
+        f = self.frame_list
+        if not f["time"]:
+            return None
+        return {"time": np.array(f["time"]), "disks": np.array(f["disks"]),
+                "object": np.array(f["object"]) if self.body is not None else None}
+
+    def _take_frame(self) -> None:
+        self.frame_list["time"].append(self.time)
+        self.frame_list["disks"].append(self.positions())
+        X, Y, _ = self.object_state()
+        self.frame_list["object"].append((X, Y))
+
+    # ------------------------------------------------------------------ views (no state change)
+    def collision_log(self) -> np.ndarray:
+        """Object collisions so far (``COLLISION_LOG_DTYPE``: time, V_before, V_after, normal)."""
+        return self.log.records()
+
+    def gas_samples(self) -> np.ndarray:
+        """Gas samples so far (``SAMPLE_DTYPE``: time, sum_vx, sum_vy, sum_v2, n_dd)."""
+        return self.samples.records()
+
+    def kinetic_energy(self) -> float:
+        """Kinetic energy of disks and object (units of T_b)."""
+        P, O = self.state.P, self.state.O
+        e = 0.5 * self.spec.gas.mass * float(np.sum(P[:, L.VX] ** 2 + P[:, L.VY] ** 2))
+        if self.body is not None:
+            e += 0.5 * self.spec.object.mass * O[L.OV] ** 2
+        return e
+
+    def energy_ledger(self) -> dict:
+        """Kinetic energy changes so far by disk-disk collisions, object collisions, bath kicks."""
+        half_m, O = 0.5 * self.spec.gas.mass, self.state.O
+        return {"disk_collisions": half_m * float(O[L.E_DD]), "object_collisions": half_m * float(O[L.E_OBJ]),
+                "bath": half_m * float(O[L.E_BATH])}
+
+    def momentum_x(self) -> float:
+        """x-momentum of disks plus object."""
+        p = self.spec.gas.mass * float(np.sum(self.state.P[:, L.VX]))
+        if self.body is not None:
+            p += self.spec.object.mass * self.state.O[L.OV]
+        return p
+
+    def positions(self) -> np.ndarray:
+        """(N, 2) disk centres at ``time`` in [0, L) (computed, the state is not changed)."""
+        P, O = self.state.P, self.state.O
+        t = self.time - O[L.TOFF]
+        pos = P[:, [L.X, L.Y]] + P[:, [L.VX, L.VY]] * (t - P[:, [L.T]])
+        return np.mod(pos, np.asarray(self.spec.gas.box))
+
+    def velocities(self) -> np.ndarray:
+        """(N, 2) disk velocities (constant between events)."""
+        return self.state.P[:, [L.VX, L.VY]].copy()
+
+    def object_state(self) -> tuple[float, float, float]:
+        """Object (X in [0, Lx), Y, V) at ``time``."""
+        O = self.state.O
+        x = O[L.OX] + O[L.OV] * (self.time - O[L.TOFF] - O[L.OT])
+        return float(np.mod(x, self.spec.gas.box[0])), float(O[L.OY]), float(O[L.OV])
+
+    def min_gaps(self) -> tuple[float, float]:
+        """Exact periodic overlap check at ``time``: (min disk-disk gap, min disk-object gap).
+
+        Gaps are centre distances minus sigma (disks) and signed distances to the contact
+        surface (object, inf without one); negative means overlap.
+        """
+        from scipy.spatial import cKDTree
+
+        box = np.asarray(self.spec.gas.box, dtype=float)
+        pos = self.positions()
+        pos = np.where(pos >= box, pos - box, pos)   # np.mod can return L for tiny negatives
+        sigma = self.spec.gas.diameter
+        pairs = cKDTree(pos, boxsize=box).query_pairs(1.5 * sigma, output_type="ndarray")
+        gap_dd = math.inf
+        if len(pairs):
+            d = pos[pairs[:, 0]] - pos[pairs[:, 1]]
+            d -= box * np.round(d / box)
+            gap_dd = float(np.min(np.hypot(d[:, 0], d[:, 1]))) - sigma
+        gap_obj = math.inf
+        if self.body is not None:
+            X, Y, _ = self.object_state()
+            rel = pos - np.array([X, Y])
+            rel -= box * np.round(rel / box)
+            gap_obj = float(np.min(self.body.signed_distance(rel)))
+        return gap_dd, gap_obj
+
+
+def _aligned_zeros(shape, align: int = 64) -> np.ndarray:
+    """Float64 zeros whose rows start on ``align``-byte boundaries (a P row is one cache line)."""
+    nbytes = int(np.prod(shape)) * 8
+    buf = np.zeros(nbytes + align, dtype=np.uint8)
+    offset = (-buf.ctypes.data) % align
+    return buf[offset: offset + nbytes].view(np.float64).reshape(shape)
