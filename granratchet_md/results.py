@@ -70,15 +70,18 @@ class TransitionRates:
     time_at: np.ndarray | None = None
 
 
-def _jsonable(value):
+def jsonable(value):
+    """``value`` with numpy arrays and scalars, tuples and paths turned into plain JSON types."""
     if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
+        return jsonable(value.tolist())
     if isinstance(value, np.generic):
         return value.item()
+    if isinstance(value, Path):
+        return str(value)
     return value
 
 
@@ -116,10 +119,10 @@ class RunResult:
     # ------------------------------------------------------------------ JSON
     def summary_dict(self) -> dict:
         """Summary plus seed, package version and diagnostics, JSON-ready (NaN -> null)."""
-        out = {k: _jsonable(v) for k, v in self.summary.items()}
+        out = {k: jsonable(v) for k, v in self.summary.items()}
         out["seed"] = self.seed
         out["version"] = __version__
-        out["diagnostics"] = _jsonable(self.diagnostics)
+        out["diagnostics"] = jsonable(self.diagnostics)
         return _json_safe(out)
 
     def to_json(self, **kwargs) -> str:
@@ -161,8 +164,8 @@ class RunResult:
             if self.frames is not None:
                 _write_frames(f, self.frames, self.spec)
             gr = f.create_group("granratchet")
-            gr.attrs["summary"] = json.dumps(_jsonable(self.summary))
-            gr.attrs["diagnostics"] = json.dumps(_jsonable(self.diagnostics))
+            gr.attrs["summary"] = json.dumps(jsonable(self.summary))
+            gr.attrs["diagnostics"] = json.dumps(jsonable(self.diagnostics))
             if self.p_V is not None:
                 g = gr.create_group("P_V")
                 g["edges"], g["density"] = self.p_V.edges, self.p_V.density

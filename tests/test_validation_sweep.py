@@ -15,7 +15,9 @@ from pathlib import Path
 import pytest
 
 from granratchet_md.spec import SpecError, load_spec
-from validation.sweep import load_runs, load_sweep, physics_key, run_seed, run_sweep
+from validation.runner import run_sweep
+from validation.store import load_runs
+from validation.sweep import load_sweep, physics_key, run_seed
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -174,7 +176,7 @@ def test_sigkill_midway_then_rerun_loses_and_repeats_nothing(tmp_path):
         "object.restitution_right" = [0.2, 0.4, 0.6, 0.8]
         "object.mass_ratio" = [0.1]
     """))
-    script = ("import sys; from validation.sweep import load_sweep, run_sweep; "
+    script = ("import sys; from validation.sweep import load_sweep; from validation.runner import run_sweep; "
               "run_sweep(load_sweep(sys.argv[1]), sys.argv[2], workers=2, progress=False)")
     killed = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-c", script, str(sweep_def), str(killed)], start_new_session=True)

@@ -57,7 +57,8 @@ def _finish(outcome, what: str) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from .sweep import load_sweep, run_sweep
+    from .runner import run_sweep
+    from .sweep import load_sweep
 
     sweep = load_sweep(args.sweep)
     writable_dir(args.out, "-o")
@@ -92,7 +93,7 @@ def cmd_validate(args) -> int:
     engines = usable_engines(_requested(args, preset["engines"]))
     writable_dir(args.out, "-o")
     from .compare import compare_records, format_pair_summary
-    from .sweep import load_runs
+    from .store import load_runs
 
     index, outcomes = validate(args.preset, args.out, engines=engines, **_sweep_kwargs(args))
     print(format_pair_summary(compare_records(load_runs(args.out)[0])))

@@ -35,8 +35,9 @@ from granratchet_md.spec import SpecError
 
 from .compare import compare_records, engine_pairs, thresholds_text
 from .regimes import KEEP, RATIOS, predict, ratios, spec_for_ratios
-from .sweep import (Point, Sweep, apply_overrides, load_base, load_runs, physics_key, read_definition,
-                    run_sweep, write_json)
+from .runner import run_sweep
+from .store import load_runs, write_json
+from .sweep import Point, Sweep, apply_overrides, load_base, physics_key, read_definition
 
 MAP_KEYS = ("name", "base", "set", "axes", "engines", "replicas", "base_seed", "keep", "T_r_over_T_g", "pairs")
 MAP_FILE = "regime_map.json"

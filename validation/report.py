@@ -19,7 +19,7 @@ from granratchet_md.engines import available_engines, is_simulation
 
 from . import figures, regime_map
 from .compare import compare_records, format_table, pair_summary, thresholds_text
-from .sweep import load_runs
+from .store import load_runs
 
 STYLE = """
 body { font-family: sans-serif; max-width: 72em; margin: 1em auto; padding: 0 1em; }

@@ -26,7 +26,8 @@ from .figures import FIG3_MASS_RATIOS
 from .regime_map import run_map
 from .regimes import spec_with_tau_b_over_tau_dd
 from .report import build_report
-from .sweep import apply_overrides, load_sweep, open_executor, run_sweep
+from .runner import open_executor, run_sweep
+from .sweep import apply_overrides, load_sweep
 
 _THEORY_ALPHAS = [round(0.1 * k, 1) for k in range(0, 11)]
 _ENGINES = list(ENGINES)
