@@ -18,13 +18,8 @@ times composes exactly (Markov property), so thinning with state-dependent accep
 exact; a rejected candidate keeps the velocities it sampled (discarding them would resample
 from the prior instead of the posterior given the rejection).
 
-Why exact rather than splitting: the exact scheme has no step to choose and no bias to prove in
-any regime. A Strang-split bath (below) was measured against it: with alpha_dd = 0.7 and tau_b =
-137.5 its bias in T_g is -2.2%, -0.56%, -0.15% at h = 2.5, 1.3, 0.6 tau_dd(T_g), so a safe step
-h <= tau_dd/2 costs about 5 normal pairs per collision in its sweeps against 8 per collision
-here (two per candidate at 25% acceptance); with ziggurat normals the exact bath runs at ~0.7x
-the split one (benchmarks/dsmc_throughput.py), and the lazy update costs nothing with the bath
-off and touches only the disks a candidate looks at.
+Why exact rather than splitting (measured in docs/dsmc.md): the exact scheme has no step to
+choose and no bias to prove in any regime, at ~0.7x the throughput of a split bath.
 
 The gas sums are kept as conditional expectations given the lazy state (Rao-Blackwellised):
 ``S1 = sum w_i v_i``, ``S2 = sum w_i^2 |v_i|^2``, ``S0 = sum w_i^2`` give
@@ -38,20 +33,15 @@ accepted and counted as a violation (reported in the diagnostics). For a Maxwell
 default k = 5 violations occur at 4e-6 per candidate and cut the rate by 2 Q(k) = 6e-7 (Q the
 normal tail); the measured fraction is in ``RunResult.diagnostics``.
 
-Optional split bath (``[dsmc] bath_step = h``, off by default): the lazy OU is switched off and
-every disk gets the exact OU(h) at the times (k + 1/2) h (Strang splitting C(h/2) OU(h) C(h/2));
-a sample falling on a kick takes the mean of the values before and after it. The bias is O(h^2)
-and measured against the exact default in ``tests/test_dsmc_splitting.py``; it trades N normal
-pairs per step for two per candidate.
+Optional split bath (``[dsmc] bath_step = h``): the lazy OU is switched off and every disk gets
+the exact OU(h) at the times (k + 1/2) h (Strang splitting, O(h^2) bias, docs/dsmc.md).
 
 Cost: a disk-disk candidate costs one exponential (its time), two uniforms and, with the bath
 on, two normal pairs and two square roots for the OU updates; the acceptance is
-<|g|>/g_max = sqrt(pi/2)/k = 25%. What keeps a candidate at ~37 ns with the bath (6.8 M
-collisions/s): ziggurat deviates (:mod:`granratchet_md.rng`; a logarithm per candidate time
-alone cost 1.2x), the OU weight W(t) carried from candidate to candidate by a cubic Taylor
-factor instead of an exponential, 1/R kept with the majorants, and the pairs of the next
-PREFETCH_DEPTH candidates drawn ahead so their rows are prefetched (at N = 1e6 the gas is
-24 MB: 2.8 -> 5.1 M collisions/s).
+<|g|>/g_max = sqrt(pi/2)/k = 25%. Ziggurat deviates (:mod:`granratchet_md.rng`), the OU weight
+W(t) carried by a cubic Taylor factor, 1/R kept with the majorants and the pairs of the next
+PREFETCH_DEPTH candidates drawn ahead (their rows prefetched) keep a candidate at ~37 ns
+(``benchmarks/dsmc_throughput.py``; docs/dsmc.md).
 """
 
 from __future__ import annotations
@@ -260,6 +250,102 @@ def _object_candidate(gas, rs, table, sums, V, w_max, w_now, inv_w, tb_m, eps2, 
     return (s1x, s1y, s2, s0), V_after, accepted, violated, sin_t, -cos_t
 
 
+@njit(cache=True, _nrt=False, inline="always")
+def _sample_time(par, k):
+    """Time of gas sample k: t_start + k dt for k < K, t_end for k = K."""
+    return par[P_T_START] + k * par[P_DT_SAMPLE] if k < int(par[P_N_INTERVALS]) else par[P_T_END]
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _rates(par, sums, t, t_ref, V, nf):
+    """(g_max, w_max, 1/R) from the current estimate of the gas (:func:`_bounds`)."""
+    g_max, w_max = _bounds(sums[0], sums[1], sums[2], sums[3], t, t_ref, V, par[P_GAMMA], par[P_TB_M], nf,
+                           par[P_K])
+    return g_max, w_max, 1.0 / (par[P_RATE_DD] * g_max + par[P_RATE_OBJ] * w_max)
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _carried_weight(gamma, t, t_w, t_ref, w_now, inv_w):
+    """(W, 1/W) at time t from their values at t_w: W(t) = W(t_w) exp(Gamma (t - t_w)).
+    Candidates are dense, so the factor is nearly always a cubic Taylor polynomial (exact to
+    round-off) instead of an exponential."""
+    x = gamma * (t - t_w)
+    if x < TAYLOR_MAX:
+        return (w_now * (1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0)))),
+                inv_w * (1.0 - x * (1.0 - x * (0.5 - x * (1.0 / 6.0)))))
+    w = math.exp(gamma * (t - t_ref))
+    return w, 1.0 / w
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _sample(s, samples, n_samples, k, t, sx, sy, sv2, V, coll_dd):
+    """Gas sample k (row n_samples) at time t; the first one also records V at t_start."""
+    if k == 0:
+        s.sc[S_V_START] = V
+    _write_sample(samples, n_samples, t, sx, sy, sv2, coll_dd)
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _kick(s, t, sums, t_ref, V, nf, tie, samples, n_samples, k_sample, coll_dd):
+    """Split-bath kick at time t, then the next candidate time; with ``tie`` the sample due at t
+    is written as the mean of the values just before and after the kick (T_g jumps there).
+    Returns (sums, bounds, t_next)."""
+    s1x, s1y, s2 = _split_kick(s.gas, s.rng, s.par[P_KICK_A], s.par[P_KICK_S])
+    if tie:
+        _sample(s, samples, n_samples, k_sample, t, 0.5 * (sums[0] + s1x), 0.5 * (sums[1] + s1y),
+                0.5 * (sums[2] + s2), V, coll_dd)
+    sums = (s1x, s1y, s2, sums[3])
+    bounds = _rates(s.par, sums, t, t_ref, V, nf)
+    s.cnt[C_KICK] += 1
+    return sums, bounds, t + exponential(s.rng) * bounds[2]
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _rebase(s, t, sums, t_ref):
+    """Exact recomputation of the gas sums with the OU reference moved to t (:func:`resum`).
+    Returns the new (sums, t_ref, weight, t_w)."""
+    sc = s.sc
+    sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], sc[S_T_REF] = sums[0], sums[1], sums[2], sums[3], t_ref
+    resum(s.gas, sc, s.par, t)
+    s.cnt[C_REBASES] += 1
+    return (sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0]), sc[S_T_REF], (sc[S_W_NOW], sc[S_INV_W]), sc[S_T_W]
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _candidate(s, consts, t, sums, V, bounds, weight, t_ref, counts, ring_head, log, n_log, nf):
+    """One candidate at time t: disk-disk with probability R_dd / R, else an object candidate
+    (logged if accepted in the measured window, and the majorants follow the new V).
+    ``consts`` = (R_dd / g_max, R_obj / w_max, T_b/m, (1 + alpha_dd)/2, eps^2, bath on, prefetch
+    on), ``bounds`` = (g_max, w_max, 1/R), ``weight`` = (W, 1/W), ``counts`` = candidates,
+    collisions and violations (disk-disk, object; kept in registers, cnt holds them between
+    calls). Returns the updated (sums, V, bounds, counts, ring_head, n_log)."""
+    cand_dd, coll_dd, cand_obj, coll_obj, viol_dd, viol_obj = counts
+    gas, rs = s.gas, s.rng
+    rate_dd, rate_obj, tb_m, half_1pa, eps2, bath, prefetch = consts
+    g_max, w_max, _ = bounds
+    w_now, inv_w = weight
+    r_dd = rate_dd * g_max
+    if rate_obj == 0.0 or uniform(rs) * (r_dd + rate_obj * w_max) < r_dd:
+        sums, accepted, violated = _disk_candidate(gas, s.cnt, rs, C_RING + 2 * ring_head, sums, g_max, w_now,
+                                                   inv_w, tb_m, half_1pa, bath, prefetch)
+        counts = (cand_dd + 1, coll_dd + accepted, cand_obj, coll_obj, viol_dd + violated, viol_obj)
+        return sums, V, bounds, counts, (ring_head + 1) % PREFETCH_DEPTH, n_log
+    sums, V_after, accepted, violated, nx, ny = _object_candidate(gas, rs, s.table, sums, V, w_max, w_now, inv_w,
+                                                                  tb_m, eps2, bath)
+    counts = (cand_dd, coll_dd, cand_obj + 1, coll_obj + accepted, viol_dd, viol_obj + violated)
+    if accepted:
+        par = s.par
+        if t >= par[P_T_START] and t <= par[P_T_END]:
+            log[n_log, 0] = t
+            log[n_log, 1] = V
+            log[n_log, 2] = V_after
+            log[n_log, 3] = nx
+            log[n_log, 4] = ny
+            n_log += 1
+        bounds = _rates(par, sums, t, t_ref, V_after, nf)
+    return sums, V_after, bounds, counts, ring_head, n_log
+
+
 @njit(cache=True, _nrt=False)
 def advance(s, t_target, log, n_log, samples, n_samples):
     """Process every candidate and sample with time <= t_target (or until a buffer is full).
@@ -272,70 +358,49 @@ def advance(s, t_target, log, n_log, samples, n_samples):
     stop is the state after the last processed event: the next candidate time is already
     drawn, so stopping never changes the trajectory.
 
-    Each turn of the loop handles the earliest of: a gas sample, a split-bath kick, a candidate
-    (disk-disk or object, chosen with probability R_dd / R), or the end of the chunk.
+    Each turn of the loop handles the earliest of: a gas sample (conditional expectation from
+    the lazy sums), a split-bath kick, the end of the chunk, or a candidate (then the sums are
+    rebased or the majorants refreshed when due, and the next candidate time is drawn).
     """
-    gas, sc, cnt, par, rs, table = s.gas, s.sc, s.cnt, s.par, s.rng, s.table
+    gas, sc, cnt, par, rs = s.gas, s.sc, s.cnt, s.par, s.rng
     nf = float(gas.shape[0])
-    gamma, tb_m, k_major = par[P_GAMMA], par[P_TB_M], par[P_K]
-    half_1pa = 0.5 * (1.0 + par[P_ALPHA_DD])
-    eps2 = par[P_EPS2]
-    rate_dd, rate_obj = par[P_RATE_DD], par[P_RATE_OBJ]
-    t_start, t_end, dt_sample = par[P_T_START], par[P_T_END], par[P_DT_SAMPLE]
-    n_intervals = int(par[P_N_INTERVALS])
-    bath = gamma > 0.0
-    prefetch = par[P_PREFETCH] != 0.0
-    # hot state in locals, written back at the end
-    t_next, V, g_max, w_max, t_ref = sc[S_T_NEXT], sc[S_V], sc[S_G_MAX], sc[S_W_MAX], sc[S_T_REF]
+    gamma, n_intervals, kick_h = par[P_GAMMA], int(par[P_N_INTERVALS]), par[P_KICK_H]
+    consts = (par[P_RATE_DD], par[P_RATE_OBJ], par[P_TB_M], 0.5 * (1.0 + par[P_ALPHA_DD]), par[P_EPS2], gamma > 0.0,
+              par[P_PREFETCH] != 0.0)
+    t, t_next, V, t_ref = sc[S_TIME], sc[S_T_NEXT], sc[S_V], sc[S_T_REF]
     sums = (sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0])
-    cand_dd, coll_dd, cand_obj, coll_obj = cnt[C_CAND_DD], cnt[C_COLL_DD], cnt[C_CAND_OBJ], cnt[C_COLL_OBJ]
-    viol_dd, viol_obj, k_sample = cnt[C_VIOL_DD], cnt[C_VIOL_OBJ], cnt[C_SAMPLE]
-    kick_h, kick_a, kick_s = par[P_KICK_H], par[P_KICK_A], par[P_KICK_S]
-    t_kick = (cnt[C_KICK] + 0.5) * kick_h if kick_h > 0.0 else math.inf
-    w_now, t_w, inv_w = sc[S_W_NOW], sc[S_T_W], sc[S_INV_W]
-    inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)   # 1 / R, the candidate rate
+    bounds = (sc[S_G_MAX], sc[S_W_MAX], 1.0 / (par[P_RATE_DD] * sc[S_G_MAX] + par[P_RATE_OBJ] * sc[S_W_MAX]))
+    weight, t_w = (sc[S_W_NOW], sc[S_INV_W]), sc[S_T_W]
     if cnt[C_RING] < 0:
         for k in range(PREFETCH_DEPTH):
             cnt[C_RING + 2 * k], cnt[C_RING + 2 * k + 1] = _pair(rs, gas.shape[0])
     ring_head = cnt[C_RING_HEAD]
-    t = sc[S_TIME]
+    counts = (cnt[C_CAND_DD], cnt[C_COLL_DD], cnt[C_CAND_OBJ], cnt[C_COLL_OBJ], cnt[C_VIOL_DD], cnt[C_VIOL_OBJ])
+    t_kick = (cnt[C_KICK] + 0.5) * kick_h if kick_h > 0.0 else math.inf
+    k_sample = cnt[C_SAMPLE]
+    t_sample = _sample_time(par, k_sample)
     done = False
-    t_sample = t_start + k_sample * dt_sample if k_sample < n_intervals else t_end
     while True:
-        if k_sample <= n_intervals and t_sample <= t_next and t_sample <= t_target and t_sample < t_kick:
-            # ------------------------------------------------ gas sample (conditional expectation)
+        sampling = k_sample <= n_intervals
+        if sampling and t_sample <= t_next and t_sample <= t_target and t_sample < t_kick:
             if n_samples == samples.shape[0]:
                 break
-            if k_sample == 0:
-                sc[S_V_START] = V
-            sx, sy, sv2 = _expected(sums[0], sums[1], sums[2], sums[3], t_sample, t_ref, gamma, tb_m, nf)
-            _write_sample(samples, n_samples, t_sample, sx, sy, sv2, coll_dd)
+            sx, sy, sv2 = _expected(sums[0], sums[1], sums[2], sums[3], t_sample, t_ref, gamma, par[P_TB_M], nf)
+            _sample(s, samples, n_samples, k_sample, t_sample, sx, sy, sv2, V, counts[1])
             n_samples += 1
             k_sample += 1
-            t_sample = t_start + k_sample * dt_sample if k_sample < n_intervals else t_end
+            t_sample = _sample_time(par, k_sample)
             continue
-        if t_kick <= t_next and t_kick <= t_target:
-            # ------------------------------------------------ split-bath kick
-            # A sample at the kick time takes the mean of the values just before and after it
-            # (T_g jumps there), so grids commensurate with h stay symmetric.
-            tie = k_sample <= n_intervals and t_sample == t_kick
+        if t_kick <= t_next and t_kick <= t_target:   # a sample at a kick: grids commensurate with h
+            tie = sampling and t_sample == t_kick
             if tie and n_samples == samples.shape[0]:
                 break
             t = t_kick
-            s1x, s1y, s2 = _split_kick(gas, rs, kick_a, kick_s)
-            before, sums = sums, (s1x, s1y, s2, sums[3])
-            g_max, w_max = _bounds(sums[0], sums[1], sums[2], sums[3], t, t_ref, V, gamma, tb_m, nf, k_major)
-            inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)
-            t_next = t + exponential(rs) * inv_rate
+            sums, bounds, t_next = _kick(s, t, sums, t_ref, V, nf, tie, samples, n_samples, k_sample, counts[1])
             if tie:
-                if k_sample == 0:
-                    sc[S_V_START] = V
-                _write_sample(samples, n_samples, t, 0.5 * (before[0] + s1x), 0.5 * (before[1] + s1y),
-                              0.5 * (before[2] + s2), coll_dd)
                 n_samples += 1
                 k_sample += 1
-                t_sample = t_start + k_sample * dt_sample if k_sample < n_intervals else t_end
-            cnt[C_KICK] += 1
+                t_sample = _sample_time(par, k_sample)
             t_kick = (cnt[C_KICK] + 0.5) * kick_h
             continue
         if t_next > t_target:
@@ -345,61 +410,22 @@ def advance(s, t_target, log, n_log, samples, n_samples):
         if n_log == log.shape[0]:
             break
         t = t_next
-        if bath:
-            # W(t) = W(t_w) exp(Gamma (t - t_w)); candidates are dense, so the factor is
-            # nearly always a cubic Taylor polynomial (exact to round-off) instead of exp
-            x = gamma * (t - t_w)
-            if x < TAYLOR_MAX:
-                w_now *= 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0)))
-                inv_w *= 1.0 - x * (1.0 - x * (0.5 - x * (1.0 / 6.0)))
-            else:
-                w_now = math.exp(gamma * (t - t_ref))
-                inv_w = 1.0 / w_now
+        if gamma > 0.0:
+            weight = _carried_weight(gamma, t, t_w, t_ref, weight[0], weight[1])
             t_w = t
-        r_dd = rate_dd * g_max
-        if rate_obj == 0.0 or uniform(rs) * (r_dd + rate_obj * w_max) < r_dd:
-            # ------------------------------------------------ disk-disk candidate
-            cand_dd += 1
-            sums, accepted, violated = _disk_candidate(gas, cnt, rs, C_RING + 2 * ring_head, sums, g_max,
-                                                       w_now, inv_w, tb_m, half_1pa, bath, prefetch)
-            ring_head = (ring_head + 1) % PREFETCH_DEPTH
-            viol_dd += violated
-            coll_dd += accepted
-        else:
-            # ------------------------------------------------ object candidate
-            cand_obj += 1
-            sums, V_after, accepted, violated, nx, ny = _object_candidate(gas, rs, table, sums, V, w_max, w_now,
-                                                                          inv_w, tb_m, eps2, bath)
-            viol_obj += violated
-            if accepted:
-                coll_obj += 1
-                if t >= t_start and t <= t_end:
-                    log[n_log, 0] = t
-                    log[n_log, 1] = V
-                    log[n_log, 2] = V_after
-                    log[n_log, 3] = nx
-                    log[n_log, 4] = ny
-                    n_log += 1
-                V = V_after
-                g_max, w_max = _bounds(sums[0], sums[1], sums[2], sums[3], t, t_ref, V, gamma, tb_m, nf, k_major)
-                inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)
-        candidates = cand_dd + cand_obj
+        sums, V, bounds, counts, ring_head, n_log = _candidate(s, consts, t, sums, V, bounds, weight, t_ref,
+                                                               counts, ring_head, log, n_log, nf)
+        candidates = counts[0] + counts[2]
         if candidates % RESUM_EVERY == 0 or gamma * (t - t_ref) > par[P_REBASE]:
-            sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], sc[S_T_REF] = sums[0], sums[1], sums[2], sums[3], t_ref
-            resum(gas, sc, par, t)
-            sums = (sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0])
-            t_ref, w_now, t_w, inv_w = sc[S_T_REF], sc[S_W_NOW], sc[S_T_W], sc[S_INV_W]
-            cnt[C_REBASES] += 1
+            sums, t_ref, weight, t_w = _rebase(s, t, sums, t_ref)
         if candidates % REFRESH_EVERY == 0:
-            g_max, w_max = _bounds(sums[0], sums[1], sums[2], sums[3], t, t_ref, V, gamma, tb_m, nf, k_major)
-            inv_rate = 1.0 / (rate_dd * g_max + rate_obj * w_max)
-        t_next = t + exponential(rs) * inv_rate
-    sc[S_TIME], sc[S_T_NEXT], sc[S_V], sc[S_G_MAX], sc[S_W_MAX] = t, t_next, V, g_max, w_max
+            bounds = _rates(par, sums, t, t_ref, V, nf)
+        t_next = t + exponential(rs) * bounds[2]
+    sc[S_TIME], sc[S_T_NEXT], sc[S_V], sc[S_G_MAX], sc[S_W_MAX] = t, t_next, V, bounds[0], bounds[1]
     sc[S_T_REF], sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = t_ref, sums[0], sums[1], sums[2], sums[3]
-    sc[S_W_NOW], sc[S_T_W], sc[S_INV_W] = w_now, t_w, inv_w
-    cnt[C_RING_HEAD] = ring_head
-    cnt[C_CAND_DD], cnt[C_COLL_DD], cnt[C_CAND_OBJ], cnt[C_COLL_OBJ] = cand_dd, coll_dd, cand_obj, coll_obj
-    cnt[C_VIOL_DD], cnt[C_VIOL_OBJ], cnt[C_SAMPLE] = viol_dd, viol_obj, k_sample
+    sc[S_W_NOW], sc[S_T_W], sc[S_INV_W] = weight[0], t_w, weight[1]
+    cnt[C_RING_HEAD], cnt[C_SAMPLE] = ring_head, k_sample
+    cnt[C_CAND_DD], cnt[C_COLL_DD], cnt[C_CAND_OBJ], cnt[C_COLL_OBJ], cnt[C_VIOL_DD], cnt[C_VIOL_OBJ] = counts
     return n_log, n_samples, done
 
 

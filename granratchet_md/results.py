@@ -48,11 +48,6 @@ class Histogram:
     edges: np.ndarray
     density: np.ndarray
 
-    @property
-    def centers(self) -> np.ndarray:
-        """Bin centres."""
-        return 0.5 * (self.edges[1:] + self.edges[:-1])
-
 
 @dataclass
 class TransitionRates:

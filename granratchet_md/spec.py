@@ -17,143 +17,26 @@ Every rejection raises :class:`SpecError` naming the dotted field. Units are red
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import hashlib
 import json
 import math
-import numbers
 import tomllib
-from dataclasses import dataclass, field, fields
-from importlib import resources
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
+
+import tomli_w
+
+from .fields import (SpecError, apex, auto_or_non_negative, auto_or_positive, boolean, box_pair,
+                     majorant_bound, non_negative, positive, positive_int, positive_or_inf, restitution,
+                     schema_field, seed_int, shape_name, suggest, vertex_list)
+from .presets import preset_description, preset_names, preset_text
+
+__all__ = ["Spec", "SpecError", "load_spec", "preset_description", "preset_names", "preset_text"]
 
 #: Hard disks stop being a fluid near this packing fraction (liquid-hexatic transition,
 #: phi ~ 0.70): the engines' initial placement and the kinetic theory both need a fluid.
 MAX_PACKING_FRACTION = 0.70
-
-SHAPES = ("triangle", "isosceles", "piston", "polygon")
-
-
-class SpecError(ValueError):
-    """Invalid input; ``field`` is the dotted name of the offending field (or the file)."""
-
-    def __init__(self, field_name: str, message: str):
-        self.field = field_name
-        self.message = message
-        super().__init__(f"{field_name}: {message}")
-
-
-# --------------------------------------------------------------------------- field checks
-def _is_number(x) -> bool:
-    return isinstance(x, numbers.Real) and not isinstance(x, bool)
-
-
-def _real(name, x, *, lo=None, lo_open=False, hi=None, allow_inf=False) -> float:
-    if isinstance(x, str) and allow_inf and x.strip().lower() in ("inf", "+inf", "infinity"):
-        return math.inf
-    if not _is_number(x):
-        raise SpecError(name, f"must be a number, got {x!r}")
-    x = float(x)
-    if math.isnan(x) or (math.isinf(x) and not (allow_inf and x > 0)):
-        raise SpecError(name, f"must be a finite number, got {x!r}")
-    if lo is not None and (x < lo or (lo_open and x == lo)):
-        what = "positive" if (lo == 0 and lo_open) else f">= {lo}" if not lo_open else f"> {lo}"
-        raise SpecError(name, f"must be {what}, got {x!r}")
-    if hi is not None and x > hi:
-        raise SpecError(name, f"must be <= {hi}, got {x!r}")
-    return x
-
-
-def positive(name, x):
-    """A finite number > 0."""
-    return _real(name, x, lo=0.0, lo_open=True)
-
-
-def non_negative(name, x):
-    """A finite number >= 0."""
-    return _real(name, x, lo=0.0)
-
-
-def positive_or_inf(name, x):
-    """A number > 0, or "inf" / inf."""
-    return _real(name, x, lo=0.0, lo_open=True, allow_inf=True)
-
-
-def restitution(name, x):
-    """A coefficient of restitution in [0, 1]."""
-    return _real(name, x, lo=0.0, hi=1.0)
-
-
-def positive_int(name, x):
-    """An integer > 0 (not a float, not a bool)."""
-    if isinstance(x, bool) or not isinstance(x, numbers.Integral):
-        raise SpecError(name, f"must be an integer, got {x!r}")
-    if x <= 0:
-        raise SpecError(name, f"must be a positive integer, got {x!r}")
-    return int(x)
-
-
-def seed_int(name, x):
-    """An integer >= 0."""
-    if isinstance(x, bool) or not isinstance(x, numbers.Integral) or x < 0:
-        raise SpecError(name, f"must be a non-negative integer, got {x!r}")
-    return int(x)
-
-
-def boolean(name, x):
-    """true or false."""
-    if not isinstance(x, bool):
-        raise SpecError(name, f"must be true or false, got {x!r}")
-    return x
-
-
-def auto_or_positive(name, x):
-    """``"auto"`` (stored as None: the engine derives it) or a positive number."""
-    if x is None or (isinstance(x, str) and x == "auto"):
-        return None
-    return positive(name, x)
-
-
-def auto_or_non_negative(name, x):
-    """``"auto"`` (stored as None) or a number >= 0."""
-    if x is None or (isinstance(x, str) and x == "auto"):
-        return None
-    return non_negative(name, x)
-
-
-def shape_name(name, x):
-    """One of SHAPES."""
-    if x not in SHAPES:
-        raise SpecError(name, f"must be one of {', '.join(SHAPES)}, got {x!r}")
-    return x
-
-
-def box_pair(name, x):
-    """A pair [Lx, Ly] of positive lengths."""
-    if not isinstance(x, (list, tuple)) or len(x) != 2:
-        raise SpecError(name, f"must be a pair [Lx, Ly], got {x!r}")
-    return (positive(f"{name}[0]", x[0]), positive(f"{name}[1]", x[1]))
-
-
-def vertex_list(name, x):
-    """A list of [x, y] pairs of finite numbers."""
-    if not isinstance(x, (list, tuple)) or not all(isinstance(p, (list, tuple)) and len(p) == 2 for p in x):
-        raise SpecError(name, f"must be a list of [x, y] pairs, got {x!r}")
-    return tuple((_real(f"{name}[{i}][0]", p[0]), _real(f"{name}[{i}][1]", p[1])) for i, p in enumerate(x))
-
-
-def apex(name, x):
-    """An angle in degrees in (0, 180)."""
-    x = _real(name, x, lo=0.0, lo_open=True)
-    if x >= 180.0:
-        raise SpecError(name, f"must be an angle in degrees in (0, 180), got {x!r}")
-    return x
-
-
-def _f(check, default=dataclasses.MISSING, doc=""):
-    """A schema field: ``check(dotted_name, value) -> value``; no default means required."""
-    return field(default=default, metadata={"check": check, "doc": doc})
 
 
 # --------------------------------------------------------------------------- sections
@@ -161,11 +44,11 @@ def _f(check, default=dataclasses.MISSING, doc=""):
 class GasSpec:
     """``[gas]``: N hard disks in a periodic box."""
 
-    n_disks: int = _f(positive_int, doc="N, number of disks")
-    box: tuple[float, float] = _f(box_pair, doc="periodic box [Lx, Ly] (or packing_fraction)")
-    diameter: float = _f(positive, 1.0, "sigma")
-    mass: float = _f(positive, 1.0, "m")
-    restitution: float = _f(restitution, 1.0, "alpha_dd, disk-disk restitution")
+    n_disks: int = schema_field(positive_int, doc="N, number of disks")
+    box: tuple[float, float] = schema_field(box_pair, doc="periodic box [Lx, Ly] (or packing_fraction)")
+    diameter: float = schema_field(positive, 1.0, "sigma")
+    mass: float = schema_field(positive, 1.0, "m")
+    restitution: float = schema_field(restitution, 1.0, "alpha_dd, disk-disk restitution")
 
     @property
     def area(self) -> float:
@@ -187,8 +70,8 @@ class GasSpec:
 class BathSpec:
     """``[bath]``: Langevin bath of the disks (eq. "bath")."""
 
-    temperature: float = _f(positive, 1.0, "T_b")
-    relaxation_time: float = _f(positive_or_inf, math.inf, 'tau_b = 1/Gamma; "inf" = no bath')
+    temperature: float = schema_field(positive, 1.0, "T_b")
+    relaxation_time: float = schema_field(positive_or_inf, math.inf, 'tau_b = 1/Gamma; "inf" = no bath')
 
     @property
     def enabled(self) -> bool:
@@ -205,40 +88,35 @@ class BathSpec:
 class ObjectSpec:
     """``[object]``: the rigid convex body sliding along x."""
 
-    shape: str = _f(shape_name, doc="triangle | isosceles | piston | polygon")
-    mass: float = _f(positive, doc="M (or mass_ratio = eps^2 = m/M)")
-    side: float | None = _f(positive, None, "L: side of the triangle, base of the isosceles, piston length")
-    apex_angle: float | None = _f(apex, None, "isosceles: full apex angle 2 theta_0 in degrees")
-    vertices: tuple | None = _f(vertex_list, None, "polygon: convex vertices [[x, y], ...]")
-    vertex_radius: float = _f(non_negative, 0.0, "sigma_v / 2, rounding of the vertices")
-    restitution_left: float = _f(restitution, 1.0, "alpha_1, faces with n_x < 0")
-    restitution_right: float = _f(restitution, 1.0, "alpha_2, faces with n_x >= 0")
+    shape: str = schema_field(shape_name, doc="triangle | isosceles | piston | polygon")
+    mass: float = schema_field(positive, doc="M (or mass_ratio = eps^2 = m/M)")
+    side: float | None = schema_field(positive, None, "L: side of the triangle, base of the isosceles, piston length")
+    apex_angle: float | None = schema_field(apex, None, "isosceles: full apex angle 2 theta_0 in degrees")
+    vertices: tuple | None = schema_field(vertex_list, None, "polygon: convex vertices [[x, y], ...]")
+    vertex_radius: float = schema_field(non_negative, 0.0, "sigma_v / 2, rounding of the vertices")
+    restitution_left: float = schema_field(restitution, 1.0, "alpha_1, faces with n_x < 0")
+    restitution_right: float = schema_field(restitution, 1.0, "alpha_2, faces with n_x >= 0")
 
 
 @dataclass(frozen=True)
 class RunSpec:
     """``[run]``: what to measure."""
 
-    duration: float = _f(positive, 1.0e4, "measured time after equilibration")
-    equilibration: float = _f(non_negative, 1.0e3, "discarded time before measuring")
-    sample_interval: float = _f(positive, 1.0, "time between samples of the gas")
-    seed: int = _f(seed_int, 1, "seed of all random streams")
+    duration: float = schema_field(positive, 1.0e4, "measured time after equilibration")
+    equilibration: float = schema_field(non_negative, 1.0e3, "discarded time before measuring")
+    sample_interval: float = schema_field(positive, 1.0, "time between samples of the gas")
+    seed: int = schema_field(seed_int, 1, "seed of all random streams")
 
 
 @dataclass(frozen=True)
 class EdmdSpec:
     """``[edmd]``: knobs of the event-driven engine (owned by granratchet_md.edmd)."""
 
-    bath_interval: float | None = _f(auto_or_positive, None, 'time between OU bath kicks ("auto")')
-    tc: float | None = _f(auto_or_non_negative, None, 'TC-model time t_c of the collapse guard ("auto")')
-    cell_size: float | None = _f(auto_or_positive, None, 'cell side ("auto": from the density)')
-    check_overlap: bool = _f(boolean, False, "exact overlap check after every chunk")
-    frame_interval: float | None = _f(auto_or_positive, None, 'time between H5MD position frames ("auto" = none)')
-
-
-def majorant_bound(name, x):
-    """DSMC majorant factor: a number >= 3."""
-    return _real(name, x, lo=3.0)
+    bath_interval: float | None = schema_field(auto_or_positive, None, 'time between OU bath kicks ("auto")')
+    tc: float | None = schema_field(auto_or_non_negative, None, 'TC-model time t_c of the collapse guard ("auto")')
+    cell_size: float | None = schema_field(auto_or_positive, None, 'cell side ("auto": from the density)')
+    check_overlap: bool = schema_field(boolean, False, "exact overlap check after every chunk")
+    frame_interval: float | None = schema_field(auto_or_positive, None, 'time between H5MD position frames ("auto" = none)')
 
 
 @dataclass(frozen=True)
@@ -252,10 +130,10 @@ class DsmcSpec:
     w_max = k sqrt(T_g/m) + |u - V| (a Maxwellian exceeds them with probability exp(-k^2/2)).
     """
 
-    enskog: bool = _f(boolean, False, "scale collision rates by Enskog contact values")
-    majorant_factor: float = _f(majorant_bound, 5.0,
+    enskog: bool = schema_field(boolean, False, "scale collision rates by Enskog contact values")
+    majorant_factor: float = schema_field(majorant_bound, 5.0,
                                 "k of the majorants (>= 3; violations are counted)")
-    bath_step: float | None = _f(auto_or_positive, None,
+    bath_step: float | None = schema_field(auto_or_positive, None,
                                  '"auto" = exact lazy OU bath; a number = Strang splitting step h')
 
 
@@ -268,11 +146,6 @@ _SHAPE_KEYS = {"triangle": {"side"}, "isosceles": {"side", "apex_angle"}, "pisto
                "polygon": {"vertices"}}
 
 
-def _suggest(key: str, valid) -> str:
-    close = difflib.get_close_matches(key, list(valid), n=1, cutoff=0.6)
-    return f" (did you mean {close[0]!r}?)" if close else ""
-
-
 def _build_section(name: str, cls, raw: dict) -> Any:
     if not isinstance(raw, dict):
         raise SpecError(name, f"must be a table, got {raw!r}")
@@ -281,7 +154,7 @@ def _build_section(name: str, cls, raw: dict) -> Any:
     valid = {f.name for f in fields(cls)} | alternatives
     for key in raw:
         if key not in valid:
-            raise SpecError(f"{name}.{key}", "unknown key" + _suggest(key, valid))
+            raise SpecError(f"{name}.{key}", "unknown key" + suggest(key, valid))
     for sec, canon, alt in _EXCLUSIVE:
         if sec != name:
             continue
@@ -339,7 +212,7 @@ class Spec:
             raise SpecError("spec", f"must be a table of sections, got {type(data).__name__}")
         for key in data:
             if key not in _SECTIONS:
-                raise SpecError(key, "unknown section" + _suggest(key, _SECTIONS))
+                raise SpecError(key, "unknown section" + suggest(key, _SECTIONS))
         if "gas" not in data:
             raise SpecError("gas", "missing required section [gas]")
         parts = {}
@@ -421,13 +294,8 @@ class Spec:
         return out
 
     def to_toml(self) -> str:
-        """The canonical form as TOML text."""
-        lines = []
-        for name, table in self.to_dict().items():
-            lines.append(f"[{name}]")
-            lines += [f"{key} = {_toml_value(value)}" for key, value in table.items()]
-            lines.append("")
-        return "\n".join(lines)
+        """The canonical form as TOML text (written by tomli-w; loads back equal)."""
+        return tomli_w.dumps(self.to_dict())
 
     @property
     def spec_hash(self) -> str:
@@ -453,27 +321,13 @@ class Spec:
             section, _, name = key.partition(".")
             if section not in _SECTIONS or not name:
                 raise SpecError(key, "must be a dotted field name like 'object.restitution_right'"
-                                + _suggest(section, _SECTIONS))
+                                + suggest(section, _SECTIONS))
             table = data.setdefault(section, {})
             for sec, canon, alt in _EXCLUSIVE:
                 if sec == section and name in (canon, alt):
                     table.pop(alt if name == canon else canon, None)
             table[name] = val
         return Spec.from_dict(data)
-
-
-def _toml_value(value) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, str):
-        return json.dumps(value)
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        return repr(value)
-    if isinstance(value, (list, tuple)):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise TypeError(f"cannot write {value!r} as TOML")
 
 
 def _normalise(obj):
@@ -487,30 +341,6 @@ def _normalise(obj):
 
 
 # --------------------------------------------------------------------------- loading
-def preset_names() -> list[str]:
-    """Names of the embedded presets (package data ``granratchet_md/presets/*.toml``)."""
-    return sorted(p.name[:-5] for p in resources.files("granratchet_md.presets").iterdir()
-                  if p.name.endswith(".toml"))
-
-
-def preset_text(name: str) -> str:
-    """TOML text of an embedded preset."""
-    if name not in preset_names():
-        raise SpecError("spec", f"no preset named {name!r}; presets: {', '.join(preset_names())}"
-                        + _suggest(name, preset_names()))
-    return resources.files("granratchet_md.presets").joinpath(f"{name}.toml").read_text()
-
-
-def preset_description(name: str) -> str:
-    """The leading comment block of a preset, as one line of text."""
-    lines = []
-    for line in preset_text(name).splitlines():
-        if not line.startswith("#"):
-            break
-        lines.append(line[1:].strip())
-    return " ".join(lines)
-
-
 def load_spec(source: "str | Path | dict | Spec") -> Spec:
     """A validated :class:`Spec` from a preset name, a TOML path, a dict, or a Spec."""
     if isinstance(source, Spec):

@@ -96,21 +96,23 @@ def disk_collision_frequency(spec, T_g: float, g_contact: float = 1.0) -> float:
     return 2.0 * gas.number_density * gas.diameter * math.sqrt(math.pi * T_g / gas.mass) * g_contact
 
 
-def stationary_gas_temperature(spec) -> float | None:
-    """Stationary T_g of the driven gas without the object (dilute, Maxwellian closure).
+def gas_heating_rate(spec, T: float) -> float:
+    """dT_g/dt of the driven gas alone at temperature T (dilute, Maxwellian closure): the bath's
+    heating 2 Gamma (T_b - T) minus the collisional cooling (1 - alpha_dd^2) omega(T) T / 2 of 2D
+    hard disks, omega = 2 n sigma sqrt(pi T/m) (docs/derivations.md)."""
+    cooling = 0.5 * (1.0 - spec.gas.restitution ** 2) * disk_collision_frequency(spec, T) * T
+    return 2.0 * spec.bath.gamma * (spec.bath.temperature - T) - cooling
 
-    Balance of the bath heating 2 Gamma (T_b - T) against the collisional cooling
-    (1 - alpha_dd^2) omega(T) T / 2 of 2D hard disks, omega = 2 n sigma sqrt(pi T/m).
-    ``None`` when there is no stationary state (inelastic gas with the bath off).
+
+def stationary_gas_temperature(spec) -> float | None:
+    """Stationary T_g of the driven gas without the object: the root of :func:`gas_heating_rate`.
+
+    ``None`` when there is no stationary state (inelastic gas with the bath off); an elastic
+    gas keeps T_b. The one source of this temperature for every engine and for ``check``.
     """
     T_b, gamma = spec.bath.temperature, spec.bath.gamma
-    loss = 1.0 - spec.gas.restitution ** 2
-    if loss == 0.0:
+    if spec.gas.restitution == 1.0:
         return T_b
     if gamma == 0.0:
         return None
-
-    def balance(T):
-        return 2.0 * gamma * (T_b - T) - 0.5 * loss * disk_collision_frequency(spec, T) * T
-
-    return brentq(balance, 0.0, T_b, xtol=1e-14 * T_b, rtol=1e-14)
+    return brentq(lambda T: gas_heating_rate(spec, T), 1e-300, T_b, xtol=1e-15 * T_b, rtol=1e-15)

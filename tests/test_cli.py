@@ -5,19 +5,16 @@ import sys
 
 import pytest
 
+import tomli_w
+
 from granratchet_md.cli import main
-from granratchet_md.spec import _toml_value
 
 from .conftest import small_dict
 from .test_spec import BAD
 
 
 def write_toml(path, data):
-    lines = []
-    for section, table in data.items():
-        lines.append(f"[{section}]")
-        lines += [f"{k} = {_toml_value(v)}" for k, v in table.items()]
-    path.write_text("\n".join(lines) + "\n")
+    path.write_text(tomli_w.dumps(data))
     return path
 
 

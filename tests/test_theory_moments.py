@@ -87,10 +87,17 @@ def test_no_stationary_state_without_bath():
 
 
 # ---------------------------------------------------------------- gas terms
-def test_gas_stationary_temperature_matches_foundation():
+def test_gas_stationary_temperature_is_the_root_of_the_cubic_balance():
+    """2 Gamma (T_b - T) = (1 - a^2) n sigma sqrt(pi/m) T^(3/2): a cubic in s = sqrt(T), solved
+    here by numpy's polynomial roots, independently of the engines' bracketing."""
     for a_dd in (0.9, 0.5):
         spec = triangle(1.0).replace("gas.restitution", a_dd)
-        assert stationary_temperature(spec) == pytest.approx(stationary_gas_temperature(spec), rel=1e-12)
+        G, T_b, g = spec.bath.gamma, spec.bath.temperature, spec.gas
+        c3 = (1 - a_dd ** 2) * g.number_density * g.diameter * math.sqrt(math.pi / g.mass)
+        roots = np.roots([c3, 2 * G, 0.0, -2 * G * T_b])
+        s = max(r.real for r in roots if abs(r.imag) < 1e-12 and r.real > 0)
+        assert stationary_temperature(spec) == pytest.approx(s * s, rel=1e-12)
+        assert stationary_gas_temperature(spec) == stationary_temperature(spec)
 
 
 def test_bath_term_is_the_ornstein_uhlenbeck_relaxation():

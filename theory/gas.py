@@ -17,11 +17,10 @@ from __future__ import annotations
 
 import time
 
-from scipy.optimize import brentq
-
 from granratchet_md.results import RunResult, empty_summary
 from granratchet_md.spec import SpecError
-from granratchet_md.timescales import disk_collision_frequency, timescales
+from granratchet_md.timescales import (disk_collision_frequency, gas_heating_rate, stationary_gas_temperature,
+                                       timescales)
 
 
 class NoStationaryGas(SpecError):
@@ -34,26 +33,21 @@ class NoStationaryGas(SpecError):
 def gas_rates(spec, T_g: float, mean_vx: float, mean_vy: float) -> tuple[float, float, float]:
     """Bath + disk-disk parts of (d<v_x>/dt, d<v_y>/dt, dT_g/dt), per disk (dilute gas)."""
     gamma = spec.bath.gamma
-    cooling = 0.5 * (1.0 - spec.gas.restitution ** 2) * disk_collision_frequency(spec, T_g) * T_g
-    return -gamma * mean_vx, -gamma * mean_vy, 2.0 * gamma * (spec.bath.temperature - T_g) - cooling
+    return -gamma * mean_vx, -gamma * mean_vy, gas_heating_rate(spec, T_g)
 
 
 def stationary_temperature(spec) -> float:
-    """Stationary T_g of the driven gas alone (no object): root of :func:`gas_rates`.
+    """Stationary T_g of the driven gas alone (no object): root of :func:`gas_rates`
+    (:func:`granratchet_md.timescales.stationary_gas_temperature`).
 
     Raises :class:`NoStationaryGas` when the gas is inelastic and the bath is off (it cools
     forever, Haff's law). Elastic gas without bath: any T_g is stationary; returns T_b.
     """
-    T_b = spec.bath.temperature
-    if spec.gas.restitution == 1.0 and spec.bath.gamma == 0.0:
-        return T_b
-    if spec.bath.gamma == 0.0:
+    T_g = stationary_gas_temperature(spec)
+    if T_g is None:
         raise NoStationaryGas("the bath is off and alpha_dd < 1: the gas cools forever, "
                               "there is no stationary T_g")
-    if spec.gas.restitution == 1.0:
-        return T_b
-    return brentq(lambda T: gas_rates(spec, T, 0.0, 0.0)[2], 1e-300, T_b, xtol=1e-15 * T_b,
-                  rtol=1e-15)
+    return T_g
 
 
 def gas_only_result(spec, engine: str) -> RunResult:

@@ -175,7 +175,8 @@ def compare_records(records, pairs=None) -> list:
     return comparisons
 
 
-def _format_label(label: dict) -> str:
+def format_label(label: dict) -> str:
+    """A point's swept values as short text: ``restitution_right=0.3, mass_ratio=0.01``."""
     return ", ".join(f"{k.split('.')[-1]}={v:.4g}" if isinstance(v, float) else f"{k.split('.')[-1]}={v}"
                      for k, v in label.items()) or "-"
 
@@ -202,7 +203,7 @@ def format_pair_summary(comparisons) -> str:
         if w is None:
             lines.append(f"| {pair} | {passed} / {n} | - | | | | | |")
             continue
-        lines.append(f"| {pair} | {passed} / {n} | {w.observable} | {_format_label(worst_c.label)} "
+        lines.append(f"| {pair} | {passed} / {n} | {w.observable} | {format_label(worst_c.label)} "
                      f"| {w.a.value:.4g} ± {w.a.err:.2g} | {w.b.value:.4g} ± {w.b.err:.2g} | {w.z:+.2f} "
                      f"| {w.relative:+.2%} |")
     return "\n".join(lines + ["", thresholds_text()])
@@ -215,10 +216,10 @@ def format_table(comparisons) -> str:
     for c in comparisons:
         w = c.worst
         if w is None:
-            lines.append(f"| {c.pair} | {_format_label(c.label)} | no common observable | | | | | |")
+            lines.append(f"| {c.pair} | {format_label(c.label)} | no common observable | | | | | |")
             continue
         lines.append(
-            f"| {c.pair} | {_format_label(c.label)} | {'PASS' if c.passed else 'FAIL'} | {w.observable} "
+            f"| {c.pair} | {format_label(c.label)} | {'PASS' if c.passed else 'FAIL'} | {w.observable} "
             f"| {w.a.value:.4g} ± {w.a.err:.2g} | {w.b.value:.4g} ± {w.b.err:.2g} | {w.z:+.2f} "
             f"| {w.relative:+.2%} |")
     lines.append("")

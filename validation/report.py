@@ -18,7 +18,7 @@ import numpy as np
 from granratchet_md.engines import available_engines, is_simulation
 
 from . import figures, regime_map
-from .compare import compare_records, format_table, pair_summary, thresholds_text
+from .compare import compare_records, format_label, format_table, pair_summary, thresholds_text
 from .store import load_runs
 
 STYLE = """
@@ -50,11 +50,6 @@ def _table(header, rows, classes=None) -> str:
     return "\n".join(out)
 
 
-def _label(label: dict) -> str:
-    return ", ".join(f"{k.split('.')[-1]}={v:.4g}" if isinstance(v, float) else f"{k.split('.')[-1]}={v}"
-                     for k, v in label.items()) or "-"
-
-
 def _figure(name, path, caption) -> str:
     return (f'<figure id="{_e(Path(path).stem)}"><img src="{_e(Path(path).name)}" alt="{_e(name)}">'
             f"<figcaption><b>{_e(name)}.</b> {_e(caption)}</figcaption></figure>")
@@ -68,7 +63,7 @@ def verdict_section(comparisons) -> str:
             rows.append([pair, n, passed, "no common observable", "", "", "", ""])
             classes.append("")
             continue
-        rows.append([pair, n, passed, worst.observable, _label(worst_c.label),
+        rows.append([pair, n, passed, worst.observable, format_label(worst_c.label),
                      f"{worst.a.value:.4g} ± {worst.a.err:.2g} vs {worst.b.value:.4g} ± {worst.b.err:.2g}",
                      f"{worst.z:+.2f}", f"{worst.relative:+.2%}"])
         classes.append("pass" if passed == n else "fail")
@@ -76,7 +71,7 @@ def verdict_section(comparisons) -> str:
         return "<p>No spec was run by two engines: nothing to compare.</p>"
     table = _table(["engine pair", "points", "passed", "worst observable", "at point", "a vs b", "z",
                     "relative"], rows, classes)
-    details = [[c.pair, _label(c.label), "PASS" if c.passed else "FAIL", r.observable,
+    details = [[c.pair, format_label(c.label), "PASS" if c.passed else "FAIL", r.observable,
                 f"{r.a.value:.4g} ± {r.a.err:.2g}", f"{r.b.value:.4g} ± {r.b.err:.2g}",
                 f"{r.z:+.2f}", f"{r.relative:+.2%}", "pass" if r.passed else "FAIL"]
                for c in comparisons for r in c.rows]
@@ -103,7 +98,7 @@ def centre_of_mass_section(records) -> str:
             continue
         n, m = result.spec.gas.n_disks, result.spec.gas.mass
         var = float(np.var(u))
-        rows.append([r.sweep, _label(r.label), r.engine, n, f"{r.object_mass:.4g}", f"{r.summary['T_r']:.4g}",
+        rows.append([r.sweep, format_label(r.label), r.engine, n, f"{r.object_mass:.4g}", f"{r.summary['T_r']:.4g}",
                      f"{n * m * var / result.spec.bath.temperature:.3g}", f"{r.object_mass * var:.3g}",
                      f"{r.object_mass * var / r.summary['T_r']:.2f}"])
     if not rows:
@@ -126,16 +121,16 @@ def provenance_section(records, errors, manifests) -> str:
         parts.append("<p>versions: " + _e(", ".join(f"{k} {v}" for k, v in m["versions"].items())) + "</p>")
         parts.append("<details><summary>sweep definition</summary><pre>"
                      + _e(json.dumps(m["definition"], indent=1, default=str)) + "</pre></details>")
-        rows = [[r.spec_hash[:12], _label(r.label), r.engine, r.replica, r.seed, f"{r.wall_seconds:.2f}"]
+        rows = [[r.spec_hash[:12], format_label(r.label), r.engine, r.replica, r.seed, f"{r.wall_seconds:.2f}"]
                 for r in runs]
         parts.append("<details><summary>runs: seeds and run times</summary>"
                      + _table(["spec_hash", "point", "engine", "replica", "seed", "wall s"], rows)
                      + "</details>")
-        specs = "".join(f"<h4>{_e(p['spec_hash'][:12])}: {_e(_label(p['label']))}</h4><pre>"
+        specs = "".join(f"<h4>{_e(p['spec_hash'][:12])}: {_e(format_label(p['label']))}</h4><pre>"
                         + _e(json.dumps(p["spec"], indent=1)) + "</pre>" for p in m["points"])
         parts.append(f"<details><summary>resolved specs</summary>{specs}</details>")
     if errors:
-        rows = [[e["sweep"], e["spec_hash"][:12], _label(e["label"]), e["engine"], e["replica"], e["error"]]
+        rows = [[e["sweep"], e["spec_hash"][:12], format_label(e["label"]), e["engine"], e["replica"], e["error"]]
                 for e in errors]
         parts.insert(0, "<h3>failed runs</h3>" + _table(["sweep", "spec_hash", "point", "engine", "replica",
                                                          "error"], rows))
