@@ -9,7 +9,8 @@ subparser and sets ``handler=fn`` with ``fn(args) -> int``.
 Bad input of any kind prints one line ``granratchet: error: ...`` on stderr and exits with
 status 2; outputs (``--out``, ``--checkpoint``, ``-o``) that cannot be written are refused the
 same way before any work starts. stdout carries only results (with ``--json``: exactly one JSON
-object). A run stopped by Ctrl-C still prints and writes its partial result, then exits with
+object); warnings (e.g. a run too short for its object statistics to converge) are one line
+``granratchet: warning: ...`` on stderr. A run stopped by Ctrl-C still prints and writes its partial result, then exits with
 status 130; a closed stdout (``| head``) ends the command quietly with status 141.
 """
 
@@ -19,6 +20,7 @@ import argparse
 import math
 import os
 import sys
+import warnings
 from importlib.metadata import entry_points
 
 from . import __version__
@@ -142,13 +144,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    print(f"granratchet: warning: {message}", file=sys.stderr)
+
+
 def main(argv=None) -> int:
     """Entry point of the console script; returns the exit status."""
     try:
         args = build_parser().parse_args(argv)
         if getattr(args, "seed", None) is not None and args.seed < 0:
             raise UsageError("--seed must be a non-negative integer")
-        return args.handler(args)
+        with warnings.catch_warnings():   # warnings a user needs, one line each, no source line
+            warnings.showwarning = _show_warning
+            return args.handler(args)
     except (SpecError, EngineNotAvailable, UsageError) as exc:
         print(f"granratchet: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -17,14 +17,10 @@ import math
 
 import numpy as np
 
-from .results import COLLISION_LOG_DTYPE, Histogram, RunResult, TransitionRates, empty_summary
+from .records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE
+from .results import Histogram, RunResult, TransitionRates, empty_summary
 from .statistics import block_average, jackknife
 from .timescales import timescales
-
-#: gas sample at one time: velocity sums over disks and the cumulative disk-disk collision count
-SAMPLE_DTYPE = np.dtype([("time", "f8"), ("sum_vx", "f8"), ("sum_vy", "f8"), ("sum_v2", "f8"),
-                         ("n_dd", "i8")])
-
 
 def velocity_path(log, t_start: float, t_end: float, V_start: float) -> tuple[np.ndarray, np.ndarray]:
     """V(t) as breakpoints ``b`` (len k+2: t_start, collision times, t_end) and values (len k+1)."""
@@ -118,7 +114,7 @@ def simulation_result(spec, *, engine: str, seed, log, samples, t_start: float, 
         summary.update(mean_V=mean_V, mean_V_err=mean_V_err, T_r=T_r, T_r_err=T_r_err, xi=xi,
                        xi_err=xi_err, eta=eta, eta_err=eta_err,
                        collision_rate=len(log) / duration, collision_rate_err=rate_err)
-        series["V"] = m1  # exact average over [time[k], time[k+1]]
+        series["V"] = values[np.searchsorted(log["time"], samples["time"], side="left")]  # V at each sample
         if edges is None:
             edges = default_edges(values, np.diff(breaks))
         p_V = velocity_histogram(breaks, values, edges)

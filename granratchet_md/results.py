@@ -27,6 +27,7 @@ import numpy as np
 
 from . import __version__
 from .files import atomic_path
+from .records import COLLISION_LOG_DTYPE
 
 #: keys every summary carries (contract); ``None`` where not applicable
 SUMMARY_KEYS = (
@@ -35,11 +36,6 @@ SUMMARY_KEYS = (
     "collision_rate_err", "disk_collision_rate", "duration", "events", "wall_seconds",
     "tau_dd", "tau_b", "tau_rd0", "tau_dr0", "regime",
 )
-
-#: one row per object-disk collision
-COLLISION_LOG_DTYPE = np.dtype([("time", "f8"), ("V_before", "f8"), ("V_after", "f8"),
-                                ("normal_x", "f8"), ("normal_y", "f8")])
-
 
 @dataclass
 class Histogram:
@@ -219,8 +215,10 @@ def _str(x) -> str:
 def _time_series(parent, name, value, times):
     g = parent.create_group(name)
     n = len(value)
+    if times is not None and len(times) != n:
+        raise ValueError(f"series {name!r} has {n} values for {len(times)} times")
     g["step"] = np.arange(n, dtype=np.int64)
-    g["time"] = np.asarray(times, dtype=float)[:n] if times is not None else np.arange(n, dtype=float)
+    g["time"] = np.asarray(times, dtype=float) if times is not None else np.arange(n, dtype=float)
     g["value"] = value
     return g
 

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from granratchet_md.observables import SAMPLE_DTYPE, simulation_result
-from granratchet_md.results import COLLISION_LOG_DTYPE
+from granratchet_md.observables import simulation_result
+from granratchet_md.records import SAMPLE_DTYPE
+from granratchet_md.records import COLLISION_LOG_DTYPE
 from granratchet_md.spec import Spec
 
 from .conftest import small_dict

@@ -7,7 +7,8 @@ import numpy as np
 import pyh5md
 import pytest
 
-from granratchet_md.results import (COLLISION_LOG_DTYPE, SUMMARY_KEYS, Histogram, RunResult,
+from granratchet_md.records import COLLISION_LOG_DTYPE
+from granratchet_md.results import (SUMMARY_KEYS, Histogram, RunResult,
                                     TransitionRates, empty_summary)
 
 
@@ -27,7 +28,7 @@ def make_result(spec, with_frames=True):
                   "object": rngen.uniform(size=(2, 2))}
     return RunResult(
         engine="dsmc", spec=spec, seed=7, summary=summary,
-        series={"time": np.arange(11.0), "T_g": rngen.uniform(size=11), "V": rngen.uniform(size=10)},
+        series={"time": np.arange(11.0), "T_g": rngen.uniform(size=11), "V": rngen.uniform(size=11)},
         collision_log=log, p_V=Histogram(edges, rngen.uniform(size=6)),
         W=TransitionRates(edges, edges, rngen.uniform(size=(6, 6)), rngen.integers(0, 5, (6, 6)).astype(float),
                           rngen.uniform(size=6)),
@@ -83,3 +84,29 @@ def test_writing_is_atomic(tmp_path, triangle_spec):
     path = tmp_path / "run.h5"
     make_result(triangle_spec, with_frames=False).write_h5md(path)
     assert [p.name for p in tmp_path.iterdir()] == ["run.h5"]
+
+
+def test_every_series_shares_its_sample_times(tmp_path):
+    """V, T_g, <v_x>, <v_y> of a real run have one value per sample time, in memory and on disk;
+    V is the object's velocity at the sample time (the value after every earlier collision)."""
+    import h5py
+
+    from granratchet_md.edmd import run
+
+    spec = {"gas": {"n_disks": 200, "packing_fraction": 0.03, "restitution": 0.9},
+            "bath": {"relaxation_time": 30.0},
+            "object": {"shape": "triangle", "side": 3.0, "mass_ratio": 0.5, "restitution_right": 0.5},
+            "run": {"duration": 40.0, "equilibration": 5.0, "sample_interval": 2.0, "seed": 2}}
+    result = run(spec, progress=False)
+    times = result.series["time"]
+    assert len(times) == 21
+    for name in ("V", "T_g", "mean_vx", "mean_vy"):
+        assert len(result.series[name]) == len(times), name
+    log = result.collision_log
+    k = 7
+    before = log["time"] < times[k]
+    assert before.any() and result.series["V"][k] == log["V_after"][before][-1]
+    path = result.write_h5md(tmp_path / "r.h5")
+    with h5py.File(path) as f:
+        for name in ("V", "T_g", "mean_vx", "mean_vy"):
+            np.testing.assert_array_equal(f[f"observables/{name}/time"][()], times)
