@@ -59,7 +59,9 @@ from .layout import (C_CAND_DD, C_CAND_OBJ, C_COLL_DD, C_COLL_OBJ, C_KICK, C_REB
                      C_VIOL_DD, C_VIOL_OBJ, P_ALPHA_DD, P_DT_SAMPLE, P_EPS2, P_GAMMA, P_K, P_KICK_A, P_KICK_H,
                      P_KICK_S, P_N, P_N_INTERVALS, P_PREFETCH, P_RATE_DD, P_RATE_OBJ, P_REBASE, P_T_END,
                      P_T_START, P_TB_M, PREFETCH_DEPTH, S_G_MAX, S_INV_W, S_S0, S_S1X, S_S1Y, S_S2, S_T_NEXT,
-                     S_T_REF, S_T_W, S_TIME, S_V, S_V_START, S_W_MAX, S_W_NOW)
+                     S_T_REF, S_T_W, S_TIME, S_W_MAX, S_W_NOW, P_OBJECTS, P_REACTION)
+from granratchet_md.records import (LOG_DISK, LOG_NX, LOG_NY, LOG_OBJECT, LOG_RECOLLISION, LOG_TIME, LOG_U,
+                                    LOG_V_AFTER, LOG_V_BEFORE)
 
 REFRESH_EVERY = 16          # candidates between refreshes of the majorants
 #: below this Gamma dt the weight is carried by the cubic Taylor factor (error x^4/24 < 1e-17)
@@ -78,13 +80,17 @@ def _expected(s1x, s1y, s2, s0, t, t_ref, gamma, tb_m, n):
 
 
 @njit(cache=True, inline="always")
-def _bounds(s1x, s1y, s2, s0, t, t_ref, V, gamma, tb_m, n, k):
-    """(g_max, w_max) from the current estimate of T_g (kinetic energy about the mean)."""
+def _bounds(s1x, s1y, s2, s0, t, t_ref, Vs, gamma, tb_m, n, k):
+    """(g_max, w_max) from the current estimate of T_g (kinetic energy about the mean); w_max
+    bounds every object ``Vs``: k sqrt(T_est/m) + max |u - V x|."""
     sx, sy, sv2 = _expected(s1x, s1y, s2, s0, t, t_ref, gamma, tb_m, n)
     ux, uy = sx / n, sy / n
     t_m = max(0.5 * (sv2 / n - ux * ux - uy * uy), 1e-300)   # T_est / m
-    du = ux - V
-    return k * math.sqrt(2.0 * t_m), k * math.sqrt(t_m) + math.sqrt(du * du + uy * uy)
+    d2 = 0.0
+    for o in range(Vs.shape[0]):
+        du = ux - Vs[o]
+        d2 = max(d2, du * du)
+    return k * math.sqrt(2.0 * t_m), k * math.sqrt(t_m) + math.sqrt(d2 + uy * uy)
 
 
 @njit(cache=True, _nrt=False)
@@ -95,10 +101,10 @@ def expected_sums(sc, par, t):
 
 
 @njit(cache=True, _nrt=False)
-def refresh_bounds(sc, par, t):
-    """Set g_max and w_max from the current estimate of T_g."""
+def refresh_bounds(sc, par, Vs, t):
+    """Set g_max and w_max from the current estimate of T_g and the objects' velocities."""
     sc[S_G_MAX], sc[S_W_MAX] = _bounds(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], t, sc[S_T_REF],
-                                       sc[S_V], par[P_GAMMA], par[P_TB_M], par[P_N], par[P_K])
+                                       Vs, par[P_GAMMA], par[P_TB_M], par[P_N], par[P_K])
 
 
 @njit(cache=True, _nrt=False)
@@ -167,9 +173,10 @@ def _split_kick(gas, rs, kick_a, kick_s):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _disk_candidate(gas, cnt, rs, slot, sums, g_max, w_now, inv_w, tb_m, half_1pa, bath, prefetch):
+def _disk_candidate(gas, cnt, rs, slot, sums, g_max, w_now, inv_w, tb_m, half_1pa, bath, prefetch, last):
     """Eq. "rulesdd" on the pre-drawn pair of ring ``slot`` (replaced by a fresh pair), accepted
-    with probability |g| / g_max. Returns (gas sums, accepted, violated)."""
+    with probability |g| / g_max; an accepted pair's recollision flags are cleared (``last``,
+    empty without object). Returns (gas sums, accepted, violated)."""
     s1x, s1y, s2, s0 = sums
     i, j = cnt[slot], cnt[slot + 1]
     next_i, next_j = _pair(rs, gas.shape[0])
@@ -206,6 +213,9 @@ def _disk_candidate(gas, cnt, rs, slot, sums, g_max, w_now, inv_w, tb_m, half_1p
         if not bath:
             s2 += vix * vix + viy * viy + vjx * vjx + vjy * vjy
             gas[i, 0], gas[i, 1], gas[j, 0], gas[j, 1] = vix, viy, vjx, vjy
+        if last.shape[0]:
+            last[i] = 0
+            last[j] = 0
     if bath:
         gas[i, 0], gas[i, 1], gas[i, 2] = vix, viy, w_now
         gas[j, 0], gas[j, 1], gas[j, 2] = vjx, vjy, w_now
@@ -217,10 +227,11 @@ def _disk_candidate(gas, cnt, rs, slot, sums, g_max, w_now, inv_w, tb_m, half_1p
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _object_candidate(gas, rs, table, sums, V, w_max, w_now, inv_w, tb_m, eps2, bath):
+def _object_candidate(gas, rs, table, sums, V, w_max, w_now, inv_w, tb_m, eps2, bath, reaction):
     """Eq. "rules" between a random disk and a surface element theta ~ F(theta), accepted with
-    probability max(0, -(v - V x).k_perp) / w_max. Returns (gas sums, V after, accepted,
-    violated, n_x, n_y) with n the contact normal."""
+    probability max(0, -(v - V x).k_perp) / w_max; the disk gets the opposite impulse unless the
+    object is a test object (``reaction`` False). Returns (gas sums, V after, accepted, violated,
+    n_x, n_y, disk, u) with n the contact normal and u the disks' mean x-velocity just before."""
     s1x, s1y, s2, s0 = sums
     j = np.int64(uniform(rs) * gas.shape[0])
     theta, alpha = sample_surface(table, uniform(rs), uniform(rs))
@@ -237,17 +248,19 @@ def _object_candidate(gas, rs, table, sums, V, w_max, w_now, inv_w, tb_m, eps2, 
     violated = -w > w_max
     accepted = u < -w
     V_after = V
+    u_gas = (s1x * inv_w + vx) / gas.shape[0]   # E sum v_x of the others, plus this disk's v_x
     if accepted:
         f = (1.0 + alpha) * w / (1.0 + eps2 * sin_t * sin_t)
         V_after = V + eps2 * sin_t * f
-        vx -= sin_t * f
-        vy += cos_t * f
+        if reaction:
+            vx -= sin_t * f
+            vy += cos_t * f
     gas[j, 0], gas[j, 1], gas[j, 2] = vx, vy, w_now
     s1x += w_now * vx
     s1y += w_now * vy
     s2 += w_now * w_now * (vx * vx + vy * vy)
     s0 += w_now * w_now
-    return (s1x, s1y, s2, s0), V_after, accepted, violated, sin_t, -cos_t
+    return (s1x, s1y, s2, s0), V_after, accepted, violated, sin_t, -cos_t, j, u_gas
 
 
 @njit(cache=True, _nrt=False, inline="always")
@@ -257,9 +270,9 @@ def _sample_time(par, k):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _rates(par, sums, t, t_ref, V, nf):
+def _rates(par, sums, t, t_ref, Vs, nf):
     """(g_max, w_max, 1/R) from the current estimate of the gas (:func:`_bounds`)."""
-    g_max, w_max = _bounds(sums[0], sums[1], sums[2], sums[3], t, t_ref, V, par[P_GAMMA], par[P_TB_M], nf,
+    g_max, w_max = _bounds(sums[0], sums[1], sums[2], sums[3], t, t_ref, Vs, par[P_GAMMA], par[P_TB_M], nf,
                            par[P_K])
     return g_max, w_max, 1.0 / (par[P_RATE_DD] * g_max + par[P_RATE_OBJ] * w_max)
 
@@ -278,24 +291,25 @@ def _carried_weight(gamma, t, t_w, t_ref, w_now, inv_w):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _sample(s, samples, n_samples, k, t, sx, sy, sv2, V, coll_dd):
+def _sample(s, samples, n_samples, k, t, sx, sy, sv2, coll_dd):
     """Gas sample k (row n_samples) at time t; the first one also records V at t_start."""
     if k == 0:
-        s.sc[S_V_START] = V
+        for o in range(s.V.shape[0]):
+            s.V_start[o] = s.V[o]
     _write_sample(samples, n_samples, t, sx, sy, sv2, coll_dd)
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _kick(s, t, sums, t_ref, V, nf, tie, samples, n_samples, k_sample, coll_dd):
+def _kick(s, t, sums, t_ref, nf, tie, samples, n_samples, k_sample, coll_dd):
     """Split-bath kick at time t, then the next candidate time; with ``tie`` the sample due at t
     is written as the mean of the values just before and after the kick (T_g jumps there).
     Returns (sums, bounds, t_next)."""
     s1x, s1y, s2 = _split_kick(s.gas, s.rng, s.par[P_KICK_A], s.par[P_KICK_S])
     if tie:
         _sample(s, samples, n_samples, k_sample, t, 0.5 * (sums[0] + s1x), 0.5 * (sums[1] + s1y),
-                0.5 * (sums[2] + s2), V, coll_dd)
+                0.5 * (sums[2] + s2), coll_dd)
     sums = (s1x, s1y, s2, sums[3])
-    bounds = _rates(s.par, sums, t, t_ref, V, nf)
+    bounds = _rates(s.par, sums, t, t_ref, s.V, nf)
     s.cnt[C_KICK] += 1
     return sums, bounds, t + exponential(s.rng) * bounds[2]
 
@@ -312,38 +326,46 @@ def _rebase(s, t, sums, t_ref):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _candidate(s, consts, t, sums, V, bounds, weight, t_ref, counts, ring_head, log, n_log, nf):
-    """One candidate at time t: disk-disk with probability R_dd / R, else an object candidate
-    (logged if accepted in the measured window, and the majorants follow the new V).
-    ``consts`` = (R_dd / g_max, R_obj / w_max, T_b/m, (1 + alpha_dd)/2, eps^2, bath on, prefetch
-    on), ``bounds`` = (g_max, w_max, 1/R), ``weight`` = (W, 1/W), ``counts`` = candidates,
-    collisions and violations (disk-disk, object; kept in registers, cnt holds them between
-    calls). Returns the updated (sums, V, bounds, counts, ring_head, n_log)."""
+def _candidate(s, consts, t, sums, bounds, weight, t_ref, counts, ring_head, log, n_log, nf):
+    """One candidate at time t: disk-disk with probability R_dd / R, else an object candidate on
+    one of the K objects (logged if accepted in the measured window; the majorants follow the
+    new V). ``consts`` = (R_dd / g_max, R_obj / w_max, T_b/m, (1 + alpha_dd)/2, eps^2, bath on,
+    prefetch on, K, reaction), ``bounds`` = (g_max, w_max, 1/R), ``weight`` = (W, 1/W),
+    ``counts`` = candidates, collisions and violations (disk-disk, object; kept in registers,
+    cnt holds them between calls). Returns the updated (sums, bounds, counts, ring_head, n_log)."""
     cand_dd, coll_dd, cand_obj, coll_obj, viol_dd, viol_obj = counts
     gas, rs = s.gas, s.rng
-    rate_dd, rate_obj, tb_m, half_1pa, eps2, bath, prefetch = consts
+    rate_dd, rate_obj, tb_m, half_1pa, eps2, bath, prefetch, n_objects, reaction = consts
     g_max, w_max, _ = bounds
     w_now, inv_w = weight
     r_dd = rate_dd * g_max
     if rate_obj == 0.0 or uniform(rs) * (r_dd + rate_obj * w_max) < r_dd:
         sums, accepted, violated = _disk_candidate(gas, s.cnt, rs, C_RING + 2 * ring_head, sums, g_max, w_now,
-                                                   inv_w, tb_m, half_1pa, bath, prefetch)
+                                                   inv_w, tb_m, half_1pa, bath, prefetch, s.last)
         counts = (cand_dd + 1, coll_dd + accepted, cand_obj, coll_obj, viol_dd + violated, viol_obj)
-        return sums, V, bounds, counts, (ring_head + 1) % PREFETCH_DEPTH, n_log
-    sums, V_after, accepted, violated, nx, ny = _object_candidate(gas, rs, s.table, sums, V, w_max, w_now, inv_w,
-                                                                  tb_m, eps2, bath)
+        return sums, bounds, counts, (ring_head + 1) % PREFETCH_DEPTH, n_log
+    obj = 0 if n_objects == 1 else np.int64(uniform(rs) * n_objects)
+    V = s.V[obj]
+    sums, V_after, accepted, violated, nx, ny, j, u_gas = _object_candidate(
+        gas, rs, s.table, sums, V, w_max, w_now, inv_w, tb_m, eps2, bath, reaction)
     counts = (cand_dd, coll_dd, cand_obj + 1, coll_obj + accepted, viol_dd, viol_obj + violated)
     if accepted:
         par = s.par
         if t >= par[P_T_START] and t <= par[P_T_END]:
-            log[n_log, 0] = t
-            log[n_log, 1] = V
-            log[n_log, 2] = V_after
-            log[n_log, 3] = nx
-            log[n_log, 4] = ny
+            log[n_log, LOG_TIME] = t
+            log[n_log, LOG_V_BEFORE] = V
+            log[n_log, LOG_V_AFTER] = V_after
+            log[n_log, LOG_NX] = nx
+            log[n_log, LOG_NY] = ny
+            log[n_log, LOG_DISK] = j
+            log[n_log, LOG_U] = u_gas
+            log[n_log, LOG_OBJECT] = obj
+            log[n_log, LOG_RECOLLISION] = 1.0 if s.last[j] == obj + 1 else 0.0
             n_log += 1
-        bounds = _rates(par, sums, t, t_ref, V_after, nf)
-    return sums, V_after, bounds, counts, ring_head, n_log
+        s.last[j] = obj + 1
+        s.V[obj] = V_after
+        bounds = _rates(par, sums, t, t_ref, s.V, nf)
+    return sums, bounds, counts, ring_head, n_log
 
 
 @njit(cache=True, _nrt=False)
@@ -366,8 +388,8 @@ def advance(s, t_target, log, n_log, samples, n_samples):
     nf = float(gas.shape[0])
     gamma, n_intervals, kick_h = par[P_GAMMA], int(par[P_N_INTERVALS]), par[P_KICK_H]
     consts = (par[P_RATE_DD], par[P_RATE_OBJ], par[P_TB_M], 0.5 * (1.0 + par[P_ALPHA_DD]), par[P_EPS2], gamma > 0.0,
-              par[P_PREFETCH] != 0.0)
-    t, t_next, V, t_ref = sc[S_TIME], sc[S_T_NEXT], sc[S_V], sc[S_T_REF]
+              par[P_PREFETCH] != 0.0, np.int64(par[P_OBJECTS]), par[P_REACTION] != 0.0)
+    t, t_next, t_ref = sc[S_TIME], sc[S_T_NEXT], sc[S_T_REF]
     sums = (sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0])
     bounds = (sc[S_G_MAX], sc[S_W_MAX], 1.0 / (par[P_RATE_DD] * sc[S_G_MAX] + par[P_RATE_OBJ] * sc[S_W_MAX]))
     weight, t_w = (sc[S_W_NOW], sc[S_INV_W]), sc[S_T_W]
@@ -386,7 +408,7 @@ def advance(s, t_target, log, n_log, samples, n_samples):
             if n_samples == samples.shape[0]:
                 break
             sx, sy, sv2 = _expected(sums[0], sums[1], sums[2], sums[3], t_sample, t_ref, gamma, par[P_TB_M], nf)
-            _sample(s, samples, n_samples, k_sample, t_sample, sx, sy, sv2, V, counts[1])
+            _sample(s, samples, n_samples, k_sample, t_sample, sx, sy, sv2, counts[1])
             n_samples += 1
             k_sample += 1
             t_sample = _sample_time(par, k_sample)
@@ -396,7 +418,7 @@ def advance(s, t_target, log, n_log, samples, n_samples):
             if tie and n_samples == samples.shape[0]:
                 break
             t = t_kick
-            sums, bounds, t_next = _kick(s, t, sums, t_ref, V, nf, tie, samples, n_samples, k_sample, counts[1])
+            sums, bounds, t_next = _kick(s, t, sums, t_ref, nf, tie, samples, n_samples, k_sample, counts[1])
             if tie:
                 n_samples += 1
                 k_sample += 1
@@ -413,15 +435,15 @@ def advance(s, t_target, log, n_log, samples, n_samples):
         if gamma > 0.0:
             weight = _carried_weight(gamma, t, t_w, t_ref, weight[0], weight[1])
             t_w = t
-        sums, V, bounds, counts, ring_head, n_log = _candidate(s, consts, t, sums, V, bounds, weight, t_ref,
-                                                               counts, ring_head, log, n_log, nf)
+        sums, bounds, counts, ring_head, n_log = _candidate(s, consts, t, sums, bounds, weight, t_ref, counts,
+                                                            ring_head, log, n_log, nf)
         candidates = counts[0] + counts[2]
         if candidates % RESUM_EVERY == 0 or gamma * (t - t_ref) > par[P_REBASE]:
             sums, t_ref, weight, t_w = _rebase(s, t, sums, t_ref)
         if candidates % REFRESH_EVERY == 0:
-            bounds = _rates(par, sums, t, t_ref, V, nf)
+            bounds = _rates(par, sums, t, t_ref, s.V, nf)
         t_next = t + exponential(rs) * bounds[2]
-    sc[S_TIME], sc[S_T_NEXT], sc[S_V], sc[S_G_MAX], sc[S_W_MAX] = t, t_next, V, bounds[0], bounds[1]
+    sc[S_TIME], sc[S_T_NEXT], sc[S_G_MAX], sc[S_W_MAX] = t, t_next, bounds[0], bounds[1]
     sc[S_T_REF], sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = t_ref, sums[0], sums[1], sums[2], sums[3]
     sc[S_W_NOW], sc[S_T_W], sc[S_INV_W] = weight[0], t_w, weight[1]
     cnt[C_RING_HEAD], cnt[C_SAMPLE] = ring_head, k_sample

@@ -5,7 +5,10 @@ of the time t_i the disk was last touched (:mod:`dsmc.kernel`). ``par`` float64:
 ``sc`` float64: the scalar state (time, next candidate, V, majorants, the lazy gas sums).
 ``cnt`` int64: counters, the sample and kick indices, the ring of pre-drawn pairs. ``rng``: the
 xoshiro256** state of the dynamics. ``table``: the body's surface table
-(:attr:`granratchet_md.geometry.Body.surface_table`).
+(:attr:`granratchet_md.geometry.Body.surface_table`). ``V`` (K,): the velocities of the K
+objects (``[dsmc] test_objects``), ``V_start`` (K,) theirs at the start of the measured window.
+``last`` (N,) int8: 1 + the index of the object a disk last collided with, 0 when its last
+collision was with a disk (or it has none): the recollisions of the collision log.
 """
 
 from collections import namedtuple
@@ -13,7 +16,7 @@ from collections import namedtuple
 import numpy as np
 
 #: every array of a DSMC state, handed to the kernels as one container
-State = namedtuple("State", ["gas", "sc", "cnt", "par", "rng", "table"])
+State = namedtuple("State", ["gas", "sc", "cnt", "par", "rng", "table", "V", "V_start", "last"])
 
 # ------------------------------------------------------------------ parameter slots (par)
 P_N = 0            # number of disks
@@ -34,28 +37,29 @@ P_KICK_H = 14      # split bath: OU(h) kick of every disk at (k + 1/2) h (0: exa
 P_KICK_A = 15      # split bath: exp(-Gamma h)
 P_KICK_S = 16      # split bath: sqrt(T_b/m (1 - exp(-2 Gamma h)))
 P_PREFETCH = 17    # 1: prefetch the rows of the pre-drawn pairs (set from PREFETCH_MIN_DISKS)
-N_PAR = 18
+P_OBJECTS = 18     # K, the number of objects (0 without object)
+P_REACTION = 19    # 1: the object acts back on the gas (K = 1); 0: test objects (K >= 2)
+N_PAR = 20
 
 # ------------------------------------------------------------------ scalar state slots (sc)
 #: version of the state layout below, stored with every checkpoint (another layout is refused):
-#: 2 = 1 / W carried in the state (S_INV_W)
-STATE_LAYOUT = 2
+#: 2 = 1 / W carried in the state (S_INV_W); 3 = K objects (V, V_start), recollision flags
+#: (last) and the nine-column collision log
+STATE_LAYOUT = 3
 S_TIME = 0         # current time (all events before it are done)
 S_T_NEXT = 1       # time of the next candidate (drawn, not yet processed)
-S_V = 2            # object velocity V
-S_V_START = 3      # V at t_start (NaN until then)
-S_G_MAX = 4        # disk-disk majorant of |g|
-S_W_MAX = 5        # object majorant of the approach speed
-S_T_REF = 6        # reference time of the OU weights w_i
-S_S1X = 7          # sum_i w_i v_x,i   (gas sums of the lazy state, see the module docstring)
-S_S1Y = 8          # sum_i w_i v_y,i
-S_S2 = 9           # sum_i w_i^2 |v_i|^2
-S_S0 = 10          # sum_i w_i^2
-S_W_NOW = 11       # the weight W = exp(Gamma (t_w - t_ref)) of the last candidate ...
-S_T_W = 12         # ... at time t_w (exact bath: W is carried from candidate to candidate)
-S_INV_W = 13       # 1 / W, carried alongside (part of the state: recomputing it at a chunk
+S_G_MAX = 2        # disk-disk majorant of |g|
+S_W_MAX = 3        # object majorant of the approach speed
+S_T_REF = 4        # reference time of the OU weights w_i
+S_S1X = 5          # sum_i w_i v_x,i   (gas sums of the lazy state, see the module docstring)
+S_S1Y = 6          # sum_i w_i v_y,i
+S_S2 = 7           # sum_i w_i^2 |v_i|^2
+S_S0 = 8           # sum_i w_i^2
+S_W_NOW = 9        # the weight W = exp(Gamma (t_w - t_ref)) of the last candidate ...
+S_T_W = 10         # ... at time t_w (exact bath: W is carried from candidate to candidate)
+S_INV_W = 11       # 1 / W, carried alongside (part of the state: recomputing it at a chunk
                    # boundary would change the trajectory by round-off)
-N_SC = 14
+N_SC = 12
 
 # ------------------------------------------------------------------ counters (cnt)
 C_CAND_DD = 0      # disk-disk candidates

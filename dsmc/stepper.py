@@ -18,6 +18,8 @@ from . import layout as L
 CANDIDATES_PER_CHUNK = 2.0e7
 #: the surface table of a gas without object (never sampled: its candidate rate is 0)
 NO_BODY_TABLE = np.array([1.0, 0.0, 1.0, 1.0, 1.0, 0.0, 1.0])
+#: the arrays of the state that a checkpoint holds (the rest is constant for a spec)
+_CHECKPOINT_ARRAYS = ("gas", "sc", "cnt", "rng", "V", "V_start", "last")
 
 
 def henderson_contact(phi: float) -> float:
@@ -53,9 +55,12 @@ def constants(spec, body, chi_dd: float, chi_wall: float) -> np.ndarray:
         p[L.P_KICK_H] = bath_step
         p[L.P_KICK_A] = math.exp(-bath.gamma * bath_step)
         p[L.P_KICK_S] = math.sqrt(p[L.P_TB_M] * -math.expm1(-2.0 * bath.gamma * bath_step))
+    objects = spec.dsmc.test_objects if body is not None else 0
     p[L.P_EPS2] = spec.mass_ratio if body is not None else 0.0
     p[L.P_RATE_DD] = gas.diameter * n * (n - 1) * chi_dd / gas.area
-    p[L.P_RATE_OBJ] = body.perimeter * n * chi_wall / gas.area if body is not None else 0.0
+    p[L.P_RATE_OBJ] = objects * body.perimeter * n * chi_wall / gas.area if body is not None else 0.0
+    p[L.P_OBJECTS] = objects
+    p[L.P_REACTION] = objects == 1
     p[L.P_K] = spec.dsmc.majorant_factor
     p[L.P_T_START] = run.equilibration
     p[L.P_T_END] = run.equilibration + run.duration
@@ -67,19 +72,23 @@ def constants(spec, body, chi_dd: float, chi_wall: float) -> np.ndarray:
 
 
 def initial_state(spec, seed: int, body, par) -> L.State:
-    """Maxwellian gas at T_b and V Maxwellian at T_b / M (stream ``rng.STREAM_INIT``), the first
-    candidate time drawn from the dynamics' stream ``rng.STREAM_DYNAMICS``."""
+    """Maxwellian gas at T_b and each object's V Maxwellian at T_b / M (stream
+    ``rng.STREAM_INIT``), the first candidate time drawn from the dynamics' stream
+    ``rng.STREAM_DYNAMICS``."""
     init = rng.seed_state(seed, rng.STREAM_INIT)
     sc, cnt, _ = L.new_arrays()
+    objects = int(par[L.P_OBJECTS])
     s = L.State(gas=np.empty((spec.gas.n_disks, 3)), sc=sc, cnt=cnt, par=par,
                 rng=rng.seed_state(seed, rng.STREAM_DYNAMICS),
-                table=body.surface_table if body is not None else NO_BODY_TABLE)
+                table=body.surface_table if body is not None else NO_BODY_TABLE,
+                V=np.zeros(max(objects, 1)), V_start=np.full(max(objects, 1), math.nan),
+                last=np.zeros(spec.gas.n_disks if objects else 0, dtype=np.int8))
     K.fill_maxwellian(s.gas, init, math.sqrt(par[L.P_TB_M]))
-    sc[L.S_V] = rng.normal(init) * math.sqrt(spec.bath.temperature / spec.object.mass) if body is not None else 0.0
-    sc[L.S_V_START] = math.nan
+    for k in range(objects):
+        s.V[k] = rng.normal(init) * math.sqrt(spec.bath.temperature / spec.object.mass)
     cnt[L.C_RING:] = -1
     K.resum(s.gas, sc, par, 0.0)
-    K.refresh_bounds(sc, par, 0.0)
+    K.refresh_bounds(sc, par, s.V, 0.0)
     sc[L.S_T_NEXT] = rng.exponential(s.rng) / total_rate(s)
     return s
 
@@ -144,22 +153,22 @@ class Stepper:
 
     def get_state(self) -> dict:
         """Exact copy of the state (numpy arrays), incl. the RNG and the logs."""
-        s = self.state
-        return {"gas": s.gas.copy(), "sc": s.sc.copy(), "cnt": s.cnt.copy(), "rng": s.rng.copy(),
-                "log": self.log.raw(), "samples": self.samples.raw()}
+        state = {name: getattr(self.state, name).copy() for name in _CHECKPOINT_ARRAYS}
+        return {**state, "log": self.log.raw(), "samples": self.samples.raw()}
 
     def set_state(self, state: dict) -> None:
         """Restore a state from :meth:`get_state` (same spec and seed)."""
         if state["gas"].shape != self.state.gas.shape:
             raise ValueError("checkpoint has a different number of disks")
-        for name in ("gas", "sc", "cnt", "rng"):
+        for name in _CHECKPOINT_ARRAYS:
             getattr(self.state, name)[...] = state[name]
         self.log.restore(state["log"])
         self.samples.restore(state["samples"])
 
     def measured(self):
-        """``(log, samples, V_start)`` of the measured window (the kernel records nothing before it)."""
-        return self.log.records(), self.samples.records(), float(self.state.sc[L.S_V_START])
+        """``(log, samples, V_start)`` of the measured window (the kernel records nothing before
+        it); ``V_start`` holds every object's velocity at the window's start."""
+        return self.log.records(), self.samples.records(), self.state.V_start.copy()
 
     def diagnostics(self) -> dict:
         """Counters, acceptance, bound violations and the final velocity statistics."""
@@ -184,8 +193,8 @@ class Stepper:
     # ------------------------------------------------------------------ views (no state change)
     @property
     def V(self) -> float:
-        """The object's velocity now."""
-        return float(self.state.sc[L.S_V])
+        """The (first) object's velocity now."""
+        return float(self.state.V[0])
 
     def velocities(self) -> np.ndarray:
         """(N, 2) disk velocities at the current time: a draw of the lazily updated disks from a

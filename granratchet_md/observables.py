@@ -1,14 +1,23 @@
 """Observables of a simulation as pure functions of its logs (shared by DSMC and EDMD).
 
 The object's velocity V only changes at object-disk collisions, so the collision log (time,
-V_before, V_after, normal) over the measured window ``[t_start, t_end]`` plus ``V_start``
-determines V(t) exactly; its time averages are exact integrals of a piecewise-constant function.
-The gas is described by samples (``SAMPLE_DTYPE``) taken every ``run.sample_interval``.
+V_before, V_after, normal, disk, u, object, recollision) over the measured window
+``[t_start, t_end]`` plus ``V_start`` determines V(t) exactly; its time averages are exact
+integrals of a piecewise-constant function. The gas is described by samples (``SAMPLE_DTYPE``)
+taken every ``run.sample_interval``.
+
+Gas frame: u(t), the disks' mean x-velocity, is known at every sample and just before every
+object collision (the log's ``u``; just after it, u has moved by the disk's share of the
+impulse, -(M/m) Delta V / N, unless the object is a test object). The gas-frame keys
+(``mean_V_gas``, ``T_r_gas``, ``eta_gas``) are those of W(t) = V(t) - u(t), with u taken
+linear between these points (it changes by bath kicks on the time scale tau_b, much longer than
+the gaps between points), so the time averages of W and W^2 are exact on that path.
 
 Errors are one standard error from correlated samples: the measured window is cut into the
-sample intervals, the exact interval averages of V, V^2, V^3 and the gas samples form
+sample intervals, the exact interval averages of V, V^2, V^3, W, W^2 and the gas samples form
 correlated series, and :mod:`granratchet_md.statistics` does the rest (blocking for means,
-block jackknife for T_r, xi, eta).
+block jackknife for T_r, xi, eta). With K >= 2 test objects (DSMC) the object statistics are
+the means over the objects and their errors the spread of the objects' values over sqrt(K).
 """
 
 from __future__ import annotations
@@ -38,16 +47,17 @@ def interval_means(breaks, values, grid, power: int) -> np.ndarray:
     return np.diff(integral) / np.diff(grid)
 
 
-def velocity_histogram(breaks, values, edges) -> Histogram:
-    """Time-weighted density P(V) on ``edges`` (time outside the edges is dropped)."""
-    time_at, _ = np.histogram(values, bins=edges, weights=np.diff(breaks))
-    total = breaks[-1] - breaks[0]
-    return Histogram(np.asarray(edges, dtype=float), time_at / (total * np.diff(edges)))
+def pooled_histogram(values, weights, edges) -> Histogram:
+    """Time-weighted density P(V) on ``edges`` of the values V held for the times ``weights``
+    (time outside the edges is dropped)."""
+    time_at, _ = np.histogram(values, bins=edges, weights=weights)
+    return Histogram(np.asarray(edges, dtype=float), time_at / (np.sum(weights) * np.diff(edges)))
 
 
-def transition_rates(log, breaks, values, edges) -> TransitionRates:
-    """Measured W(V|V'): jumps V' -> V per unit time spent at V' per unit V (eq. "trate")."""
-    time_at, _ = np.histogram(values, bins=edges, weights=np.diff(breaks))
+def transition_rates(log, values, weights, edges) -> TransitionRates:
+    """Measured W(V|V'): jumps V' -> V per unit time spent at V' per unit V (eq. "trate");
+    ``values`` held for the times ``weights``."""
+    time_at, _ = np.histogram(values, bins=edges, weights=weights)
     counts, _, _ = np.histogram2d(log["V_before"], log["V_after"], bins=[edges, edges])
     with np.errstate(invalid="ignore", divide="ignore"):
         rate = counts / (time_at[:, None] * np.diff(edges)[None, :])
@@ -65,14 +75,81 @@ def default_edges(values, weights, n_bins: int = 80, width: float = 6.0) -> np.n
     return np.linspace(mean - width * std, mean + width * std, n_bins + 1)
 
 
+def gas_frame_means(log, grid, u_samples, V_start: float, reaction: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact averages of W = V - u and W^2 over the intervals of ``grid`` (the sample times).
+
+    ``u_samples``: u at the grid times; ``reaction``: the disk's share of each impulse on u per
+    unit Delta V (-(M/m)/N; 0 for test objects). Samples come before collisions at the same
+    time, as in the engines.
+    """
+    n_s, n_c = len(grid), len(log)
+    times = np.concatenate([grid, log["time"]])
+    order = np.lexsort((np.concatenate([np.zeros(n_s), np.ones(n_c)]), times))
+    times = times[order]
+    u_left = np.concatenate([u_samples, log["u"]])[order]
+    u_right = u_left + np.concatenate([np.zeros(n_s), reaction * (log["V_after"] - log["V_before"])])[order]
+    is_collision = order >= n_s
+    last = np.maximum.accumulate(np.where(is_collision, np.arange(len(order)), -1))
+    V_after = np.concatenate([np.zeros(n_s), log["V_after"]])[order]
+    V = np.where(last >= 0, V_after[np.maximum(last, 0)], V_start)
+    dt = np.diff(times)
+    a, b = V[:-1] - u_right[:-1], V[:-1] - u_left[1:]
+    cum1 = np.concatenate([[0.0], np.cumsum(dt * 0.5 * (a + b))])
+    cum2 = np.concatenate([[0.0], np.cumsum(dt * (a * a + a * b + b * b) / 3.0)])
+    at = np.flatnonzero(~is_collision)            # the grid points, in grid order
+    width = np.diff(grid)
+    return np.diff(cum1[at]) / width, np.diff(cum2[at]) / width
+
+
+def _object_series(log, grid, t_start, t_end, V_start, u_samples, reaction):
+    """The interval series of one object: means of V, V^2, V^3, W, W^2 and collision counts."""
+    breaks, values = velocity_path(log, t_start, t_end, V_start)
+    if len(log) and np.any(np.abs(log["V_before"] - values[:-1]) > 1e-9 * (1.0 + np.abs(values[:-1]))):
+        raise ValueError("collision log is inconsistent: V_before differs from the previous V_after")
+    m1, m2, m3 = (interval_means(breaks, values, grid, p) for p in (1, 2, 3))
+    w1, w2 = gas_frame_means(log, grid, u_samples, V_start, reaction)
+    counts = np.diff(np.searchsorted(log["time"], grid, side="right"))
+    return {"m1": m1, "m2": m2, "m3": m3, "w1": w1, "w2": w2, "counts": counts, "breaks": breaks,
+            "values": values}
+
+
+def _one_object(o, M, width, gas_series):
+    """Summary values and errors of one object from its interval series (blocking, jackknife)."""
+    vx, vy, v2 = gas_series
+    n = min(len(o["m1"]), len(vx))
+    mean_V, mean_V_err = block_average(o["m1"])
+    mean_W, mean_W_err = block_average(o["w1"])
+    _, rate_err = block_average(o["counts"] / width)
+    out = {"mean_V": (mean_V, mean_V_err), "mean_V_gas": (mean_W, mean_W_err),
+           "T_r": jackknife(lambda a, b: M * (b - a * a), o["m1"], o["m2"]),
+           "T_r_gas": jackknife(lambda a, b: M * (b - a * a), o["w1"], o["w2"]),
+           "xi": jackknife(lambda a, b, c: c - 3 * a * b + 2 * a ** 3, o["m1"], o["m2"], o["m3"])}
+    for key, (s1, s2) in (("eta", ("m1", "m2")), ("eta_gas", ("w1", "w2"))):
+        out[key] = jackknife(lambda a, b, c, d, e: M * (b - a * a) / (0.5 * (e - c * c - d * d)),
+                             o[s1][:n], o[s2][:n], vx[:n], vy[:n], v2[:n])
+    out["collision_rate"] = (float(np.sum(o["counts"]) / np.sum(width)), rate_err)
+    return out
+
+
+def _pooled(per_object: list) -> dict:
+    """Means over K objects with the error of the mean from their spread (K >= 2)."""
+    k = len(per_object)
+    out = {}
+    for key in per_object[0]:
+        values = np.array([o[key][0] for o in per_object])
+        out[key] = (float(values.mean()), float(values.std(ddof=1) / math.sqrt(k)))
+    return out
+
+
 def simulation_result(spec, *, engine: str, seed, log, samples, t_start: float, t_end: float,
-                      V_start: float, events: int, wall_seconds: float, diagnostics=None,
+                      V_start, events: int, wall_seconds: float, diagnostics=None,
                       frames=None, edges=None) -> RunResult:
     """Summary, series, P(V) and W(V|V') of a simulated window ``[t_start, t_end]``.
 
     ``log``: object collisions in the window (``COLLISION_LOG_DTYPE``, time-ordered; empty for a
     gas-only spec); ``samples``: gas samples (``SAMPLE_DTYPE``) at ``t_start + k dt``,
-    ``k = 0..K`` with ``dt = spec.run.sample_interval``; ``V_start``: V at ``t_start``.
+    ``k = 0..K`` with ``dt = spec.run.sample_interval``; ``V_start``: V at ``t_start`` (one
+    value per object: K >= 2 are DSMC test objects, which do not act back on the gas).
     """
     log = np.asarray(log, dtype=COLLISION_LOG_DTYPE) if log is not None else np.zeros(0, COLLISION_LOG_DTYPE)
     samples = np.asarray(samples, dtype=SAMPLE_DTYPE)
@@ -98,27 +175,28 @@ def simulation_result(spec, *, engine: str, seed, log, samples, t_start: float, 
     T_r = None
     if spec.object is not None:
         M = spec.object.mass
-        breaks, values = velocity_path(log, t_start, t_end, V_start)
-        if len(log) and np.any(np.abs(log["V_before"] - values[:-1]) > 1e-9 * (1.0 + np.abs(values[:-1]))):
-            raise ValueError("collision log is inconsistent: V_before differs from the previous V_after")
+        V_starts = np.atleast_1d(np.asarray(V_start, dtype=float))
+        reaction = -(M / m) / N if len(V_starts) == 1 else 0.0
         grid = samples["time"] if len(samples) > 1 else np.array([t_start, t_end])
-        m1, m2, m3 = (interval_means(breaks, values, grid, p) for p in (1, 2, 3))
-        mean_V, mean_V_err = block_average(m1)
-        T_r, T_r_err = jackknife(lambda a, b: M * (b - a * a), m1, m2)
-        xi, xi_err = jackknife(lambda a, b, c: c - 3 * a * b + 2 * a ** 3, m1, m2, m3)
-        n_gas = min(len(m1), len(vx))
-        eta, eta_err = jackknife(lambda a, b, c, d, e: M * (b - a * a) / (0.5 * m * (e - c * c - d * d)),
-                                 m1[:n_gas], m2[:n_gas], vx[:n_gas], vy[:n_gas], v2[:n_gas])
-        counts = np.diff(np.searchsorted(log["time"], grid, side="right"))
-        _, rate_err = block_average(counts / np.diff(grid))
-        summary.update(mean_V=mean_V, mean_V_err=mean_V_err, T_r=T_r, T_r_err=T_r_err, xi=xi,
-                       xi_err=xi_err, eta=eta, eta_err=eta_err,
-                       collision_rate=len(log) / duration, collision_rate_err=rate_err)
-        series["V"] = values[np.searchsorted(log["time"], samples["time"], side="left")]  # V at each sample
+        u_samples = samples["sum_vx"] / N if len(samples) > 1 else np.zeros(2)
+        objects = [_object_series(log[log["object"] == k], grid, t_start, t_end, V_starts[k], u_samples, reaction)
+                   for k in range(len(V_starts))]
+        per_object = [_one_object(o, M, np.diff(grid), (vx, vy, v2)) for o in objects]
+        stats = per_object[0] if len(per_object) == 1 else _pooled(per_object)
+        for key, (value, err) in stats.items():
+            summary[key], summary[f"{key}_err"] = value, err
+        T_r = summary["T_r"]
+        summary["recollision_fraction"] = float(np.mean(log["recollision"])) if len(log) else None
+        series["V"] = objects[0]["values"][np.searchsorted(log["time"][log["object"] == 0], samples["time"],
+                                                           side="left")]  # V at each sample
+        breaks = [o["breaks"] for o in objects]
+        values = np.concatenate([o["values"] for o in objects])
+        weights = np.concatenate([np.diff(b) for b in breaks])
         if edges is None:
-            edges = default_edges(values, np.diff(breaks))
-        p_V = velocity_histogram(breaks, values, edges)
-        W = transition_rates(log, breaks, values, edges)
+            edges = default_edges(values, weights)
+        p_V = pooled_histogram(values, weights, edges)
+        W = transition_rates(log, values, weights, edges)
+        diagnostics["objects"] = len(V_starts)
     ts = timescales(spec, T_g=T_g, T_r=T_r) if T_g > 0 else None
     if ts is not None:
         summary.update(tau_dd=ts.tau_dd, tau_b=ts.tau_b, tau_rd0=ts.tau_rd0, tau_dr0=ts.tau_dr0,

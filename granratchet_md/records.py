@@ -11,9 +11,15 @@ import numpy as np
 from numpy.lib.recfunctions import unstructured_to_structured
 
 #: one row per object-disk collision: time, the object's velocity before and after, the
-#: contact normal (outward from the object)
+#: contact normal (outward from the object), the disk's index, u = the disks' mean x-velocity
+#: just before the collision, the object's index (test objects; 0 for one object), and whether
+#: the disk's previous collision was with this object (1) or not (0: with a disk, or none)
 COLLISION_LOG_DTYPE = np.dtype([("time", "f8"), ("V_before", "f8"), ("V_after", "f8"),
-                                ("normal_x", "f8"), ("normal_y", "f8")])
+                                ("normal_x", "f8"), ("normal_y", "f8"), ("disk", "i8"), ("u", "f8"),
+                                ("object", "i8"), ("recollision", "i8")])
+#: the columns of a log row, as kernels write them
+(LOG_TIME, LOG_V_BEFORE, LOG_V_AFTER, LOG_NX, LOG_NY, LOG_DISK, LOG_U, LOG_OBJECT,
+ LOG_RECOLLISION) = range(9)
 #: gas sample at one time: velocity sums over disks and the cumulative disk-disk collision count
 SAMPLE_DTYPE = np.dtype([("time", "f8"), ("sum_vx", "f8"), ("sum_vy", "f8"), ("sum_v2", "f8"),
                          ("n_dd", "i8")])

@@ -35,7 +35,11 @@ SUMMARY_KEYS = (
     "T_g", "T_g_err", "mean_vx", "mean_vy", "eta", "eta_err", "collision_rate",
     "collision_rate_err", "disk_collision_rate", "duration", "events", "wall_seconds",
     "tau_dd", "tau_b", "tau_rd0", "tau_dr0", "regime",
+    "mean_V_gas", "mean_V_gas_err", "T_r_gas", "T_r_gas_err", "eta_gas", "eta_gas_err",
+    "recollision_fraction", "target_reached",
 )
+#: the gas-frame keys and the lab-frame keys they equal for a gas at rest (theory engines)
+GAS_FRAME_KEYS = {"mean_V_gas": "mean_V", "T_r_gas": "T_r", "eta_gas": "eta"}
 
 @dataclass
 class Histogram:
@@ -249,4 +253,12 @@ def empty_summary(engine: str, spec) -> dict:
     summary = dict.fromkeys(SUMMARY_KEYS)
     summary["engine"] = engine
     summary["spec_hash"] = spec.spec_hash
+    return summary
+
+
+def gas_at_rest(summary: dict) -> dict:
+    """``summary`` with the gas-frame keys equal to their lab values (a theory's gas is at rest)."""
+    for gas_key, lab_key in GAS_FRAME_KEYS.items():
+        summary[gas_key] = summary[lab_key]
+        summary[f"{gas_key}_err"] = summary.get(f"{lab_key}_err")
     return summary

@@ -117,6 +117,8 @@ class EdmdSpec:
     cell_size: float | None = schema_field(auto_or_positive, None, 'cell side ("auto": from the density)')
     check_overlap: bool = schema_field(boolean, False, "exact overlap check after every chunk")
     frame_interval: float | None = schema_field(auto_or_positive, None, 'time between H5MD position frames ("auto" = none)')
+    decorrelate: bool = schema_field(boolean, False, "control experiment: after each object collision the disk "
+                                     "is moved (velocity kept) to a random free place outside the object's region")
 
 
 @dataclass(frozen=True)
@@ -135,6 +137,8 @@ class DsmcSpec:
                                 "k of the majorants (>= 3; violations are counted)")
     bath_step: float | None = schema_field(auto_or_positive, None,
                                  '"auto" = exact lazy OU bath; a number = Strang splitting step h')
+    test_objects: int = schema_field(positive_int, 1, "K: 1 = the object acting on the gas; K >= 2 = K test "
+                                     "objects that do not act back (the N -> infinity limit of one object)")
 
 
 _SECTIONS = {"gas": GasSpec, "bath": BathSpec, "object": ObjectSpec, "run": RunSpec,
@@ -261,6 +265,8 @@ class Spec:
         if phi_free >= MAX_PACKING_FRACTION:
             raise SpecError("gas.n_disks", f"{gas.n_disks} disks of diameter {gas.diameter} fill "
                             f"{phi_free:.3g} of the free area; must be < {MAX_PACKING_FRACTION}")
+        if self.dsmc.test_objects > 1 and self.object is None:
+            raise SpecError("dsmc.test_objects", "test objects need an [object]")
         if self.run.sample_interval > self.run.duration:
             raise SpecError("run.sample_interval", f"{self.run.sample_interval} exceeds run.duration {self.run.duration}")
 

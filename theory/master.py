@@ -26,7 +26,7 @@ from numba import njit
 from scipy import sparse
 from scipy.sparse.linalg import spsolve
 
-from granratchet_md.results import Histogram, RunResult, TransitionRates, empty_summary
+from granratchet_md.results import Histogram, RunResult, TransitionRates, empty_summary, gas_at_rest
 from granratchet_md.timescales import disk_collision_frequency, timescales
 
 from .collision_integrals import CollisionModel, half_moments
@@ -274,5 +274,5 @@ def run(spec, *, seed=None, progress=None, checkpoint=None) -> RunResult:
                                        "tail_mass", "converged")}
     V_th = math.sqrt(2.0 * sol["T_r"] / model.M)
     diagnostics.update(mean_V_over_V_th=sol["mean_V"] / V_th, n_cells=len(p))
-    return RunResult("master", spec, None, summary, p_V=Histogram(edges, p / h),
+    return RunResult("master", spec, None, gas_at_rest(summary), p_V=Histogram(edges, p / h),
                      W=TransitionRates(edges, edges, (Q.toarray() / h[:, None]).T), diagnostics=diagnostics)

@@ -24,7 +24,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import root
 
-from granratchet_md.results import Histogram, RunResult, empty_summary
+from granratchet_md.results import Histogram, RunResult, empty_summary, gas_at_rest
 from granratchet_md.spec import SpecError
 from granratchet_md.timescales import disk_collision_frequency, timescales
 
@@ -208,7 +208,7 @@ def _run(spec, closure: str) -> RunResult:
                    disk_collision_rate=disk_collision_frequency(spec, X[5]),
                    tau_dd=ts.tau_dd, tau_b=ts.tau_b, tau_rd0=ts.tau_rd0, tau_dr0=ts.tau_dr0,
                    regime=ts.regime, wall_seconds=time.perf_counter() - start)
-    return RunResult(closure, spec, None, summary, series=series,
+    return RunResult(closure, spec, None, gas_at_rest(summary), series=series,
                      p_V=Histogram(edges, gram_charlier_density(X[0], X[1], X[2], eqs.model.M, edges)),
                      diagnostics=diag)
 

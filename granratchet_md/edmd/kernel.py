@@ -36,7 +36,8 @@ from granratchet_md.edmd.calendar import heap_build
 from granratchet_md.edmd.cells import cell_insert, cell_remove
 from granratchet_md.edmd.collision import contact_normal, object_impulse, object_time, surface_alpha
 from granratchet_md.edmd.layout import (ALPHA_DD, ALPHA_L, ALPHA_R, BATH_A, BATH_B, BATH_DT, CDIR, CNT,
-                                        CROSS, CX, CY, DD, E_BATH, E_DD, E_OBJ, EPS2, EVENTS, HAS_OBJ,
+                                        CROSS, CX, CY, DD, DECORRELATE, E_BATH, E_DD, E_OBJ, EPS2, EVENTS,
+                                        HAS_OBJ, LASTOBJ, SIGMA2, SUMVX,
                                         INVALID, KICK, KICK_STEP, KNEXT, KROUND, LX, LY, MINUS_X, NCX,
                                         NCY, NEXT, NLOG, NROI, NSAMP, OBJC, OT, OV, OX, OXREF, OY, PART,
                                         PCNT, PLUS_X, PLUS_Y, PREFETCH, R_E, ROIEV, SAMPLE_DT, SHIFT,
@@ -46,6 +47,8 @@ from granratchet_md.edmd.predict import (cell_index, key, move, object_at, predi
                                          predict_disks, predict_object, region_time, scan_cell,
                                          set_region, store_partner, update, wrap)
 from granratchet_md.prefetch import prefetch_row
+from granratchet_md.records import (LOG_DISK, LOG_NX, LOG_NY, LOG_OBJECT, LOG_RECOLLISION, LOG_TIME, LOG_U,
+                                    LOG_V_AFTER, LOG_V_BEFORE)
 
 INF = np.inf
 #: a disk-object event whose contact lies further than this in time uses the nearest-point normal
@@ -106,6 +109,7 @@ def initialise(s, t):
         keys[i] = key(P, i)
     keys[n] = region_time(s.O, t, par) if ipar[HAS_OBJ] else INF
     heap_build(s.hkey, s.hid, s.hpos, keys)
+    s.O[SUMVX] = np.sum(P[:, VX])
 
 
 # ----------------------------------------------------------------------------- events
@@ -133,6 +137,8 @@ def _disk_collision(s, i, j, t):
     s.O[E_DD] += P[i, VX] ** 2 + P[i, VY] ** 2 + P[j, VX] ** 2 + P[j, VY] ** 2 - e0
     R[i, TLAST] = t
     R[j, TLAST] = t
+    R[i, LASTOBJ] = 0.0
+    R[j, LASTOBJ] = 0.0
     Q[i, CNT] += 1
     Q[j, CNT] += 1
     cnt[DD] += 1
@@ -163,6 +169,49 @@ def _repredict_region(s, skip, t):
             k = s.Q[k, NEXT]
 
 
+@njit(cache=True, _nrt=False, inline="always")
+def _free_place(s, i, x, y, cx, cy, t):
+    """Whether a disk centred at (x, y) in cell (cx, cy) at time t overlaps no disk but ``i``."""
+    P, par = s.P, s.par
+    ncx = s.ipar[NCX]
+    ncy = s.ipar[NCY]
+    for a in range(-1, 2):
+        yy = cell_index(cy + a, ncy)
+        for b in range(-1, 2):
+            k = s.head[cell_index(cx + b, ncx) + ncx * yy]
+            while k >= 0:
+                if k != i:
+                    dx = wrap(P[k, X] + P[k, VX] * (t - P[k, T]) - x, par[LX])
+                    dy = wrap(P[k, Y] + P[k, VY] * (t - P[k, T]) - y, par[LY])
+                    if dx * dx + dy * dy <= par[SIGMA2] * (1.0 + 1e-9):
+                        return False
+                k = s.Q[k, NEXT]
+    return True
+
+
+@njit(cache=True, _nrt=False)
+def _decorrelate(s, i, t):
+    """``[edmd] decorrelate``: move disk i (velocity kept) to a uniformly random place outside
+    the object's region of interest where it overlaps no disk: a control experiment that
+    removes recollisions (the disk's memory of the object) and nothing else."""
+    P, Q, par = s.P, s.Q, s.par
+    ncx = s.ipar[NCX]
+    while True:
+        x = par[LX] * rng.uniform(s.rng_state)
+        y = par[LY] * rng.uniform(s.rng_state)
+        cx = min(int(x / par[WX]), ncx - 1)
+        cy = min(int(y / par[WY]), s.ipar[NCY] - 1)
+        if s.roi_flag[cx + ncx * cy] == 0 and _free_place(s, i, x, y, cx, cy, t):
+            break
+    cell_remove(s.head, Q, i, Q[i, CX] + ncx * Q[i, CY])
+    P[i, X] = x
+    P[i, Y] = y
+    P[i, T] = t
+    Q[i, CX] = cx
+    Q[i, CY] = cy
+    cell_insert(s.head, Q, i, cx + ncx * cy)
+
+
 @njit(cache=True, _nrt=False)
 def _object_collision(s, i, t, log):
     """Eq. "rules" between disk i and the object at time t: exact x-impulse on the object."""
@@ -188,19 +237,28 @@ def _object_collision(s, i, t, log):
             cnt[TCACT] += 1
         g *= 0.5 * (1.0 + alpha)
         e0 = P[i, VX] ** 2 + P[i, VY] ** 2 + v_before ** 2 / par[EPS2]
+        vx_before = P[i, VX]
         P[i, VX] -= g * nx
         P[i, VY] -= g * ny
         O[OV] = v_before + par[EPS2] * g * nx
         O[E_OBJ] += P[i, VX] ** 2 + P[i, VY] ** 2 + O[OV] ** 2 / par[EPS2] - e0
         k = cnt[NLOG]
-        log[k, 0] = t + O[TOFF]
-        log[k, 1] = v_before
-        log[k, 2] = O[OV]
-        log[k, 3] = nx
-        log[k, 4] = ny
+        log[k, LOG_TIME] = t + O[TOFF]
+        log[k, LOG_V_BEFORE] = v_before
+        log[k, LOG_V_AFTER] = O[OV]
+        log[k, LOG_NX] = nx
+        log[k, LOG_NY] = ny
+        log[k, LOG_DISK] = i
+        log[k, LOG_U] = O[SUMVX] / n
+        log[k, LOG_OBJECT] = 0.0
+        log[k, LOG_RECOLLISION] = R[i, LASTOBJ]
+        O[SUMVX] += P[i, VX] - vx_before
         cnt[NLOG] = k + 1
         cnt[OBJC] += 1
         R[i, TLAST] = t
+        R[i, LASTOBJ] = 1.0
+        if s.ipar[DECORRELATE]:
+            _decorrelate(s, i, t)
         _repredict_region(s, i, t)
         update(s, n, region_time(O, t, par))
     s.Q[i, CNT] += 1
@@ -285,9 +343,11 @@ def _bath_kick(s, t):
     move(P, i, t)
     z1, z2 = rng.normal_pair(s.rng_state)
     e0 = P[i, VX] ** 2 + P[i, VY] ** 2
+    vx_before = P[i, VX]
     P[i, VX] = par[BATH_A] * P[i, VX] + par[BATH_B] * z1
     P[i, VY] = par[BATH_A] * P[i, VY] + par[BATH_B] * z2
     O[E_BATH] += P[i, VX] ** 2 + P[i, VY] ** 2 - e0
+    O[SUMVX] += P[i, VX] - vx_before
     s.Q[i, CNT] += 1
     cnt[KICK] += 1
     predict_all(s, i, t)
@@ -372,6 +432,7 @@ def _sample(s, samples):
     samples[k, 3] = s2
     samples[k, 4] = cnt[DD]
     cnt[NSAMP] = k + 1
+    s.O[SUMVX] = sx   # the running sum set exactly (u does not act on the dynamics)
 
 
 @njit(cache=True, _nrt=False)

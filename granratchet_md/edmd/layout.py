@@ -4,7 +4,7 @@ compile-time in numba).
 ``P`` (N, P_COLS) float64, one row per disk (64 bytes, one cache line): position at its own
 clock ``t``, velocity, and the times of its candidate collision/crossing events (internal
 times, ``inf`` = none). ``R`` (N, R_COLS) float64: the rarely read time of the last collision
-(TC guard).
+(TC guard) and whether that collision was with the object (1) or a disk (0).
 ``Q`` (N, Q_COLS) int32, one row per disk (32 bytes): cell, collision counter, candidate
 partner and the partner's counter at prediction, cell-crossing direction, cell-list links.
 ``O`` float64: the object and the run's clocks. ``par`` float64 / ``ipar`` int64: constants.
@@ -24,24 +24,26 @@ State = namedtuple("State", ["P", "R", "Q", "head", "O", "par", "ipar", "cnt", "
 X, Y, VX, VY, T, TCELL, TDISK, TOBJ = range(8)
 P_COLS = 8
 # R columns
-TLAST, = range(1)
-R_COLS = 1
+TLAST, LASTOBJ = range(2)
+R_COLS = 2
 # Q columns
 CX, CY, CNT, PART, PCNT, CDIR, NEXT, PREV = range(8)
 Q_COLS = 8
 # O entries: object position/velocity at its clock OT, ROI reference, next sample, clock offset,
 # the energy ledger in units of m/2 (change of kinetic energy by disk-disk collisions, by
 # object collisions (disk + object) and by bath kicks), the start of the current bath-kick
-# round and the time of the next kick (inf without a bath)
-OX, OY, OV, OT, OXREF, TSAMP, TOFF, E_DD, E_OBJ, E_BATH, KROUND, TKICK = range(12)
-O_LEN = 12
+# round, the time of the next kick (inf without a bath), and the sum of the disks' x-velocities
+# (kept by kicks and object collisions, which change it, and set exactly at every sample)
+OX, OY, OV, OT, OXREF, TSAMP, TOFF, E_DD, E_OBJ, E_BATH, KROUND, TKICK, SUMVX = range(13)
+O_LEN = 13
 # par entries
 (LX, LY, WX, WY, SIGMA2, ALPHA_DD, EPS2, TC, BATH_DT, BATH_A, BATH_B, MARGIN, R_E,
  ALPHA_L, ALPHA_R, EXT_XMIN, EXT_XMAX, EXT_YMIN, EXT_YMAX, SAMPLE_DT, V_MIN, KICK_STEP) = range(22)
 PAR_LEN = 22
-# ipar entries (PREFETCH: software prefetch on, set from the state size, see kernel.py)
-NCX, NCY, HAS_OBJ, HAS_BATH, PREFETCH = range(5)
-IPAR_LEN = 5
+# ipar entries (PREFETCH: software prefetch on, set from the state size, see kernel.py;
+# DECORRELATE: the control experiment [edmd] decorrelate)
+NCX, NCY, HAS_OBJ, HAS_BATH, PREFETCH, DECORRELATE = range(6)
+IPAR_LEN = 6
 # cnt entries
 # (KNEXT: the disk kicked next; disk i is kicked at KROUND + (i + 1/2) KICK_STEP)
 (EVENTS, DD, OBJC, CROSS, KICK, INVALID, TCACT, ROIEV, SHIFTS, NLOG, NSAMP, NROI, KNEXT) = range(13)
@@ -53,5 +55,6 @@ PLUS_X, MINUS_X, PLUS_Y, MINUS_Y = range(4)
 #: the clock is shifted back by SHIFT when the next event lies beyond 2 SHIFT (exact: Sterbenz)
 SHIFT = 1024.0
 #: version of this layout, stored with every checkpoint (a checkpoint of another layout is
-#: refused): 2 = bath kicks on the round-robin schedule (O[KROUND], O[TKICK], cnt[KNEXT])
-STATE_LAYOUT = 2
+#: refused): 2 = bath kicks on the round-robin schedule (O[KROUND], O[TKICK], cnt[KNEXT]);
+#: 3 = R[LASTOBJ], O[SUMVX] and the nine-column collision log
+STATE_LAYOUT = 3

@@ -74,6 +74,7 @@ def _constants(spec, knobs: dict, body) -> tuple[np.ndarray, np.ndarray]:
     par[L.MARGIN] = max(knobs["cell_size"])
     ipar[L.NCX], ipar[L.NCY] = knobs["ncx"], knobs["ncy"]
     ipar[L.PREFETCH] = gas.n_disks + 1 >= PREFETCH_MIN_ENTRIES
+    ipar[L.DECORRELATE] = spec.edmd.decorrelate
     if body is not None:
         xmin, xmax, ymin, ymax = body.contact_extent
         if (xmax - xmin) + 2 * par[L.MARGIN] + 2 * par[L.WX] > par[L.LX] or \
