@@ -1,8 +1,8 @@
 """The chunked driver: chunking never changes a trajectory, checkpoints resume bit-identically,
 Ctrl-C stops cleanly between chunks."""
 
-import os
 import signal
+import threading
 
 import numpy as np
 import pytest
@@ -39,7 +39,9 @@ class Walk:
         self.time = t_target
         if self.interrupt_at is not None and self.time >= self.interrupt_at:
             self.interrupt_at = None
-            os.kill(os.getpid(), signal.SIGINT)
+            # to the main thread itself: a process-directed signal may land on another thread
+            # (e.g. a BLAS worker) and reach Python only after the next chunk on a loaded machine
+            signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
 
     def counters(self):
         return {"events": self.n, "collisions": self.n}
