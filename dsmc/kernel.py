@@ -80,6 +80,16 @@ def _expected(s1x, s1y, s2, s0, t, t_ref, gamma, tb_m, n):
 
 
 @njit(cache=True, inline="always")
+def _unsampled_variance(s0, t, t_ref, gamma, tb_m, n):
+    """Var(sum v_x(t)) given the lazy state: T_b/m (N - S0 / W^2), the OU noise of every disk
+    since it was last touched (0 without the exact bath)."""
+    if gamma == 0.0:
+        return 0.0
+    inv_w = math.exp(-gamma * (t - t_ref))
+    return tb_m * (n - s0 * inv_w * inv_w)
+
+
+@njit(cache=True, inline="always")
 def _bounds(s1x, s1y, s2, s0, t, t_ref, Vs, gamma, tb_m, n, k):
     """(g_max, w_max) from the current estimate of T_g (kinetic energy about the mean); w_max
     bounds every object ``Vs``: k sqrt(T_est/m) + max |u - V x|."""
@@ -147,13 +157,15 @@ def _pair(rs, n):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _write_sample(samples, k, t, sx, sy, sv2, coll_dd):
-    """Row k of the gas samples: time, E sum v_x, E sum v_y, E sum |v|^2, disk collisions so far."""
+def _write_sample(samples, k, t, sx, sy, sv2, coll_dd, var_x):
+    """Row k of the gas samples: time, E sum v_x, E sum v_y, E sum |v|^2, disk collisions so far,
+    Var(sum v_x) given the lazy state (the bath noise not yet drawn)."""
     samples[k, 0] = t
     samples[k, 1] = sx
     samples[k, 2] = sy
     samples[k, 3] = sv2
     samples[k, 4] = coll_dd
+    samples[k, 5] = var_x
 
 
 @njit(cache=True, _nrt=False, inline="always")
@@ -291,12 +303,12 @@ def _carried_weight(gamma, t, t_w, t_ref, w_now, inv_w):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _sample(s, samples, n_samples, k, t, sx, sy, sv2, coll_dd):
+def _sample(s, samples, n_samples, k, t, sx, sy, sv2, coll_dd, var_x):
     """Gas sample k (row n_samples) at time t; the first one also records V at t_start."""
     if k == 0:
         for o in range(s.V.shape[0]):
             s.V_start[o] = s.V[o]
-    _write_sample(samples, n_samples, t, sx, sy, sv2, coll_dd)
+    _write_sample(samples, n_samples, t, sx, sy, sv2, coll_dd, var_x)
 
 
 @njit(cache=True, _nrt=False, inline="always")
@@ -307,7 +319,7 @@ def _kick(s, t, sums, t_ref, nf, tie, samples, n_samples, k_sample, coll_dd):
     s1x, s1y, s2 = _split_kick(s.gas, s.rng, s.par[P_KICK_A], s.par[P_KICK_S])
     if tie:
         _sample(s, samples, n_samples, k_sample, t, 0.5 * (sums[0] + s1x), 0.5 * (sums[1] + s1y),
-                0.5 * (sums[2] + s2), coll_dd)
+                0.5 * (sums[2] + s2), coll_dd, 0.0)
     sums = (s1x, s1y, s2, sums[3])
     bounds = _rates(s.par, sums, t, t_ref, s.V, nf)
     s.cnt[C_KICK] += 1
@@ -408,7 +420,8 @@ def advance(s, t_target, log, n_log, samples, n_samples):
             if n_samples == samples.shape[0]:
                 break
             sx, sy, sv2 = _expected(sums[0], sums[1], sums[2], sums[3], t_sample, t_ref, gamma, par[P_TB_M], nf)
-            _sample(s, samples, n_samples, k_sample, t_sample, sx, sy, sv2, counts[1])
+            var_x = _unsampled_variance(sums[3], t_sample, t_ref, gamma, par[P_TB_M], nf)
+            _sample(s, samples, n_samples, k_sample, t_sample, sx, sy, sv2, counts[1], var_x)
             n_samples += 1
             k_sample += 1
             t_sample = _sample_time(par, k_sample)

@@ -11,7 +11,9 @@ object collision (the log's ``u``; just after it, u has moved by the disk's shar
 impulse, -(M/m) Delta V / N, unless the object is a test object). The gas-frame keys
 (``mean_V_gas``, ``T_r_gas``, ``eta_gas``) are those of W(t) = V(t) - u(t), with u taken
 linear between these points (it changes by bath kicks on the time scale tau_b, much longer than
-the gaps between points), so the time averages of W and W^2 are exact on that path.
+the gaps between points), so the time averages of W and W^2 are exact on that path. DSMC's u
+is the conditional expectation given its lazily drawn bath noise; the noise not yet drawn
+(the samples' ``var_vx``) is added to <W^2>, so its gas-frame keys are those of the exact u.
 
 Errors are one standard error from correlated samples: the measured window is cut into the
 sample intervals, the exact interval averages of V, V^2, V^3, W, W^2 and the gas samples form
@@ -101,13 +103,17 @@ def gas_frame_means(log, grid, u_samples, V_start: float, reaction: float) -> tu
     return np.diff(cum1[at]) / width, np.diff(cum2[at]) / width
 
 
-def _object_series(log, grid, t_start, t_end, V_start, u_samples, reaction):
-    """The interval series of one object: means of V, V^2, V^3, W, W^2 and collision counts."""
+def _object_series(log, grid, t_start, t_end, V_start, u_samples, u_variance, reaction):
+    """The interval series of one object: means of V, V^2, V^3, W, W^2 and collision counts.
+
+    ``u_variance``: Var(u) given the engine's state at the grid times (DSMC's u is the
+    conditional expectation given its lazy bath; the undrawn noise adds to <W^2>)."""
     breaks, values = velocity_path(log, t_start, t_end, V_start)
     if len(log) and np.any(np.abs(log["V_before"] - values[:-1]) > 1e-9 * (1.0 + np.abs(values[:-1]))):
         raise ValueError("collision log is inconsistent: V_before differs from the previous V_after")
     m1, m2, m3 = (interval_means(breaks, values, grid, p) for p in (1, 2, 3))
     w1, w2 = gas_frame_means(log, grid, u_samples, V_start, reaction)
+    w2 = w2 + 0.5 * (u_variance[:-1] + u_variance[1:])
     counts = np.diff(np.searchsorted(log["time"], grid, side="right"))
     return {"m1": m1, "m2": m2, "m3": m3, "w1": w1, "w2": w2, "counts": counts, "breaks": breaks,
             "values": values}
@@ -179,8 +185,9 @@ def simulation_result(spec, *, engine: str, seed, log, samples, t_start: float, 
         reaction = -(M / m) / N if len(V_starts) == 1 else 0.0
         grid = samples["time"] if len(samples) > 1 else np.array([t_start, t_end])
         u_samples = samples["sum_vx"] / N if len(samples) > 1 else np.zeros(2)
-        objects = [_object_series(log[log["object"] == k], grid, t_start, t_end, V_starts[k], u_samples, reaction)
-                   for k in range(len(V_starts))]
+        u_variance = samples["var_vx"] / N ** 2 if len(samples) > 1 else np.zeros(2)
+        objects = [_object_series(log[log["object"] == k], grid, t_start, t_end, V_starts[k], u_samples,
+                                  u_variance, reaction) for k in range(len(V_starts))]
         per_object = [_one_object(o, M, np.diff(grid), (vx, vy, v2)) for o in objects]
         stats = per_object[0] if len(per_object) == 1 else _pooled(per_object)
         for key, (value, err) in stats.items():

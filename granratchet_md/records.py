@@ -20,9 +20,11 @@ COLLISION_LOG_DTYPE = np.dtype([("time", "f8"), ("V_before", "f8"), ("V_after", 
 #: the columns of a log row, as kernels write them
 (LOG_TIME, LOG_V_BEFORE, LOG_V_AFTER, LOG_NX, LOG_NY, LOG_DISK, LOG_U, LOG_OBJECT,
  LOG_RECOLLISION) = range(9)
-#: gas sample at one time: velocity sums over disks and the cumulative disk-disk collision count
+#: gas sample at one time: velocity sums over disks, the cumulative disk-disk collision count,
+#: and the variance of sum_vx given the engine's state (DSMC's sums are conditional expectations
+#: given its lazily updated bath: the noise not yet drawn; 0 in EDMD, which knows every velocity)
 SAMPLE_DTYPE = np.dtype([("time", "f8"), ("sum_vx", "f8"), ("sum_vy", "f8"), ("sum_v2", "f8"),
-                         ("n_dd", "i8")])
+                         ("n_dd", "i8"), ("var_vx", "f8")])
 
 
 class RowBuffer:

@@ -431,6 +431,7 @@ def _sample(s, samples):
     samples[k, 2] = sy
     samples[k, 3] = s2
     samples[k, 4] = cnt[DD]
+    samples[k, 5] = 0.0      # every velocity is known exactly
     cnt[NSAMP] = k + 1
     s.O[SUMVX] = sx   # the running sum set exactly (u does not act on the dynamics)
 

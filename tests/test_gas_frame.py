@@ -1,0 +1,110 @@
+"""Gas-frame observables and measured molecular chaos: u(t) exact, W = V - u integrated
+exactly, the equilibrium law T_r_gas = T_b (1 + M/(N m)), recollision flags exact."""
+
+import numpy as np
+import pytest
+
+from granratchet_md.edmd import layout as L
+from granratchet_md.edmd.stepper import Stepper as EdmdStepper
+from granratchet_md.engines import get_engine
+from granratchet_md.observables import gas_frame_means
+from granratchet_md.records import COLLISION_LOG_DTYPE
+from granratchet_md.spec import load_spec
+
+
+def test_gas_frame_means_integrate_the_piecewise_path_exactly():
+    """W = V - u with V piecewise constant and u linear between samples and collisions (jumping
+    at a collision by the disk's share of the impulse): the interval means of W and W^2 against
+    a fine Riemann sum of the same path."""
+    grid = np.array([0.0, 1.0, 2.0, 3.0])
+    u_at = np.array([0.1, -0.2, 0.3, 0.05])
+    log = np.zeros(3, COLLISION_LOG_DTYPE)
+    log["time"] = [0.4, 1.0, 2.5]                 # one collision exactly at a sample time
+    log["V_before"] = [0.5, -0.3, 0.7]
+    log["V_after"] = [-0.3, 0.7, 0.2]
+    reaction = -0.25
+    # u is linear between known points; at a collision it is log["u"] just before, and jumps
+    log["u"] = [0.1 + 0.4 * (-0.3), -0.2, -0.2 + 0.5 * 0.5]
+    w1, w2 = gas_frame_means(log, grid, u_at, 0.5, reaction)
+    t = np.linspace(0.0, 3.0, 3_000_001)[:-1] + 0.5e-6
+
+    def path(t):
+        V = np.select([t < 0.4, t < 1.0, t < 2.5], [0.5, -0.3, 0.7], 0.2)
+        u = np.empty_like(t)
+        pts = [(0.0, 0.1, 0.1), (0.4, log["u"][0], log["u"][0] + reaction * -0.8), (1.0, -0.2, -0.2),
+               (1.0, -0.2, -0.2 + reaction * 1.0), (2.0, 0.3, 0.3), (2.5, log["u"][2], log["u"][2] + reaction * -0.5),
+               (3.0, 0.05, 0.05)]
+        for (a, _, ua), (b, ub, _) in zip(pts[:-1], pts[1:]):
+            sel = (t >= a) & (t < b)
+            u[sel] = ua + (ub - ua) * (t[sel] - a) / (b - a) if b > a else ua
+        return V - u
+
+    W = path(t)
+    for k in range(3):
+        sel = (t >= grid[k]) & (t < grid[k + 1])
+        assert w1[k] == pytest.approx(W[sel].mean(), abs=1e-6)
+        assert w2[k] == pytest.approx((W[sel] ** 2).mean(), abs=1e-6)
+
+
+def test_edmd_u_is_the_exact_mean_x_velocity():
+    """EDMD keeps the disks' x-velocity sum through kicks and object collisions: at any stop it
+    equals the sum of the disks' velocities to round-off."""
+    spec = load_spec({"gas": {"n_disks": 300, "packing_fraction": 0.03, "restitution": 0.8},
+                      "bath": {"relaxation_time": 10.0},
+                      "object": {"shape": "triangle", "side": 4.0, "mass_ratio": 0.3, "restitution_right": 0.3},
+                      "run": {"duration": 500.0, "equilibration": 0.0, "sample_interval": 7.3, "seed": 2}})
+    stepper = EdmdStepper(spec)
+    for t in np.linspace(1.0, 300.0, 13):
+        stepper.advance(t)
+        exact = float(np.sum(stepper.state.P[:, L.VX]))
+        assert abs(stepper.state.O[L.SUMVX] - exact) < 1e-11 * spec.gas.n_disks
+    assert stepper.counters()["object_collisions"] > 50 and stepper.counters()["bath_kicks"] > 1000
+
+
+@pytest.mark.parametrize("engine, duration", [("dsmc", 4e5), ("edmd", 3e5)])
+def test_equilibrium_gas_frame_temperature_carries_the_centre_of_mass_noise(engine, duration):
+    """Everything elastic, bath on: the stationary state is canonical, so V and u are independent
+    Maxwellians and T_r = T_b in the lab while T_r_gas = M Var(V - u) = T_b (1 + M/(N m)) (here
+    1.5: a 1/N effect of the gas's centre-of-mass motion, docs/derivations.md). For DSMC this
+    holds only because the undrawn bath noise of its lazily updated disks is added."""
+    spec = load_spec({"gas": {"n_disks": 100, "packing_fraction": 0.02, "restitution": 1.0},
+                      "bath": {"relaxation_time": 20.0},
+                      "object": {"shape": "triangle", "side": 4.0, "mass_ratio": 0.02, "restitution_right": 1.0},
+                      "run": {"duration": duration, "equilibration": 500.0, "sample_interval": 2.0, "seed": 4}})
+    s = get_engine(engine)(spec, progress=False).summary
+    expected = 1.0 + spec.object.mass / (spec.gas.n_disks * spec.gas.mass)
+    assert s["T_r_gas_err"] < 0.035 * expected and s["T_r_err"] < 0.035
+    assert abs(s["T_r_gas"] - expected) < 3 * s["T_r_gas_err"], (s["T_r_gas"], s["T_r_gas_err"])
+    assert abs(s["T_r"] - 1.0) < 3 * s["T_r_err"], (s["T_r"], s["T_r_err"])
+    assert abs(s["mean_V_gas"]) < 3 * s["mean_V_gas_err"]
+
+
+def test_dsmc_recollision_flags_are_exact_without_disk_collisions():
+    """With disks of negligible diameter no disk-disk collision happens, so an object collision
+    is a recollision exactly when its disk has hit the object before (the log starts at t = 0)."""
+    spec = load_spec({"gas": {"n_disks": 30, "box": [40.0, 40.0], "diameter": 1e-9, "restitution": 1.0},
+                      "bath": {"relaxation_time": 5.0},
+                      "object": {"shape": "triangle", "side": 4.0, "mass_ratio": 0.5, "restitution_right": 0.5},
+                      "run": {"duration": 3000.0, "equilibration": 0.0, "sample_interval": 1.0, "seed": 6}})
+    result = get_engine("dsmc")(spec, progress=False)
+    log = result.collision_log
+    seen, expected = set(), []
+    for disk in log["disk"]:
+        expected.append(int(disk in seen))
+        seen.add(int(disk))
+    assert len(log) > 200 and len(seen) == 30
+    np.testing.assert_array_equal(log["recollision"], expected)
+    assert result.summary["recollision_fraction"] == pytest.approx(np.mean(expected))
+
+
+def test_edmd_single_disk_recollides_every_time():
+    """One disk and the object in a periodic box without bath: after its first hit every object
+    collision of the disk is a recollision."""
+    spec = load_spec({"gas": {"n_disks": 1, "box": [24.0, 24.0], "restitution": 1.0},
+                      "bath": {"relaxation_time": "inf"},
+                      "object": {"shape": "triangle", "side": 3.0, "mass_ratio": 0.5, "restitution_right": 1.0},
+                      "run": {"duration": 3000.0, "equilibration": 0.0, "sample_interval": 1.0, "seed": 2},
+                      "edmd": {"cell_size": 3.0}})
+    result = get_engine("edmd")(spec, progress=False)
+    rec = result.collision_log["recollision"]
+    assert len(rec) > 20 and rec[0] == 0 and np.all(rec[1:] == 1) and np.all(result.collision_log["disk"] == 0)
