@@ -3,8 +3,6 @@ decorrelation control removes recollisions (and, at finite density, not only the
 
 import math
 
-import numpy as np
-import pytest
 
 from granratchet_md.edmd.stepper import Stepper as EdmdStepper
 from granratchet_md.engines import get_engine
@@ -31,7 +29,7 @@ def test_dsmc_test_objects_reach_the_master_equation_for_a_heavy_object():
     assert s["recollision_fraction"] < 0.005      # the molecular-chaos baseline ~ omega_c tau_dd / N
 
 
-def test_dsmc_test_objects_cost_about_one_object(monkeypatch):
+def test_dsmc_test_objects_cost_about_one_object():
     """Test objects share one gas: 16 of them add ~16 x the object candidates (~1 % of all at
     N = 2000) and nothing else, so the candidates per unit time grow by a few percent only."""
     base = {"gas": {"n_disks": 2000, "packing_fraction": 0.025, "restitution": 1.0},
