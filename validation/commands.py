@@ -1,5 +1,5 @@
 """CLI commands of the validation layer, plugged into `granratchet` (entry-point group
-``granratchet.commands``): ``sweep``, ``regime-map``, ``report``, ``validate``.
+``granratchet.commands``): ``sweep``, ``regime-map``, ``report``, ``validate``, ``limit``.
 
 Each ``register_*(subparsers)`` adds one subparser whose handler returns the exit status:
 0 on success, 1 if some runs failed (they are recorded and listed), 2 for bad input (raised as
@@ -14,7 +14,8 @@ import sys
 
 from granratchet_md.engines import ENGINES, available_engines
 from granratchet_md.files import writable_dir
-from granratchet_md.spec import SpecError
+from granratchet_md.results import jsonable
+from granratchet_md.spec import SpecError, load_spec
 
 
 def _executor_options(parser) -> None:
@@ -101,6 +102,36 @@ def cmd_validate(args) -> int:
     failed = sum(len(o.failed) for o in outcomes)
     print(f"validate: report {index}; {failed} failed runs", file=sys.stderr)
     return 1 if failed else 0
+
+
+def cmd_limit(args) -> int:
+    import json
+
+    from .limit import format_limit, limit
+
+    engine = usable_engines([args.engine])[0]
+    if args.workers is not None and args.workers < 1:
+        raise SpecError("--workers", "must be a positive integer")
+    spec = load_spec(args.spec)
+    if args.seed is not None:
+        spec = spec.replace("run.seed", args.seed)
+    result = limit(spec, engine, args.n_disks, workers=args.workers, scheduler=args.scheduler,
+                   progress=False if args.quiet else None)
+    print(json.dumps(jsonable(result), allow_nan=False) if args.json else format_limit(result))
+    return 0
+
+
+def register_limit(subparsers) -> None:
+    p = subparsers.add_parser("limit", help="run a spec at several N (fixed density and bath), fit a + b/N")
+    p.add_argument("spec", help="TOML file or preset name")
+    p.add_argument("--engine", required=True, help=f"one of {', '.join(ENGINES)}")
+    p.add_argument("--n-disks", type=int, nargs="+", required=True, metavar="N", help="two or more disk numbers")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--seed", type=int, help="override run.seed (every N runs with it)")
+    p.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(handler=cmd_limit)
 
 
 def register_sweep(subparsers) -> None:

@@ -79,13 +79,13 @@ def execute_run(spec: Spec, engine: str, seed: int):
     }
 
 
-def _warm(pending: list) -> None:
-    """Compile (and cache) every pending engine's numba kernels in the parent on a short run."""
-    for engine in dict.fromkeys(e for _, e, _ in pending):
-        point = next(p for p, e, _ in pending if e == engine)
+def warm(runs) -> None:
+    """Compile (and cache) the numba kernels of every engine of ``runs`` ((spec, engine) pairs)
+    in the parent, on a short copy of its first spec, before work is fanned out to workers."""
+    for engine in dict.fromkeys(e for _, e in runs):
+        spec = next(s for s, e in runs if e == engine)
         try:
-            short = apply_overrides(point.spec, {"run.duration": 10 * point.spec.run.sample_interval,
-                                                 "run.equilibration": 0.0})
+            short = apply_overrides(spec, {"run.duration": 10 * spec.run.sample_interval, "run.equilibration": 0.0})
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", NotConvergedWarning)
                 resolve_engine(engine)(short, seed=0, progress=False)
@@ -145,7 +145,7 @@ def run_sweep(
         if not pending:
             return outcome
         if warm:
-            _warm(pending)
+            warm([(point.spec, engine) for point, engine, _ in pending])
         with contextlib.ExitStack() as stack:
             if executor is None:
                 executor = stack.enter_context(open_executor(workers, scheduler))

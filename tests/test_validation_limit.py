@@ -1,0 +1,79 @@
+"""The N -> infinity limit: the 1/N fit, the derived leading terms, and the heavy object."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from granratchet_md.cli import main
+from granratchet_md.engines import get_engine
+from granratchet_md.spec import load_spec
+from validation.limit import fit_inverse_n, limit, spec_at
+
+
+def test_fit_recovers_a_line_in_inverse_n_with_its_errors():
+    n = np.array([100, 200, 400, 800])
+    y = 0.8 + 7.5 / n
+    fit = fit_inverse_n(n, y, [0.01] * 4)
+    assert fit["a"] == pytest.approx(0.8) and fit["b"] == pytest.approx(7.5) and fit["chi2"] < 1e-20
+    # errors: the standard formulas of the weighted straight line
+    x, w = 1.0 / n, np.full(4, 1e4)
+    det = w.sum() * (w * x * x).sum() - (w * x).sum() ** 2
+    assert fit["a_err"] == pytest.approx(math.sqrt((w * x * x).sum() / det))
+    assert fit["b_err"] == pytest.approx(math.sqrt(w.sum() / det))
+    assert fit["dof"] == 2
+    unweighted = fit_inverse_n(n[:2], y[:2], [None, None])
+    assert unweighted["a"] == pytest.approx(0.8) and unweighted["a_err"] is None
+
+
+def test_spec_at_keeps_the_density_and_everything_else():
+    spec = load_spec("triangle")
+    other = spec_at(spec, 500)
+    assert other.gas.n_disks == 500
+    assert other.gas.packing_fraction == pytest.approx(spec.gas.packing_fraction, rel=1e-12)
+    assert other.bath == spec.bath and other.object == spec.object and other.run == spec.run
+
+
+def test_the_fit_finds_the_exact_equilibrium_terms():
+    """Everything elastic, bath on: T_r_gas = T_b (1 + (M/m)/N) exactly (docs/derivations.md),
+    so the fit must give a = T_b and b = M/m; the lab T_r = T_b has no 1/N term."""
+    spec = load_spec({"gas": {"n_disks": 50, "packing_fraction": 0.02, "restitution": 1.0},
+                      "bath": {"relaxation_time": 20.0},
+                      "object": {"shape": "triangle", "side": 4.0, "mass_ratio": 0.1, "restitution_right": 1.0},
+                      "run": {"duration": 2.0e5, "equilibration": 500.0, "sample_interval": 2.0, "seed": 4}})
+    out = limit(spec, "dsmc", [25, 50, 100], workers=2, progress=False)
+    lim, slope = out["limit"], out["slope"]
+    assert lim["T_r_gas_err"] < 0.03 and slope["T_r_gas_err"] < 2.0
+    assert abs(lim["T_r_gas"] - 1.0) < 3 * lim["T_r_gas_err"], (lim["T_r_gas"], lim["T_r_gas_err"])
+    assert abs(slope["T_r_gas"] - 10.0) < 3 * slope["T_r_gas_err"], (slope["T_r_gas"], slope["T_r_gas_err"])
+    assert abs(slope["T_r"]) < 3 * slope["T_r_err"]
+    assert out["dof"]["T_r_gas"] == 1 and out["chi2"]["T_r_gas"] < 9.0
+
+
+HEAVY = {"gas": {"n_disks": 100, "packing_fraction": 0.025, "restitution": 1.0},
+         "bath": {"relaxation_time": 20.0},
+         "object": {"shape": "triangle", "side": 10.0, "mass_ratio": 0.1, "restitution_right": 0.3},
+         "run": {"duration": 1.0e6, "equilibration": 2000.0, "sample_interval": 5.0, "seed": 5}}
+
+
+def test_limit_of_a_heavy_object_reaches_the_master_equation(tmp_path, capsys):
+    """DSMC of an inelastic heavy object (eps^2 = 0.1) in an elastic gas at N = 100, 200, 400
+    (`granratchet limit ... --json`): the smallest N alone is far from the master equation (the
+    object's share of the gas's momentum and energy), the N -> infinity limit within 3 s.e."""
+    path = tmp_path / "heavy.toml"
+    path.write_text(load_spec(HEAVY).to_toml())
+    assert main(["limit", str(path), "--engine", "dsmc", "--n-disks", "100", "200", "400", "--json",
+                 "--workers", "2", "--quiet"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["n_disks"] == [100, 200, 400] and len(out["runs"]) == 3
+    master = get_engine("master")(load_spec(HEAVY)).summary
+    for key, theory in (("eta_gas", master["eta"]), ("T_r_gas", master["T_r"]), ("T_g", master["T_g"]),
+                        ("collision_rate", master["collision_rate"])):
+        a, err = out["limit"][key], out["limit"][f"{key}_err"]
+        assert err < 0.01 * abs(theory), (key, err)
+        assert abs(a - theory) < 3 * err, (key, a, err, theory)
+    smallest = out["runs"][0]
+    for key, theory in (("eta_gas", master["eta"]), ("T_r_gas", master["T_r"])):
+        assert abs(smallest[key] - theory) > 3 * smallest[f"{key}_err"] + 0.05 * theory, key
+    assert set(out["chi2"]) >= {"mean_V_gas", "T_r_gas", "eta_gas", "T_g", "collision_rate"}

@@ -1,0 +1,110 @@
+"""The N -> infinity limit of a spec: runs at several N with everything else fixed, and the fit
+``a + b / N`` of each observable (``granratchet limit``).
+
+At fixed packing fraction (the box scaled with sqrt(N)), bath and object, the leading finite-N
+corrections of the observables are 1/N terms (docs/derivations.md, "The N -> infinity limit"):
+the object exchanges momentum with a gas of finite mass N m (its relative velocity behaves as
+that of an object of reduced mass, eps^2 -> eps^2 + 1/N, and T_r_gas = M <W^2> carries the
+factor 1 + M/(N m)); the bath moves the gas's centre of mass (Var u = T_b/(N m)); and the
+object's share of the gas's energy balance lowers T_g by O(1/N). Each key is fitted by weighted
+least squares in x = 1/N with the runs' standard errors; the intercept ``a`` and its error are
+the limit, chi^2 (with N_points - 2 degrees of freedom) says whether the 1/N law describes the
+runs.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+
+from granratchet_md.spec import SpecError, load_spec
+
+from .runner import execute_run, open_executor, warm
+
+#: the keys fitted (contract: at least these), then the lab-frame ones for comparison
+LIMIT_KEYS = ("mean_V_gas", "T_r_gas", "eta_gas", "T_g", "collision_rate", "mean_V", "T_r", "eta")
+
+
+def spec_at(spec, n_disks: int):
+    """``spec`` with ``n_disks`` disks at the same packing fraction (box scaled isotropically)."""
+    factor = math.sqrt(n_disks / spec.gas.n_disks)
+    return spec.replace({"gas.n_disks": int(n_disks),
+                         "gas.box": [spec.gas.box[0] * factor, spec.gas.box[1] * factor]})
+
+
+def fit_inverse_n(n_disks, values, errors) -> dict:
+    """Weighted least squares of ``value = a + b / N``: a, b, their errors and chi^2.
+
+    Errors that are missing or zero (theory engines) give an unweighted fit with no errors."""
+    x = 1.0 / np.asarray(n_disks, dtype=float)
+    y = np.asarray(values, dtype=float)
+    e = np.asarray([np.nan if v is None else v for v in errors], dtype=float)
+    weighted = bool(np.all(np.isfinite(e)) and np.all(e > 0))
+    w = 1.0 / e ** 2 if weighted else np.ones_like(y)
+    design = np.column_stack([np.ones_like(x), x])
+    normal = design.T @ (w[:, None] * design)
+    cov = np.linalg.inv(normal)
+    a, b = cov @ (design.T @ (w * y))
+    resid = y - (a + b * x)
+    chi2 = float(np.sum(w * resid ** 2)) if weighted else None
+    a_err, b_err = (math.sqrt(cov[0, 0]), math.sqrt(cov[1, 1])) if weighted else (None, None)
+    return {"a": float(a), "a_err": a_err, "b": float(b), "b_err": b_err, "chi2": chi2, "dof": len(y) - 2}
+
+
+def limit(spec, engine: str, n_disks, *, workers=None, scheduler=None, progress=None) -> dict:
+    """Run ``engine`` on ``spec`` at each of ``n_disks`` and fit every key of LIMIT_KEYS.
+
+    Returns the JSON object of ``granratchet limit``: ``n_disks``, ``runs`` (the summaries),
+    ``limit`` (``{key: a, key_err: error}``), ``slope`` (b and its error), ``chi2`` and ``dof``.
+    """
+    spec = load_spec(spec)
+    n_disks = sorted(int(n) for n in n_disks)
+    if len(n_disks) < 2 or len(set(n_disks)) != len(n_disks) or n_disks[0] < 2:
+        raise SpecError("--n-disks", f"needs at least two different disk numbers >= 2, got {n_disks}")
+    specs = [spec_at(spec, n) for n in n_disks]
+    seed = spec.run.seed
+    with open_executor(workers, scheduler) as executor:
+        warm([(specs[0], engine)])
+        futures = [executor.submit(execute_run, s, engine, seed) for s in specs]
+        outcomes = []
+        for n, future in zip(n_disks, futures):
+            outcome = future.result()
+            if outcome["status"] != "ok":
+                raise RuntimeError(f"{engine} at N = {n} failed: {outcome['error']}")
+            outcomes.append(outcome["result"])
+            if progress is not False:
+                print(f"limit: N = {n} done ({outcome['wall_seconds']:.1f} s)", file=sys.stderr)
+    runs = [r.summary_dict() for r in outcomes]
+    out = {"engine": engine, "n_disks": n_disks, "runs": runs, "limit": {}, "slope": {}, "chi2": {}, "dof": {}}
+    for key in LIMIT_KEYS:
+        values = [r[key] for r in runs]
+        if any(v is None for v in values):
+            continue
+        fit = fit_inverse_n(n_disks, values, [r.get(f"{key}_err") for r in runs])
+        out["limit"][key], out["limit"][f"{key}_err"] = fit["a"], fit["a_err"]
+        out["slope"][key], out["slope"][f"{key}_err"] = fit["b"], fit["b_err"]
+        out["chi2"][key], out["dof"][key] = fit["chi2"], fit["dof"]
+    return out
+
+
+def format_limit(result: dict) -> str:
+    """A readable table of a limit: the runs' values and the extrapolation."""
+    head = ["key"] + [f"N = {n}" for n in result["n_disks"]] + ["N -> inf", "slope b", "chi2/dof"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for key in LIMIT_KEYS:
+        if key not in result["limit"]:
+            continue
+        cells = [key]
+        for r in result["runs"]:
+            err = r.get(f"{key}_err")
+            cells.append(f"{r[key]:.5g}" + (f" ± {err:.2g}" if err else ""))
+        a, a_err = result["limit"][key], result["limit"][f"{key}_err"]
+        b, b_err = result["slope"][key], result["slope"][f"{key}_err"]
+        cells.append(f"{a:.5g}" + (f" ± {a_err:.2g}" if a_err else ""))
+        cells.append(f"{b:.4g}" + (f" ± {b_err:.2g}" if b_err else ""))
+        chi2 = result["chi2"][key]
+        cells.append("-" if chi2 is None else f"{chi2:.3g}/{result['dof'][key]}")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
