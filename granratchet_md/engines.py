@@ -15,19 +15,22 @@ Validation, the CLI and the report read these records and nothing else.
 
 from __future__ import annotations
 
+import functools
 import importlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 
 @dataclass(frozen=True)
 class Engine:
-    """One engine of the suite."""
+    """One engine of the suite; a *variant* is another engine's run with spec overrides (a
+    control experiment such as DSMC with test objects), reported under its own name."""
 
     name: str
     entry: str              #: "module:function" of its run function
     simulation: bool        #: True: samples a stochastic process (statistical errors, no allowance)
     systematic: float       #: allowance in comparisons, fraction of the observable's scale
     description: str
+    overrides: dict = field(default_factory=dict)   #: dotted spec fields set before the run
 
 
 #: every engine, in display order (DESIGN.md engine names)
@@ -39,7 +42,16 @@ ENGINES = {e.name: e for e in (
     Engine("master", "theory.master:run", False, 0.02,
            "exact stationary master equation of the object, Maxwellian gas at fixed T_g (Markov limit)"),
     Engine("dsmc", "dsmc:run", True, 0.0, "Direct Simulation Monte Carlo (molecular chaos)"),
+    Engine("dsmc_test", "dsmc:run", True, 0.0,
+           "DSMC with 16 test objects that do not act back on the gas (the N -> infinity object)",
+           {"dsmc.test_objects": 16}),
+    Engine("dsmc_enskog", "dsmc:run", True, 0.0,
+           "DSMC with the collision rates scaled by Enskog contact values (EDMD's density)",
+           {"dsmc.enskog": True}),
     Engine("edmd", "granratchet_md.edmd:run", True, 0.0, "exact event-driven molecular dynamics"),
+    Engine("edmd_decorrelated", "granratchet_md.edmd:run", True, 0.0,
+           "EDMD with every hit disk moved away: no recollisions (a control, not physics)",
+           {"edmd.decorrelate": True}),
 )}
 #: engines that sample a stochastic process, in display order
 SIMULATION_ENGINES = tuple(name for name, e in ENGINES.items() if e.simulation)
@@ -81,7 +93,17 @@ def get_engine(name: str):
     func = getattr(module, func_name, None)
     if func is None:
         raise EngineNotAvailable(f"engine {name!r} is not available yet")
-    return func
+    overrides = ENGINES[name].overrides
+    return functools.partial(_variant, func, name, overrides) if overrides else func
+
+
+def _variant(func, name: str, overrides: dict, spec, **kwargs):
+    """Run ``func`` on ``spec`` with ``overrides``; the result carries the variant's name."""
+    from .spec import load_spec
+
+    result = func(load_spec(spec).replace(overrides), **kwargs)
+    result.engine = result.summary["engine"] = name
+    return result
 
 
 def available_engines() -> list[str]:

@@ -42,7 +42,7 @@ def test_mean_V_is_scaled_by_the_thermal_velocity():
     sim = [summary(mean_V=0.001, mean_V_err=0.002, T_r=1.0, T_r_err=0.01)]
     theory = [summary(mean_V=0.003, T_r=1.0)]
     c = compare(theory, sim, "master", "dsmc", object_mass=M)
-    row = next(r for r in c.rows if r.observable == "mean_V")
+    row = next(r for r in c.rows if r.observable == "mean_V_gas")   # runs without gas keys: the lab ones
     assert row.relative == pytest.approx(0.002 / math.sqrt(1.0 / M))  # not 200 %
     assert row.sigma == pytest.approx(math.hypot(0.002, systematic("master") * 0.5))
 
@@ -71,3 +71,27 @@ def test_pass_rate_of_true_agreement_is_the_stated_one():
 
 def test_pairs_follow_engine_order():
     assert engine_pairs(["edmd", "moments", "dsmc"]) == [("moments", "dsmc"), ("moments", "edmd"), ("dsmc", "edmd")]
+
+
+def test_the_gas_frame_is_compared_where_the_runs_have_it():
+    sim = [summary(eta=0.70, eta_err=0.01, eta_gas=0.80, eta_gas_err=0.01)]
+    theory = [summary(eta=0.80, eta_gas=0.80)]
+    (row,) = compare(theory, sim, "master", "dsmc").rows
+    assert row.observable == "eta_gas" and row.b.value == 0.80 and row.passed
+
+
+def test_a_failing_point_names_its_measured_cause_or_is_unexplained():
+    """master vs dsmc fails by 10 % of T_r: explained where the object carries a quarter of the
+    gas's momentum (M/(N m) = 0.25), unexplained where it carries 1 % and nothing else is large."""
+    from validation.causes import AGREES, MEASURED, UNEXPLAINED, classify
+
+    sim = [summary(T_r_gas=1.10, T_r_gas_err=0.01, T_g=1.0, T_g_err=0.001, tau_dr0=1e4)]
+    theory = [summary(T_r_gas=1.00, T_g=1.0, tau_dr0=1e4)]
+    context = {"M": 100.0, "m": 1.0, "N": 400, "phi": 0.02, "tau_b": 100.0}
+    c = compare(theory, sim, "master", "dsmc", context=context)
+    verdict, causes = classify(c)
+    assert not c.passed and verdict == MEASURED and causes[0] == ("finite N", 0.25)
+    c = compare(theory, sim, "master", "dsmc", context={**context, "N": 10000})
+    assert classify(c)[0] == UNEXPLAINED
+    close = compare(theory, [summary(T_r_gas=1.0, T_r_gas_err=0.01)], "master", "dsmc", context=context)
+    assert classify(close)[0] == AGREES

@@ -12,10 +12,17 @@ Verdict rule (stated once, used by the table, the regime map and the report):
   closed moment equations (`moments`, `gc`: Gram-Charlier truncation, molecular chaos), 2 % for
   the exact master equation (`master`: numerical quadrature; exact only in the Markov
   regime (iii), which is what the regime map tests). Simulation engines have no allowance.
+* Like with like: the object's observables are compared in the gas frame (``mean_V_gas``,
+  ``T_r_gas``, ``eta_gas``: the object's velocity relative to the disks' mean velocity u(t);
+  theory engines report them equal to their lab values, their gas being at rest), with the lab
+  ``xi``, ``T_g`` and the collision rate (runs stored without the gas-frame keys fall back to
+  the lab ones).
 * ``scale`` is the natural size of the observable, so that quantities that vanish by symmetry
   are not judged relatively: ``sqrt(T_r/M)`` for ``mean_V`` (the Fig. 3 caption's V_th),
   ``(T_r/M)^(3/2)`` for ``xi`` and ``|value|`` for ``T_r``, ``T_g``, ``eta`` and the collision
   rates. The relative difference reported is ``d / scale``.
+* Each pair of engines tests one assumption (:data:`validation.causes.PAIRS`); a failing point
+  is classified by :func:`validation.causes.classify` as "cause measured" or "unexplained".
 * An observable passes when ``|d| <= Z_MAX * sigma`` with ``Z_MAX = 3``; a pair passes when
   every compared observable passes (with six observables a true agreement fails by chance
   with probability ~1.6 %).
@@ -29,8 +36,12 @@ from itertools import combinations
 
 from granratchet_md.engines import ENGINES, display_rank, is_simulation, systematic
 
+from .causes import AGREES, MEASURED, PAIRS, UNEXPLAINED, assumption, classify, format_causes
+
 #: Observables compared, in table order (keys of the RunResult summary; errors under "<key>_err").
-OBSERVABLES = ("mean_V", "T_r", "xi", "T_g", "eta", "collision_rate")
+OBSERVABLES = ("mean_V_gas", "T_r_gas", "xi", "T_g", "eta_gas", "collision_rate")
+#: the lab key a gas-frame key falls back to in runs stored without it
+LAB_FALLBACK = {"mean_V_gas": "mean_V", "T_r_gas": "T_r", "eta_gas": "eta"}
 #: Pass threshold in combined standard deviations.
 Z_MAX = 3.0
 
@@ -67,6 +78,7 @@ class Comparison:
     engine_a: str
     engine_b: str
     rows: tuple = field(default_factory=tuple)
+    context: dict = field(default_factory=dict, compare=False)   #: summaries and spec numbers (causes)
 
     @property
     def passed(self) -> bool:
@@ -88,6 +100,8 @@ def combine(summaries: list, key: str, engine: str) -> Estimate | None:
     Replicas are independent: err = sqrt(sum err_i^2) / n from each run's own error (the
     correlated-sample estimate); theory engines get err = 0. None if any replica lacks it.
     """
+    if key in LAB_FALLBACK and any(s.get(key) is None for s in summaries):
+        key = LAB_FALLBACK[key]
     values = [s.get(key) for s in summaries]
     if not values or any(v is None or not math.isfinite(v) for v in values):
         return None
@@ -104,19 +118,19 @@ def combine(summaries: list, key: str, engine: str) -> Estimate | None:
 
 def scale(observable: str, estimates: dict, object_mass: float | None) -> float:
     """Natural size of an observable (see the module docstring); `estimates`: key -> Estimate."""
-    if observable in ("mean_V", "xi"):
-        T_r = estimates.get("T_r")
+    if observable in ("mean_V", "mean_V_gas", "xi"):
+        T_r = estimates.get("T_r_gas", estimates.get("T_r"))
         if T_r is None or object_mass is None or T_r.value <= 0:
             return math.nan
         thermal = math.sqrt(T_r.value / object_mass)
-        return thermal if observable == "mean_V" else thermal ** 3
+        return thermal ** 3 if observable == "xi" else thermal
     value = estimates[observable].value
     return abs(value)
 
 
 def compare(summaries_a: list, summaries_b: list, engine_a: str, engine_b: str, *,
             point: str = "", label: dict | None = None, object_mass: float | None = None,
-            observables=OBSERVABLES) -> Comparison:
+            observables=OBSERVABLES, context: dict | None = None) -> Comparison:
     """Compare two engines on one spec from their replica summaries (module docstring rule)."""
     est_a = {k: e for k in observables if (e := combine(summaries_a, k, engine_a)) is not None}
     est_b = {k: e for k in observables if (e := combine(summaries_b, k, engine_b)) is not None}
@@ -141,7 +155,8 @@ def compare(summaries_a: list, summaries_b: list, engine_a: str, engine_b: str, 
         relative = difference / size if size > 0 else (0.0 if difference == 0 else math.inf)
         rows.append(Row(key, a, b, difference, sigma, z, relative, abs(z) <= Z_MAX))
     return Comparison(point=point, label=dict(label or {}), engine_a=engine_a,
-                      engine_b=engine_b, rows=tuple(rows))
+                      engine_b=engine_b, rows=tuple(rows),
+                      context={**(context or {}), "a": summaries_a, "b": summaries_b})
 
 
 def engine_pairs(engines) -> list:
@@ -150,28 +165,37 @@ def engine_pairs(engines) -> list:
     return list(combinations(ordered, 2))
 
 
+def default_pairs(engines) -> list:
+    """The pairs of :data:`validation.causes.PAIRS` whose two engines are both among ``engines``."""
+    present = set(engines)
+    return [(p.a, p.b) for p in PAIRS if p.a in present and p.b in present]
+
+
 def compare_records(records, pairs=None) -> list:
     """Comparisons for every system run by both engines of each pair.
 
-    `records`: validation.sweep.RunRecord objects, grouped by their physics key (runs of any
+    `records`: validation.store.RunRecord objects, grouped by their physics key (runs of any
     length or seed on the same system are compared); `pairs`: list of (engine_a, engine_b)
-    (default: every pair of the engines present).
+    (default: the pairs of validation.causes.PAIRS among the engines present).
     """
     by_point = {}
-    labels, masses = {}, {}
+    labels, specs = {}, {}
     for record in records:
         by_point.setdefault(record.physics_key, {}).setdefault(record.engine, []).append(record.summary)
         labels.setdefault(record.physics_key, record.label)
-        masses[record.physics_key] = record.object_mass
+        specs[record.physics_key] = record.spec
     if pairs is None:
-        pairs = engine_pairs({r.engine for r in records})
+        pairs = default_pairs({r.engine for r in records})
     comparisons = []
     for point, engines in by_point.items():
+        spec = specs[point]
+        context = {"M": None if spec.object is None else spec.object.mass, "m": spec.gas.mass,
+                   "N": spec.gas.n_disks, "phi": spec.gas.packing_fraction, "tau_b": spec.bath.relaxation_time}
         for engine_a, engine_b in pairs:
             if engine_a in engines and engine_b in engines:
                 comparisons.append(compare(
                     engines[engine_a], engines[engine_b], engine_a, engine_b, point=point,
-                    label=labels[point], object_mass=masses[point]))
+                    label=labels[point], object_mass=context["M"], context=context))
     return comparisons
 
 
@@ -181,47 +205,77 @@ def format_label(label: dict) -> str:
                      for k, v in label.items()) or "-"
 
 
+@dataclass(frozen=True)
+class PairSummary:
+    """One engine pair over all its points: the verdict counts and the worst deviation."""
+
+    pair: str
+    assumption: str
+    points: int
+    agrees: int
+    measured: int
+    unexplained: int
+    worst: Comparison | None       #: the comparison with the largest |z|
+    worst_row: Row | None
+
+    @property
+    def status(self) -> str:
+        """"pass" (every point agrees), "explained" (the failures' causes measured), "fail"."""
+        return "pass" if self.agrees == self.points else ("explained" if not self.unexplained else "fail")
+
+
 def pair_summary(comparisons) -> list:
-    """Per engine pair: (pair, n_points, n_passed, worst Comparison, worst Row) by largest |z|."""
+    """Per engine pair (in the order met): a :class:`PairSummary`."""
     groups = {}
     for c in comparisons:
         groups.setdefault(c.pair, []).append(c)
     out = []
     for pair, group in groups.items():
+        verdicts = [classify(c)[0] for c in group]
         with_rows = [c for c in group if c.rows]
         worst = max(with_rows, key=lambda c: abs(c.worst.z), default=None)
-        out.append((pair, len(group), sum(c.passed for c in group), worst,
-                    worst.worst if worst is not None else None))
+        out.append(PairSummary(pair, assumption(group[0].engine_a, group[0].engine_b), len(group),
+                               verdicts.count(AGREES), verdicts.count(MEASURED), verdicts.count(UNEXPLAINED),
+                               worst, worst.worst if worst is not None else None))
     return out
 
 
+def estimate_text(estimate: Estimate, engine: str) -> str:
+    """``value ± err``; a theory value shows its systematic allowance instead of a zero error."""
+    if is_simulation(engine):
+        return f"{estimate.value:.4g} ± {estimate.err:.2g}"
+    return f"{estimate.value:.4g} (allowance {systematic(engine):.0%})"
+
+
 def format_pair_summary(comparisons) -> str:
-    """Markdown table: per engine pair, points passed and the worst deviation, then the rule."""
-    lines = ["| pair | passed / points | worst observable | at point | a | b | z | relative |",
-             "|---|---|---|---|---|---|---|---|"]
-    for pair, n, passed, worst_c, w in pair_summary(comparisons):
+    """Markdown table: per engine pair, the assumption, the verdict counts, the worst deviation."""
+    lines = ["| pair | tests | agrees | cause measured | unexplained | worst observable | at point | a | b | z | relative |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for p in pair_summary(comparisons):
+        head = f"| {p.pair} | {p.assumption} | {p.agrees} | {p.measured} | {p.unexplained} "
+        w, c = p.worst_row, p.worst
         if w is None:
-            lines.append(f"| {pair} | {passed} / {n} | - | | | | | |")
+            lines.append(head + "| - | | | | | |")
             continue
-        lines.append(f"| {pair} | {passed} / {n} | {w.observable} | {format_label(worst_c.label)} "
-                     f"| {w.a.value:.4g} ± {w.a.err:.2g} | {w.b.value:.4g} ± {w.b.err:.2g} | {w.z:+.2f} "
-                     f"| {w.relative:+.2%} |")
+        lines.append(head + f"| {w.observable} | {format_label(c.label)} | {estimate_text(w.a, c.engine_a)} "
+                     f"| {estimate_text(w.b, c.engine_b)} | {w.z:+.2f} | {w.relative:+.2%} |")
     return "\n".join(lines + ["", thresholds_text()])
 
 
 def format_table(comparisons) -> str:
-    """Markdown table: one line per comparison with verdict and worst observable, then thresholds."""
-    lines = ["| pair | point | verdict | worst observable | a | b | z | relative |",
-             "|---|---|---|---|---|---|---|---|"]
+    """Markdown table: one line per comparison with its verdict, worst observable and causes."""
+    lines = ["| pair | point | verdict | worst observable | a | b | z | relative | causes measured |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for c in comparisons:
         w = c.worst
         if w is None:
-            lines.append(f"| {c.pair} | {format_label(c.label)} | no common observable | | | | | |")
+            lines.append(f"| {c.pair} | {format_label(c.label)} | no common observable | | | | | | |")
             continue
+        verdict, causes = classify(c)
         lines.append(
-            f"| {c.pair} | {format_label(c.label)} | {'PASS' if c.passed else 'FAIL'} | {w.observable} "
-            f"| {w.a.value:.4g} ± {w.a.err:.2g} | {w.b.value:.4g} ± {w.b.err:.2g} | {w.z:+.2f} "
-            f"| {w.relative:+.2%} |")
+            f"| {c.pair} | {format_label(c.label)} | {verdict} | {w.observable} "
+            f"| {estimate_text(w.a, c.engine_a)} | {estimate_text(w.b, c.engine_b)} | {w.z:+.2f} "
+            f"| {w.relative:+.2%} | {format_causes(causes)} |")
     lines.append("")
     lines.append(thresholds_text())
     return "\n".join(lines)
@@ -233,4 +287,6 @@ def thresholds_text() -> str:
     return (f"Pass: |a - b| <= {Z_MAX:g} sigma for every observable, sigma^2 = err_a^2 + err_b^2 + "
             f"sys_a^2 + sys_b^2; theory engines have err = 0 and a systematic allowance of "
             f"({allowances}) of the observable's scale (sqrt(T_r/M) for mean_V, (T_r/M)^1.5 for xi, "
-            f"|value| otherwise); simulations have none. Relative = (a - b) / scale.")
+            f"|value| otherwise); simulations have none. Relative = (a - b) / scale. A failing point "
+            f"is 'differs, cause measured' when a measured cause of the pair's assumption is at least "
+            f"half the relative deviation (validation.causes), 'differs, unexplained' otherwise.")

@@ -21,7 +21,7 @@ import numpy as np
 
 from granratchet_md.spec import SpecError, load_spec
 
-from .runner import execute_run, open_executor, warm
+from .runner import execute_run, open_executor, warm_up
 
 #: the keys fitted (contract: at least these), then the lab-frame ones for comparison
 LIMIT_KEYS = ("mean_V_gas", "T_r_gas", "eta_gas", "T_g", "collision_rate", "mean_V", "T_r", "eta")
@@ -66,7 +66,7 @@ def limit(spec, engine: str, n_disks, *, workers=None, scheduler=None, progress=
     specs = [spec_at(spec, n) for n in n_disks]
     seed = spec.run.seed
     with open_executor(workers, scheduler) as executor:
-        warm([(specs[0], engine)])
+        warm_up([(specs[0], engine)])
         futures = [executor.submit(execute_run, s, engine, seed) for s in specs]
         outcomes = []
         for n, future in zip(n_disks, futures):

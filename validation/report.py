@@ -18,14 +18,15 @@ import numpy as np
 from granratchet_md.engines import available_engines, is_simulation
 
 from . import figures, regime_map
-from .compare import compare_records, format_label, format_table, pair_summary, thresholds_text
+from .causes import AGREES, MEASURED, classify, format_causes
+from .compare import compare_records, estimate_text, format_label, format_table, pair_summary, thresholds_text
 from .store import load_runs
 
 STYLE = """
 body { font-family: sans-serif; max-width: 72em; margin: 1em auto; padding: 0 1em; }
 table { border-collapse: collapse; font-size: 0.85em; margin: 0.5em 0; }
 td, th { border: 1px solid #bbb; padding: 2px 6px; text-align: left; }
-.pass { background: #d8f0d8; } .fail { background: #f6d0d0; }
+.pass { background: #d8f0d8; } .explained { background: #fbe7c2; } .fail { background: #f6d0d0; }
 img { max-width: 100%; border: 1px solid #ddd; }
 pre { background: #f4f4f4; padding: 0.5em; overflow-x: auto; font-size: 0.8em; }
 """
@@ -56,28 +57,44 @@ def _figure(name, path, caption) -> str:
 
 
 def verdict_section(comparisons) -> str:
-    """Per engine pair: points compared, passed, and the worst deviation (observable, point, z)."""
+    """Per engine pair: the assumption it tests, the verdict counts and the worst deviation; then
+    every point that differs, with its measured causes (green: agrees, amber: differs with its
+    cause measured, red: differs unexplained)."""
     rows, classes = [], []
-    for pair, n, passed, worst_c, worst in pair_summary(comparisons):
-        if worst is None:
-            rows.append([pair, n, passed, "no common observable", "", "", "", ""])
-            classes.append("")
-            continue
-        rows.append([pair, n, passed, worst.observable, format_label(worst_c.label),
-                     f"{worst.a.value:.4g} ± {worst.a.err:.2g} vs {worst.b.value:.4g} ± {worst.b.err:.2g}",
-                     f"{worst.z:+.2f}", f"{worst.relative:+.2%}"])
-        classes.append("pass" if passed == n else "fail")
+    for p in pair_summary(comparisons):
+        cells = [p.pair, p.assumption, p.points, p.agrees, p.measured, p.unexplained]
+        w, c = p.worst_row, p.worst
+        if w is None:
+            rows.append(cells + ["no common observable", "", "", "", ""])
+        else:
+            rows.append(cells + [w.observable, format_label(c.label),
+                                 f"{estimate_text(w.a, c.engine_a)} vs {estimate_text(w.b, c.engine_b)}",
+                                 f"{w.z:+.2f}", f"{w.relative:+.2%}"])
+        classes.append(p.status)
     if not rows:
         return "<p>No spec was run by two engines: nothing to compare.</p>"
-    table = _table(["engine pair", "points", "passed", "worst observable", "at point", "a vs b", "z",
-                    "relative"], rows, classes)
-    details = [[c.pair, format_label(c.label), "PASS" if c.passed else "FAIL", r.observable,
-                f"{r.a.value:.4g} ± {r.a.err:.2g}", f"{r.b.value:.4g} ± {r.b.err:.2g}",
-                f"{r.z:+.2f}", f"{r.relative:+.2%}", "pass" if r.passed else "FAIL"]
+    table = _table(["engine pair", "tests the assumption", "points", "agrees", "differs, cause measured",
+                    "differs, unexplained", "worst observable", "at point", "a vs b", "z", "relative"],
+                   rows, classes)
+    differing, verdict_classes = [], []
+    for c in comparisons:
+        verdict, causes = classify(c)
+        if verdict == AGREES or c.worst is None:
+            continue
+        w = c.worst
+        differing.append([c.pair, format_label(c.label), verdict, w.observable,
+                          f"{estimate_text(w.a, c.engine_a)} vs {estimate_text(w.b, c.engine_b)}",
+                          f"{w.z:+.2f}", f"{w.relative:+.2%}", format_causes(causes)])
+        verdict_classes.append("explained" if verdict == MEASURED else "fail")
+    details = [[c.pair, format_label(c.label), r.observable, estimate_text(r.a, c.engine_a),
+                estimate_text(r.b, c.engine_b), f"{r.z:+.2f}", f"{r.relative:+.2%}", "pass" if r.passed else "FAIL"]
                for c in comparisons for r in c.rows]
     return (table + f"<p>{_e(thresholds_text())}</p>"
+            + ("<h3>Points that differ, with the measured causes</h3>"
+               + _table(["pair", "point", "verdict", "worst observable", "a vs b", "z", "relative",
+                         "causes measured (largest first)"], differing, verdict_classes) if differing else "")
             + "<details><summary>every comparison, every observable</summary>"
-            + _table(["pair", "point", "verdict", "observable", "a", "b", "z", "relative", ""], details)
+            + _table(["pair", "point", "observable", "a", "b", "z", "relative", ""], details)
             + "</details>")
 
 

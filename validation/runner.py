@@ -79,7 +79,7 @@ def execute_run(spec: Spec, engine: str, seed: int):
     }
 
 
-def warm(runs) -> None:
+def warm_up(runs) -> None:
     """Compile (and cache) the numba kernels of every engine of ``runs`` ((spec, engine) pairs)
     in the parent, on a short copy of its first spec, before work is fanned out to workers."""
     for engine in dict.fromkeys(e for _, e in runs):
@@ -145,7 +145,7 @@ def run_sweep(
         if not pending:
             return outcome
         if warm:
-            warm([(point.spec, engine) for point, engine, _ in pending])
+            warm_up([(point.spec, engine) for point, engine, _ in pending])
         with contextlib.ExitStack() as stack:
             if executor is None:
                 executor = stack.enter_context(open_executor(workers, scheduler))

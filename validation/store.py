@@ -24,7 +24,7 @@ import numpy as np
 
 from granratchet_md.files import write_text
 from granratchet_md.results import RunResult, jsonable
-from granratchet_md.spec import SpecError, load_spec
+from granratchet_md.spec import Spec, SpecError, load_spec
 
 from .sweep import Point, Sweep, physics_key
 
@@ -136,6 +136,7 @@ class RunRecord:
     spec_hash: str
     physics_key: str
     object_mass: float | None
+    spec: Spec
     label: dict
     engine: str
     replica: int
@@ -177,6 +178,7 @@ def load_runs(out_dir) -> tuple:
                                 spec_hash=point["spec_hash"],
                                 physics_key=physics,
                                 object_mass=object_mass,
+                                spec=spec,
                                 label=point["label"],
                                 engine=engine,
                                 replica=replica,

@@ -1,0 +1,138 @@
+"""Why two levels of description differ: each engine pair tests one assumption, and a point
+where a pair fails names the measured size of what violates that assumption.
+
+:data:`PAIRS` lists, for every pair the suite compares, the assumption that separates the two
+engines and the measured quantities that can break it (:data:`CAUSES`), each computed at the
+point from the runs' own summaries and the spec:
+
+* ``finite N``: M/(N m), the object's share of the momentum of a finite gas (and the scale of
+  the centre-of-mass noise, docs/derivations.md);
+* ``gas temperature``: |T_g / T_g(theory) - 1|, the object's feedback on the gas (and the gas's
+  own departures from the dilute balance);
+* ``regime``: tau_b / (tau_b + tau_dr0), the share of the gas's relaxation that goes through
+  the object (regimes (i)-(ii) where it is large);
+* ``gas shape``: |kurtosis / 3 - 1| of DSMC's disk velocities (an inelastic gas is not Gaussian);
+* ``drift``: |<V>| / sqrt(T_r/M), the parameter of the paper's linearisation in <V>;
+* ``skewness``: |xi| / (T_r/M)^(3/2), what the Gram-Charlier closure truncates;
+* ``recollisions``: the share of EDMD's object collisions whose disk hit the object last,
+  beyond molecular chaos's (DSMC's) share;
+* ``density``: chi - 1 = 2 phi g(sigma), the excess of the contact density over the dilute gas.
+
+Verdict (:func:`classify`): "agrees" when the comparison passes (:mod:`validation.compare`);
+"cause measured" when it fails and one of the pair's causes is at least half the size of the
+worst relative deviation (an effect big enough to explain it); "unexplained" otherwise.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+AGREES, MEASURED, UNEXPLAINED = "agrees", "differs, cause measured", "differs, unexplained"
+#: a cause explains a deviation when it is at least this fraction of the worst relative deviation
+EXPLAINS = 0.5
+
+
+@dataclass(frozen=True)
+class Pair:
+    """Engines a and b, the assumption that separates them and the causes that can break it."""
+
+    a: str
+    b: str
+    assumption: str
+    causes: tuple
+
+
+PAIRS = (
+    Pair("moments", "gc", "the paper's linearisation of the collision integrals in <V>", ("drift",)),
+    Pair("gc", "master", "the Gram-Charlier closure of P(V)", ("skewness",)),
+    Pair("moments", "dsmc", "the paper's claim: the closed moment equations against molecular chaos",
+         ("drift", "skewness", "finite N", "gas temperature", "regime", "gas shape")),
+    Pair("master", "dsmc", "the Markov limit: a Maxwellian gas at rest at the theory's T_g, N -> infinity",
+         ("finite N", "gas temperature", "regime", "gas shape")),
+    Pair("dsmc_test", "master", "a Maxwellian gas (test objects: no feedback on the gas, no finite-N share)",
+         ("gas shape", "finite N")),
+    Pair("dsmc_enskog", "edmd", "molecular chaos, at EDMD's collision rates (Enskog factors)",
+         ("recollisions", "density")),
+    Pair("edmd_decorrelated", "edmd", "no recollisions (the control also empties the object's surroundings "
+         "of outgoing disks: not neutral at finite density)", ("recollisions", "density")),
+)
+PAIR_BY_ENGINES = {(p.a, p.b): p for p in PAIRS}
+
+
+def _mean(summaries, key):
+    values = [s.get(key) for s in summaries if s.get(key) is not None]
+    return sum(values) / len(values) if values else None
+
+
+def _kurtosis(summaries):
+    values = [s.get("diagnostics", {}).get("final_velocity_kurtosis") for s in summaries]
+    values = [v for v in values if v is not None]
+    return sum(values) / len(values) if values else None
+
+
+def _henderson(phi: float) -> float:
+    return (1.0 - 7.0 * phi / 16.0) / (1.0 - phi) ** 2
+
+
+def measure(name: str, context: dict):
+    """The size (a fraction) of cause ``name`` at a point, or None where it cannot be measured.
+
+    ``context``: the comparison's ``a``/``b`` summaries and the spec numbers ``M``, ``m``, ``N``,
+    ``phi``, ``tau_b`` (:func:`validation.compare.compare_records`)."""
+    a, b = context.get("a", []), context.get("b", [])
+    both = a + b
+    M, m, N = context.get("M"), context.get("m"), context.get("N")
+    if name == "finite N":
+        return None if M is None else M / (N * m)
+    if name == "gas temperature":
+        T_a, T_b = _mean(a, "T_g"), _mean(b, "T_g")
+        return None if not T_a or not T_b else abs(T_a / T_b - 1.0)
+    if name == "regime":
+        tau_dr0, tau_b = _mean(both, "tau_dr0"), context.get("tau_b")
+        if tau_dr0 is None or tau_b is None or not math.isfinite(tau_b):
+            return None
+        return tau_b / (tau_b + tau_dr0)
+    if name == "gas shape":
+        k = _kurtosis(both)
+        return None if k is None else abs(k / 3.0 - 1.0)
+    if name in ("drift", "skewness"):
+        T_r, V, xi = _mean(both, "T_r"), _mean(both, "mean_V"), _mean(both, "xi")
+        if M is None or not T_r or T_r <= 0:
+            return None
+        thermal = math.sqrt(T_r / M)
+        return abs(V) / thermal if name == "drift" and V is not None else (
+            abs(xi) / thermal ** 3 if name == "skewness" and xi is not None else None)
+    if name == "recollisions":
+        r_a, r_b = _mean(a, "recollision_fraction"), _mean(b, "recollision_fraction")
+        return None if r_a is None or r_b is None else abs(r_a - r_b)
+    if name == "density":
+        phi = context.get("phi")
+        return None if phi is None else 2.0 * phi * _henderson(phi)
+    raise KeyError(name)
+
+
+def classify(comparison) -> tuple[str, list]:
+    """(verdict, causes) of a comparison: causes are (name, size) of the pair's measured causes,
+    largest first; the verdict follows the rule of the module docstring."""
+    pair = PAIR_BY_ENGINES.get((comparison.engine_a, comparison.engine_b))
+    names = pair.causes if pair is not None else ()
+    causes = [(n, v) for n in names if (v := measure(n, comparison.context)) is not None]
+    causes.sort(key=lambda c: -c[1])
+    if comparison.passed:
+        return AGREES, causes
+    worst = comparison.worst
+    if worst is not None and causes and causes[0][1] >= EXPLAINS * abs(worst.relative):
+        return MEASURED, causes
+    return UNEXPLAINED, causes
+
+
+def format_causes(causes, limit: int = 3) -> str:
+    """The largest measured causes as text: ``finite N = 0.25, gas temperature = 0.031``."""
+    return ", ".join(f"{n} = {v:.2g}" for n, v in causes[:limit]) or "none measured"
+
+
+def assumption(engine_a: str, engine_b: str) -> str:
+    """The assumption a pair tests ("" for a pair outside :data:`PAIRS`)."""
+    pair = PAIR_BY_ENGINES.get((engine_a, engine_b))
+    return pair.assumption if pair is not None else ""
