@@ -9,7 +9,9 @@ A map file (TOML or dict)::
     base_seed = 1
     keep = "packing_fraction"               # what stays fixed: packing_fraction | box | tau_b
     T_r_over_T_g = 1.0                      # eta estimate used to place the points
-    pairs = [["master", "dsmc"]]            # optional; default every pair of the engines
+    pairs = [["master", "dsmc"]]            # optional; default the pairs of validation.causes.PAIRS
+    [disk_range]                            # optional: an engine runs only where N is in [lo, hi]
+    edmd = [24, 400]
     [set]                                   # dotted overrides of the base (e.g. run.duration)
     [axes]                                  # exactly two of the three:
     log10_tau_b_over_tau_dd = [1.0, 2.0]
@@ -25,21 +27,26 @@ boundaries: x = 0 (tau_b = tau_dd), y = 0 (tau_dr0 = tau_b, (ii)|(iii)) and x + 
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import math
 from pathlib import Path
 
+import numpy as np
+
 from granratchet_md.engines import is_simulation
 from granratchet_md.spec import SpecError
 
-from .compare import compare_records, engine_pairs, thresholds_text
+from .causes import AGREES, MEASURED, classify, format_causes
+from .compare import compare_records, default_pairs, thresholds_text
 from .regimes import KEEP, RATIOS, predict, ratios, spec_for_ratios
 from .runner import run_sweep
 from .store import load_runs, write_json
 from .sweep import Point, Sweep, apply_overrides, load_base, physics_key, read_definition
 
-MAP_KEYS = ("name", "base", "set", "axes", "engines", "replicas", "base_seed", "keep", "T_r_over_T_g", "pairs")
+MAP_KEYS = ("name", "base", "set", "axes", "engines", "replicas", "base_seed", "keep", "T_r_over_T_g", "pairs",
+            "disk_range")
 MAP_FILE = "regime_map.json"
 
 
@@ -80,8 +87,12 @@ def load_map(source, *, engines=None) -> tuple:
     sweep = Sweep(name=str(definition.get("name", "regime_map")), points=tuple(points),
                   engines=tuple(engine_list), replicas=int(definition.get("replicas", 1)),
                   base_seed=int(definition.get("base_seed", 0)), definition=sweep_def)
-    pairs = [tuple(p) for p in definition.get("pairs", [])] or engine_pairs(engine_list)
+    pairs = [tuple(p) for p in definition.get("pairs", [])] or default_pairs(engine_list)
     pairs = [p for p in pairs if p[0] in engine_list and p[1] in engine_list]
+    ranges = definition.get("disk_range", {})
+    if not isinstance(ranges, dict) or not all(isinstance(r, list) and len(r) == 2 and all(isinstance(v, int) for v in r)
+                                               for r in ranges.values()):
+        raise SpecError(f"{where}.disk_range", "must be a table of engine = [smallest N, largest N]")
     return sweep, pairs
 
 
@@ -101,15 +112,38 @@ def place(sweep: Sweep, eta: float = 1.0) -> list:
     return out
 
 
+def engine_sweeps(sweep: Sweep) -> list:
+    """The sweeps of a map: every engine on every point, but an engine of ``disk_range`` only on
+    the points whose N lies in its range (EDMD on a subset of a large map)."""
+    limits = sweep.definition.get("disk_range", {})
+    full = tuple(e for e in sweep.engines if e not in limits)
+    out = [dataclasses.replace(sweep, engines=full)] if full else []
+    for engine in (e for e in sweep.engines if e in limits):
+        lo, hi = limits[engine]
+        points = tuple(p for p in sweep.points if lo <= p.spec.gas.n_disks <= hi)
+        if points:
+            out.append(dataclasses.replace(sweep, points=points, engines=(engine,)))
+    return out
+
+
 def run_map(source, out_dir, *, engines=None, **sweep_options):
-    """Build, run (validation.sweep.run_sweep options) and store a regime map; returns the outcome."""
+    """Build, run (validation.runner.run_sweep options) and store a regime map; returns the outcome
+    (of all its sweeps together)."""
     sweep, pairs = load_map(source, engines=engines)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     eta = sweep.definition.get("T_r_over_T_g", 1.0)
     write_json(out_dir / MAP_FILE, {"name": sweep.name, "pairs": [list(p) for p in pairs],
                                      "points": place(sweep, eta)})
-    outcome = run_sweep(sweep, out_dir, **sweep_options)
+    outcome = None
+    for part in engine_sweeps(sweep):
+        result = run_sweep(part, out_dir, **sweep_options)
+        if outcome is None:
+            outcome = result
+        else:
+            outcome.executed += result.executed
+            outcome.skipped += result.skipped
+            outcome.failed += result.failed
     write_outputs(out_dir)
     return outcome
 
@@ -126,16 +160,19 @@ def map_data(out_dir) -> tuple:
     """(points, pairs, comparisons) of the regime map stored in `out_dir`.
 
     Each point gains "measured": simulation engine -> [x, y, regime] at the temperatures the
-    run measured (replica 0), to check the placement predicted before the run.
+    run measured (replica 0), to check the placement predicted before the run, and
+    "recollision_fraction" (EDMD's, where it ran).
     """
     stored = json.loads((Path(out_dir) / MAP_FILE).read_text())
     records, _, _ = load_runs(out_dir)
     comparisons = compare_records(records, [tuple(p) for p in stored["pairs"]])
     points = stored["points"]
     for p in points:
-        p["measured"] = {r.engine: m for r in records
-                         if r.physics_key == p["physics_key"] and r.replica == 0 and is_simulation(r.engine)
-                         and (m := _measured(r.summary)) is not None}
+        mine = [r for r in records if r.physics_key == p["physics_key"] and r.replica == 0]
+        p["measured"] = {r.engine: m for r in mine
+                         if is_simulation(r.engine) and (m := _measured(r.summary)) is not None}
+        edmd = [r.summary.get("recollision_fraction") for r in mine if r.engine == "edmd"]
+        p["recollision_fraction"] = edmd[0] if edmd else None
     return points, [tuple(p) for p in stored["pairs"]], comparisons
 
 
@@ -144,54 +181,89 @@ def find_maps(root) -> list:
     return sorted(p.parent for p in Path(root).rglob(MAP_FILE))
 
 
+_MARKERS = {AGREES: ("o", "agrees"), MEASURED: ("s", "differs, cause measured"), None: ("X", "differs, unexplained")}
+
+
+def _boundaries(ax, xlim, ylim):
+    """The paper's regime boundaries in the (x, y) plane, and the regime names inside the axes."""
+    ax.axvline(0.0, color="k", lw=1)
+    ax.plot([0.0, xlim[1]], [0.0, 0.0], color="k", lw=1)
+    ax.plot([0.0, xlim[1]], [0.0, -xlim[1]], color="k", lw=1)
+    for text, xy in (("(iii)", (0.97, 0.97)), ("(ii)", (0.97, 0.5)), ("(i)", (0.97, 0.03))):
+        ax.text(*xy, text, transform=ax.transAxes, ha="right", va="center", fontsize=9)
+    ax.text(0.02, 0.97, "tau_b < tau_dd", transform=ax.transAxes, ha="left", va="top", fontsize=7)
+
+
+def _field(ax, x, y, values, cmap, vmin, vmax):
+    """A coloured field of ``values`` over the points (triangulated), or nothing if too few."""
+    import matplotlib.tri as mtri
+
+    keep = np.isfinite(values)
+    if keep.sum() >= 3:
+        try:
+            tri = mtri.Triangulation(x[keep], y[keep])
+            return ax.tripcolor(tri, values[keep], shading="gouraud", cmap=cmap, vmin=vmin, vmax=vmax)
+        except (ValueError, RuntimeError):   # collinear points
+            pass
+    return ax.scatter(x[keep], y[keep], c=values[keep], cmap=cmap, vmin=vmin, vmax=vmax, s=220, marker="s")
+
+
 def plot_map(points, pairs, comparisons, path) -> Path:
-    """PNG: one panel per engine pair, regime boundaries drawn, points coloured by the verdict."""
+    """PNG: per engine pair a coloured field of the relative deviation (the worst observable's
+    (a - b)/scale) with the verdict of each point as its marker, the regime boundaries and the
+    measured positions; a last panel shows EDMD's recollision fraction."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     verdict = {(c.point, c.pair): c for c in comparisons}
-    n = max(1, len(pairs))
-    cols = min(n, 3)
-    rows = math.ceil(n / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.8 * rows), squeeze=False)
-    xs = [p["x"] for p in points] or [0.0]
-    ys = [p["y"] for p in points] or [0.0]
-    pad = 0.5
-    xlim = (min(min(xs), 0.0) - pad, max(xs) + pad)
-    ylim = (min(min(ys), -max(xs)) - pad, max(max(ys), 0.0) + pad)
-    for ax, pair in zip(axes.flat, pairs or [("", "")]):
-        name = f"{pair[0]} vs {pair[1]}"
-        ax.axvline(0.0, color="k", lw=1)
-        ax.plot([0.0, xlim[1]], [0.0, 0.0], color="k", lw=1)
-        ax.plot([0.0, xlim[1]], [0.0, -xlim[1]], color="k", lw=1)
-        ax.text(xlim[1] - 0.1, ylim[1] - 0.1, "(iii)", ha="right", va="top")
-        ax.text(xlim[1] - 0.1, -0.1, "(ii)", ha="right", va="top")
-        ax.text(0.1, ylim[0] + 0.1, "(i)", ha="left", va="bottom")
-        ax.text(xlim[0] + 0.1, ylim[1] - 0.1, "tau_b < tau_dd", ha="left", va="top", fontsize=8)
-        for p in points:
-            c = verdict.get((p["physics_key"], name))
-            colour = "0.6" if c is None or not c.rows else ("tab:green" if c.passed else "tab:red")
-            ax.scatter(p["x"], p["y"], s=70, color=colour, edgecolor="k", zorder=3)
-            for engine in pair:
-                if engine in p.get("measured", {}):
-                    mx, my, _ = p["measured"][engine]
-                    ax.scatter(mx, my, s=18, marker="x", color="k", zorder=4)
-            if c is not None and c.worst is not None:
-                ax.annotate(f"{c.worst.z:+.1f}", (p["x"], p["y"]), textcoords="offset points",
-                            xytext=(6, 4), fontsize=7)
+    panels = list(pairs) + [("recollisions", "")]
+    cols = min(len(panels), 3)
+    rows = math.ceil(len(panels) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 4.0 * rows), squeeze=False)
+    x = np.array([p["x"] for p in points] or [0.0])
+    y = np.array([p["y"] for p in points] or [0.0])
+    xlim = (min(x.min(), 0.0) - 0.4, x.max() + 0.4)
+    ylim = (min(y.min(), -x.max()) - 0.4, max(y.max(), 0.0) + 0.4)
+    for ax, pair in zip(axes.flat, panels):
+        _boundaries(ax, xlim, ylim)
+        if pair[0] == "recollisions":
+            values = np.array([np.nan if p.get("recollision_fraction") is None else p["recollision_fraction"]
+                               for p in points])
+            mappable = _field(ax, x, y, values, "viridis", 0.0, max(np.nanmax(values) if np.isfinite(values).any()
+                                                                     else 0.1, 1e-3))
+            fig.colorbar(mappable, ax=ax, label="EDMD recollision fraction")
+            ax.scatter(x, y, s=10, color="k", zorder=4)
+            ax.set_title("EDMD: object collisions whose disk hit the object last", fontsize=9)
+        else:
+            name = f"{pair[0]} vs {pair[1]}"
+            cs = [verdict.get((p["physics_key"], name)) for p in points]
+            rel = np.array([np.nan if c is None or c.worst is None else c.worst.relative for c in cs])
+            mappable = _field(ax, x, y, np.clip(rel, -0.3, 0.3), "RdBu_r", -0.3, 0.3)
+            fig.colorbar(mappable, ax=ax, label="relative deviation (a - b)/scale, clipped at 30 %")
+            for xi, yi, c in zip(x, y, cs):
+                if c is None or c.worst is None:
+                    ax.scatter(xi, yi, s=12, color="0.6", zorder=3)
+                    continue
+                v, _ = classify(c)
+                marker, _ = _MARKERS.get(v, _MARKERS[None])
+                ax.scatter(xi, yi, s=60, marker=marker, facecolor="white", edgecolor="k", zorder=4)
+            ax.set_title(name, fontsize=9)
+        for p in points:   # measured positions, on top
+            for mx, my, _ in p.get("measured", {}).values():
+                ax.scatter(mx, my, s=25, marker="+", color="k", zorder=5, linewidths=0.8)
         ax.set_xlim(*xlim)
         ax.set_ylim(*ylim)
         ax.set_xlabel("log10(tau_b / tau_dd)")
         ax.set_ylabel("log10(tau_dr0 / tau_b)")
-        ax.set_title(name.replace(" vs ", "\nvs "), fontsize=9)
-    for ax in list(axes.flat)[len(pairs or [1]):]:
+    for ax in list(axes.flat)[len(panels):]:
         ax.set_visible(False)
-    fig.suptitle("Regime map: green pass, red fail, grey not run; label = worst z\n"
-                 "circles at the predicted ratios (T_r = T_g estimate), x at those measured by the simulations",
-                 fontsize=9)
-    fig.tight_layout()
+    handles = [plt.Line2D([], [], marker=m, ls="", mfc="white", mec="k", label=label) for m, label in _MARKERS.values()]
+    handles.append(plt.Line2D([], [], marker="+", ls="", color="k", label="position measured by a simulation"))
+    fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=8, frameon=False)
+    fig.suptitle("Regime map: circles/squares/crosses at the predicted ratios (T_r = T_g estimate)", fontsize=10)
+    fig.tight_layout(rect=(0, 0.05, 1, 0.96))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)
@@ -205,14 +277,16 @@ def map_table(points, pairs, comparisons) -> list:
         row = {"log10 tau_b/tau_dd": p["x"], "log10 tau_dr0/tau_b": p["y"], "regime": p["regime"],
                "measured (x, y, regime)": "; ".join(f"{e} {m[0]:.2f}, {m[1]:.2f}, {m[2]}"
                                                     for e, m in p.get("measured", {}).items()) or "-",
-               "N": p["n_disks"], "tau_b": p["tau_b"]}
+               "N": p["n_disks"], "tau_b": p["tau_b"],
+               "EDMD recollisions": "-" if p.get("recollision_fraction") is None else f"{p['recollision_fraction']:.3f}"}
         for a, b in pairs:
             c = verdict.get((p["physics_key"], f"{a} vs {b}"))
             if c is None or c.worst is None:
                 row[f"{a} vs {b}"] = "not run"
-            else:
-                row[f"{a} vs {b}"] = (f"{'PASS' if c.passed else 'FAIL'} ({c.worst.observable} "
-                                      f"z={c.worst.z:+.1f}, {c.worst.relative:+.1%})")
+                continue
+            v, causes = classify(c)
+            text = f"{v} ({c.worst.observable} z={c.worst.z:+.1f}, {c.worst.relative:+.1%})"
+            row[f"{a} vs {b}"] = text if v == AGREES else f"{text}; {format_causes(causes, 2)}"
         rows.append(row)
     return rows
 
@@ -230,10 +304,26 @@ def markdown(rows) -> str:
 
 
 def write_outputs(out_dir) -> tuple:
-    """DIR/regime_map.png and DIR/regime_map.md from the stored map and runs."""
+    """DIR/regime_map.png, DIR/regime_map.md and the results in DIR/regime_map.json (contract:
+    per point ``ratios`` (the three log10 ratios), ``regime`` and per engine pair ``pass`` and
+    ``relative``)."""
     out_dir = Path(out_dir)
     points, pairs, comparisons = map_data(out_dir)
     png = plot_map(points, pairs, comparisons, out_dir / "regime_map.png")
     md = out_dir / "regime_map.md"
     md.write_text(markdown(map_table(points, pairs, comparisons)) + "\n" + thresholds_text() + "\n")
+    verdict = {(c.point, c.pair): c for c in comparisons}
+    for p in points:
+        p["ratios"] = {"log10_tau_b_over_tau_dd": p["x"], "log10_tau_dr0_over_tau_b": p["y"],
+                       "log10_tau_dd_over_tau_dr0": -(p["x"] + p["y"])}
+        p["pairs"] = {}
+        for a, b in pairs:
+            c = verdict.get((p["physics_key"], f"{a} vs {b}"))
+            if c is not None and c.worst is not None:
+                v, causes = classify(c)
+                p["pairs"][f"{a} vs {b}"] = {"pass": c.passed, "relative": c.worst.relative,
+                                             "observable": c.worst.observable, "z": c.worst.z, "verdict": v,
+                                             "causes": dict(causes)}
+    stored = json.loads((out_dir / MAP_FILE).read_text())
+    write_json(out_dir / MAP_FILE, {**stored, "points": points})
     return png, md

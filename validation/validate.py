@@ -47,10 +47,14 @@ PRESETS = {
         "map": {
             "name": "regime_map",
             "base": "triangle",
-            "set": {"object.side": 3.0, "object.mass_ratio": 1.0, "object.restitution_right": 0.5,
+            "set": {"object.side": 3.0, "object.mass_ratio": 10.0, "object.restitution_right": 0.5,
                     "run.duration": 2.0e4, "run.equilibration": 2.0e3, "run.sample_interval": 5.0},
             "keep": "packing_fraction",
-            "axes": {"log10_tau_b_over_tau_dd": [1.0, 2.0], "log10_tau_dr0_over_tau_b": [-0.5, 0.5]},
+            # N from 4 to ~400: a light object with few disks reaches regime (i)
+            "axes": {"log10_tau_b_over_tau_dd": [0.25, 0.65, 1.05, 1.45, 1.85, 2.25],
+                     "log10_tau_dd_over_tau_dr0": [0.6, 0.2, -0.2, -0.6, -1.0, -1.4]},
+            "engines": ["moments", "gc", "master", "dsmc", "dsmc_test", "dsmc_enskog", "edmd"],
+            "disk_range": {"edmd": [20, 160]},
             "replicas": 1,
             "base_seed": 11,
         },
@@ -108,7 +112,8 @@ def validate(preset, out_dir, *, engines=None, workers=None, scheduler=None, pro
     preset = PRESETS[preset] if isinstance(preset, str) else preset
     engines = list(engines or preset["engines"])
     out_dir = Path(out_dir)
-    map_def = dict(preset["map"], engines=engines)
+    map_def = dict(preset["map"])
+    map_def["engines"] = [e for e in map_def.get("engines", engines) if e in engines]
     with open_executor(workers, scheduler) as executor:  # one pool (or Dask client) for everything
         outcomes = [run_sweep(sweep, out_dir / sweep.name, executor=executor, progress=progress)
                     for sweep in fig_sweeps(preset, engines)]
