@@ -79,6 +79,13 @@ def is_simulation(name: str) -> bool:
     return ENGINES[name].simulation if name in ENGINES else True
 
 
+def base_engine(name: str) -> str:
+    """The engine a variant runs (the registry engine with the same entry and no overrides)."""
+    if name not in ENGINES or not ENGINES[name].overrides:
+        return name
+    return next(e.name for e in ENGINES.values() if e.entry == ENGINES[name].entry and not e.overrides)
+
+
 def get_engine(name: str):
     """The ``run`` function of engine ``name``."""
     if name not in ENGINES:

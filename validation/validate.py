@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from granratchet_md.engines import ENGINES, is_simulation
+from granratchet_md.engines import ENGINES, base_engine, is_simulation
 from granratchet_md.spec import load_spec
 
 from .figures import FIG3_MASS_RATIOS
@@ -98,7 +98,7 @@ def fig_sweeps(preset: dict, engines) -> list:
                                   "grid": dict(grid, **{"object.restitution_right": preset["theory_alphas"]})}))
     for engine in (e for e in engines if is_simulation(e)):
         sweeps.append(load_sweep({"name": f"fig_{engine}", "base": base.to_dict(), "engines": [engine],
-                                  "set": preset.get("sim_run", {}).get(engine, {}),
+                                  "set": preset.get("sim_run", {}).get(base_engine(engine), {}),
                                   "replicas": preset["replicas"], "base_seed": 2012,
                                   "grid": dict(grid, **{"object.restitution_right": preset["sim_alphas"]})}))
     return sweeps
