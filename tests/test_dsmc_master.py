@@ -4,6 +4,10 @@ The paper's triangle (alpha_1 = 1, alpha_2 = 0.5, alpha_dd = 0.9, tau_b = 137.5)
 eps^2 = 1 so that V relaxes in a few collisions. The gas is barely touched by the object
 (tau_dd < tau_b < tau_dr0), so P(V) is the stationary solution of eq. "boleq" with a Maxwellian
 gas; the master equation is solved at the T_g measured by DSMC.
+
+The run (1.5e6 time units, ~600k object collisions, ~15 s) resolves every moment but xi to
+better than 1/3 of 5 %, so a 5 % defect fails by more than 3 standard errors; xi (a small third
+moment) is resolved to ~2.5 % (a 10 % defect fails).
 """
 
 import numpy as np
@@ -17,8 +21,8 @@ from theory.collision_integrals import CollisionModel
 
 @pytest.fixture(scope="module")
 def comparison():
-    spec = (load_spec("triangle").replace("object.mass", 1.0).replace("run.duration", 1e5)
-            .replace("run.equilibration", 500.0))
+    spec = (load_spec("triangle").replace("object.mass", 1.0).replace("run.duration", 1.5e6)
+            .replace("run.equilibration", 500.0).replace("run.sample_interval", 5.0))
     result = dsmc.run(spec, progress=False)
     model = CollisionModel.from_spec(spec, n_theta=16)
     return spec, result, model, master.solve(model, result.summary["T_g"])
@@ -31,9 +35,14 @@ def test_regime_is_iii(comparison):
 @pytest.mark.parametrize("key, exact", [("mean_V", "mean_V"), ("eta", "eta"), ("T_r", "T_r"), ("xi", "xi"),
                                         ("collision_rate", "omega_c")])
 def test_moments_agree_with_master(comparison, key, exact):
+    """Within 3 standard errors, and the standard error small enough that a 5 % defect (10 % for
+    xi) would fail."""
     _, result, _, sol = comparison
     s = result.summary
-    assert abs(s[key] - sol[exact]) < 3 * s[f"{key}_err"]
+    err = s[f"{key}_err"]
+    resolution = 0.10 if key == "xi" else 0.05
+    assert 0 < 3 * err < resolution * abs(sol[exact]), (key, err, sol[exact])
+    assert abs(s[key] - sol[exact]) < 3 * err, (key, s[key], err, sol[exact])
 
 
 def expected_jumps(model, T_g, edges, time_at, n_points=6):
