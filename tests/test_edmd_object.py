@@ -73,3 +73,54 @@ def test_elastic_collision_rate_is_contact_density_times_flux(eps2, tau_b, durat
     assert abs(deviation) < 0.01, (deviation, rel_err)
     # equilibrium itself (the prediction assumes it): equipartition within 3 standard errors
     assert abs(s["eta"] - 1.0) < 3 * s["eta_err"] and s["eta_err"] < 0.02
+
+
+def piston_spec(alpha, eps2=0.1, duration=1.0e5):
+    """The flat piston of tests/test_dsmc_object.py: L = 100 (end arcs 1.5 % of C~), strong bath."""
+    return (load_spec("piston").replace("gas.n_disks", 200).replace("gas.box", [150.0, 150.0])
+            .replace("gas.restitution", 1.0).replace("object.side", 100.0).replace("object.mass", 1.0 / eps2)
+            .replace("object.restitution_left", alpha).replace("object.restitution_right", alpha)
+            .replace("bath.relaxation_time", 10.0).replace("run.duration", duration)
+            .replace("run.equilibration", 500.0).replace("run.sample_interval", 10.0))
+
+
+def piston_eta(alpha, eps2):
+    """Molecular chaos, heavy flat piston with uniform alpha: eta = (1 + alpha) / (2 + eps^2 (1 - alpha))."""
+    return (1 + alpha) / (2 + eps2 * (1 - alpha))
+
+
+def test_elastic_piston_has_the_molecular_chaos_eta():
+    """alpha = 1: eta = 1, the formula's elastic case (equilibrium), within 3 standard errors of
+    at most 1/3 of 5 %; no drift."""
+    s = run(piston_spec(1.0, duration=5.0e4), progress=False).summary
+    assert 3 * s["eta_err"] < 0.05 * piston_eta(1.0, 0.1)
+    assert abs(s["eta"] - piston_eta(1.0, 0.1)) < 3 * s["eta_err"], (s["eta"], s["eta_err"])
+    assert abs(s["mean_V"]) < 3 * s["mean_V_err"]
+
+
+def test_inelastic_piston_departs_from_molecular_chaos():
+    """alpha = 0.5, eps^2 = 0.1, tau_b = 10: DSMC gives eta = (1 + alpha)/(2 + eps^2 (1 - alpha))
+    (tests/test_dsmc_object.py), EDMD does not: measured -5.1 % (-5.8 standard errors) here,
+    -8.3 % at tau_b = 100 and +4.7 %, +14 % at tau_b = 3, 1 (the sign follows the bath).
+
+    EDMD has positions: a disk that leaves the piston slowly (alpha = 0.5) stays near it and comes
+    back, before any disk-disk collision, in ~50 % of all collisions (30 % when elastic, counted
+    disk by disk), so the collision rate is ~65 % above the molecular-chaos rate and the incoming
+    disks are correlated with the piston. Asserted: the departure is resolved (EDMD's error below
+    1/3 of 5 %) while DSMC, on the same spec, meets the formula; EDMD's collision rate exceeds
+    DSMC's beyond 3 combined standard errors.
+    """
+    import dsmc
+
+    spec = piston_spec(0.5)
+    target = piston_eta(0.5, 0.1)
+    e = run(spec, progress=False).summary
+    d = dsmc.run(spec, progress=False).summary
+    print(f"EDMD eta = {e['eta']:.4f} +- {e['eta_err']:.4f}, DSMC {d['eta']:.4f} +- {d['eta_err']:.4f}, "
+          f"formula {target:.4f}; rates {e['collision_rate']:.4f} vs {d['collision_rate']:.4f}")
+    for s in (e, d):
+        assert 3 * s["eta_err"] < 0.05 * target, s["eta_err"]
+        assert abs(s["mean_V"]) < 3 * s["mean_V_err"]                 # symmetric piston: no drift
+    assert abs(d["eta"] - target) < 3 * d["eta_err"], (d["eta"], d["eta_err"], target)
+    assert e["eta"] < target - 3 * e["eta_err"], (e["eta"], e["eta_err"], target)
+    assert e["collision_rate"] > d["collision_rate"] + 3 * math.hypot(e["collision_rate_err"], d["collision_rate_err"])
