@@ -51,3 +51,21 @@ def test_jackknife_of_a_linear_function_equals_blocking_and_handles_ratios():
 
 def test_short_series_have_no_error_estimate():
     assert math.isnan(block_average([1.0, 2.0, 3.0])[1])
+
+
+def test_bias_exponent_recovers_a_known_power():
+    """The exponent fit of the convergence tests (tests/fitting.py): exact h^2 data give p = 2;
+    with noise, the pulls (p - p_true) / p_err have mean ~0 and spread ~1."""
+    from tests.fitting import bias_exponent
+
+    h = np.array([5.0, 7.0, 10.0, 14.0, 20.0])
+    p, p_err, c = bias_exponent(h, 1.0 - 1e-4 * h ** 2, np.full(5, 1e-6), 1.0, 1e-6)
+    assert abs(p - 2.0) < 1e-6 and abs(c - 1e-4) < 1e-9 and p_err < 0.01
+    rng = np.random.default_rng(1)
+    pulls = []
+    for _ in range(400):
+        e, e0 = 1e-4 * np.ones(5), 1e-4
+        ref = 1.0 + rng.normal() * e0
+        p, p_err, _ = bias_exponent(h, 1.0 - 1e-4 * h ** 1.5 + rng.normal(size=5) * e, e, ref, e0)
+        pulls.append((p - 1.5) / p_err)
+    assert abs(np.mean(pulls)) < 0.2 and 0.8 < np.std(pulls) < 1.25
