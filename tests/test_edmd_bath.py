@@ -1,35 +1,49 @@
 """The bath (eq. "bath") by exact Ornstein-Uhlenbeck kicks: equipartition and interval convergence."""
 
-import numpy as np
+import math
 
 from granratchet_md.edmd import run
 from granratchet_md.spec import load_spec
+from tests.fitting import bias_exponent
+from tests.test_edmd_object import equilibrium_rate
 
 
 def test_elastic_with_bath_has_no_drift_and_equipartition():
-    """Everything elastic, bath on: <V> = 0 and eta = T_r / T_g = 1 within 3 standard errors."""
+    """Everything elastic, bath on: <V> = 0 and eta = T_r / T_g = 1 within 3 standard errors,
+    the errors small enough that a 5 % defect of eta (or <V> = 5 % of the object's thermal
+    speed sqrt(T/M)) fails by 3 of them (24000 time units, ~3 s)."""
     spec = load_spec({
         "gas": {"n_disks": 300, "packing_fraction": 0.05, "restitution": 1.0},
         "bath": {"relaxation_time": 50.0},
         "object": {"shape": "triangle", "side": 6.0, "mass_ratio": 0.5,
                    "restitution_left": 1.0, "restitution_right": 1.0},
-        "run": {"duration": 8000.0, "equilibration": 100.0, "sample_interval": 2.0, "seed": 21}})
+        "run": {"duration": 24000.0, "equilibration": 100.0, "sample_interval": 2.0, "seed": 21}})
     s = run(spec, progress=False).summary
+    V_scale = math.sqrt(s["T_g"] / spec.object.mass)
     assert abs(s["mean_V"]) < 3 * s["mean_V_err"], (s["mean_V"], s["mean_V_err"])
     assert abs(s["eta"] - 1.0) < 3 * s["eta_err"], (s["eta"], s["eta_err"])
     assert abs(s["T_g"] - 1.0) < 3 * s["T_g_err"], (s["T_g"], s["T_g_err"])
-    assert s["eta_err"] < 0.1 and s["collision_rate"] > 0
+    assert 3 * s["eta_err"] < 0.05 and 3 * s["mean_V_err"] < 0.05 * V_scale, (s["eta_err"], s["mean_V_err"])
+    assert 3 * s["T_g_err"] < 0.01          # the bath temperature itself to 1 %
+    # the object is hit at the equilibrium rate: contact density x flux (tests/test_edmd_object.py),
+    # here at phi = 0.05 (curvature corrections at the vertex arcs allowed: 3 %)
+    predicted = equilibrium_rate(spec, s["T_g"], s["T_r"])
+    assert abs(s["collision_rate"] / predicted - 1.0) < 0.03, (s["collision_rate"], predicted)
+    assert s["collision_rate_err"] < 0.01 * s["collision_rate"]
 
 
-def _gas_T_g(fraction, tau_b=50.0, seed=4):
+def _gas_T_g(fraction, tau_b=50.0, seed=4, duration=1.2e5):
     edmd = {} if fraction is None else {"bath_interval": fraction * tau_b}
     spec = load_spec({
         "gas": {"n_disks": 500, "packing_fraction": 0.05, "restitution": 0.8},
         "bath": {"relaxation_time": tau_b},
-        "run": {"duration": 12000.0, "equilibration": 250.0, "sample_interval": 5.0, "seed": seed},
+        "run": {"duration": duration, "equilibration": 250.0, "sample_interval": 5.0, "seed": seed},
         "edmd": edmd})
     res = run(spec, progress=False)
     return res.summary["T_g"], res.summary["T_g_err"], res.diagnostics["bath_interval"] / tau_b
+
+
+STEPS = (0.1, 0.15, 0.2)
 
 
 def test_bath_interval_convergence():
@@ -37,15 +51,27 @@ def test_bath_interval_convergence():
 
     The kicks are exact for the velocity between collisions; the bias comes from collisions
     inside an interval (docs/edmd.md: ~0.1 (T_b - T_g) dt^2 / (tau_b tau_dd)). Checked: the
-    ordering T_g(0.4 tau_b) < T_g(0.2 tau_b) < T_g(default), a bias ratio near 4 for a halved dt,
-    and that the dt^2 law puts the default's bias below half a standard error.
+    ordering T_g(0.2 tau_b) < T_g(0.15 tau_b) < T_g(0.1 tau_b) < T_g(default), the exponent p of
+    bias ~ dt^p fitted to the three steps (generalised least squares, the default run as the
+    common reference) is 2 within 3 standard errors and excludes 1 by more than 3, and the dt^2
+    law puts the default's bias below half a standard error.
+
+    The steps are small on purpose: at dt = 0.2-0.4 tau_b the bias is no longer a pure power
+    (measured with 1.2e5-long runs: local exponent 1.67 +- 0.04 between 0.2 and 0.4, 2.12 +- 0.16
+    over 0.1-0.2). Runs: 1.2e5 time units per step (~6 s each), the default 6e4 (~8 s).
     """
-    (t40, e40, _), (t20, e20, _), (t0, e0, f0) = (_gas_T_g(f) for f in (0.4, 0.2, None))
+    runs = {f: _gas_T_g(f) for f in STEPS}
+    t0, e0, f0 = _gas_T_g(None, duration=6e4)
     assert f0 < 0.05
-    b40, b20 = t0 - t40, t0 - t20
-    assert b20 > 6 * np.hypot(e20, e0), (t20, t0, e20, e0)
-    assert b40 > b20 + 6 * np.hypot(e40, e20), (t40, t20)
-    ratio = b40 / b20
-    assert 2.5 < ratio < 6.0, ratio           # 4 for a dt^2 bias
-    c = b20 / 0.2 ** 2
-    assert c * f0 ** 2 < 0.5 * e0, (c * f0 ** 2, e0)
+    bias = {f: (t0 - t, math.hypot(e, e0)) for f, (t, e, _) in runs.items()}
+    b20, s20 = bias[0.2]
+    assert b20 > 6 * s20, (b20, s20)
+    for a, b in zip(STEPS[:-1], STEPS[1:]):      # monotonic, each step resolved from the next
+        assert bias[b][0] > bias[a][0] + 3 * math.hypot(runs[a][1], runs[b][1]), (a, b, bias)
+    p, p_err, c = bias_exponent(STEPS, [runs[f][0] for f in STEPS], [runs[f][1] for f in STEPS], t0, e0)
+    print(f"EDMD bath interval: bias ~ dt^p, p = {p:.3f} +- {p_err:.3f}")
+    assert abs(p - 2.0) < 3 * p_err, (p, p_err)
+    assert abs(p - 1.0) > 3 * p_err, (p, p_err)
+    c2 = b20 / 0.2 ** 2
+    assert c2 * f0 ** 2 < 0.5 * e0, (c2 * f0 ** 2, e0)
+    assert c * f0 ** p < 0.5 * e0, (c * f0 ** p, e0)
