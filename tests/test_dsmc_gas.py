@@ -9,7 +9,13 @@ from scipy.optimize import brentq
 from granratchet_md.spec import load_spec
 from granratchet_md.statistics import block_average, jackknife
 from granratchet_md.timescales import disk_collision_frequency
-from dsmc.stepper import Stepper, henderson_contact
+from dsmc.stepper import Stepper
+
+
+def henderson_contact(phi):
+    """Henderson's contact value of the 2D hard-disk pair correlation, g(sigma) (written out here,
+    not taken from the engine, so the Enskog check is independent of it)."""
+    return (1.0 - 7.0 * phi / 16.0) / (1.0 - phi) ** 2
 
 
 def gas_spec(alpha, tau_b, *, n=2000, phi=0.05, duration=3000.0, equilibration=200.0, dt=1.0,

@@ -21,13 +21,50 @@ def elastic_triangle(**extra):
     return spec
 
 
+def henderson_contact(phi):
+    """Henderson's g(sigma) = (1 - 7 phi/16) / (1 - phi)^2, written out (not taken from the engine)."""
+    return (1.0 - 7.0 * phi / 16.0) / (1.0 - phi) ** 2
+
+
+def wall_contact(phi):
+    """Contact density at a flat hard wall over n: 1 + 2 phi g(sigma) (contact theorem)."""
+    return 1.0 + 2.0 * phi * henderson_contact(phi)
+
+
+def equilibrium_rate(spec, s, chi=1.0):
+    """omega_c = chi n C~ int F sqrt((T_g/m + sin^2 T_r/M)/2pi) at the summary's T_g, T_r, and its
+    relative error: the rate's, and T_g's and T_r's carried through the prediction (logarithmic
+    sensitivities by central differences)."""
+    from granratchet_md.geometry import Body
+
+    body = Body.from_spec(spec)
+    theta, weight, _ = body.quadrature(64)
+    M, m = spec.object.mass, spec.gas.mass
+
+    def rate(T_g, T_r):
+        flux = np.sum(weight * np.sqrt((T_g / m + np.sin(theta) ** 2 * T_r / M) / (2 * np.pi)))
+        return chi * spec.gas.number_density * body.perimeter * flux
+
+    T_g, T_r, d = s["T_g"], s["T_r"], 1e-4
+    k_g = math.log(rate(T_g * (1 + d), T_r) / rate(T_g * (1 - d), T_r)) / (2 * d)
+    k_r = math.log(rate(T_g, T_r * (1 + d)) / rate(T_g, T_r * (1 - d))) / (2 * d)
+    assert abs(k_g + k_r - 0.5) < 1e-6            # omega_c ~ sqrt(T) when T_g and T_r scale together
+    rel_err = math.hypot(s["collision_rate_err"] / s["collision_rate"],
+                         math.hypot(k_g * s["T_g_err"] / T_g, k_r * s["T_r_err"] / T_r))
+    return rate(T_g, T_r), rel_err
+
+
 def test_everything_elastic_gives_no_drift_and_equipartition():
-    result = dsmc.run(elastic_triangle(), progress=False)
+    spec = elastic_triangle(**{"run.duration": 2e5})
+    result = dsmc.run(spec, progress=False)
     s = result.summary
     assert abs(s["mean_V"]) < 3 * s["mean_V_err"]
     assert abs(s["eta"] - 1.0) < 3 * s["eta_err"] and s["eta_err"] < 0.01
     assert abs(s["T_g"] - 1.0) < 3 * s["T_g_err"]
-    assert s["collision_rate"] > 0.5
+    # the collision rate is the molecular-chaos flux (n = N/A, chi = 1 without enskog)
+    predicted, rel_err = equilibrium_rate(spec, s)
+    assert rel_err < 0.01 / 3
+    assert abs(s["collision_rate"] / predicted - 1.0) < 3 * rel_err, (s["collision_rate"], predicted, rel_err)
     assert result.diagnostics["object_violations"] <= 1e-4 * result.diagnostics["object_candidates"]
 
 
@@ -84,19 +121,12 @@ def test_momentum_exact_and_energy_bookkeeping_without_bath(alpha_dd, alpha_2):
 @pytest.mark.parametrize("enskog", [False, True])
 def test_object_collision_rate_in_equilibrium(enskog):
     """Elastic equilibrium: omega_c = chi_wall n C~ int F(theta) sqrt((T_g/m + sin^2 T_r/M)/2pi)
-    (the normal relative velocity is Gaussian); chi_wall = (1 + phi^2/8)/(1 - phi)^2 with enskog."""
-    from granratchet_md.geometry import Body
-    from dsmc.stepper import wall_contact
-
+    (the normal relative velocity is Gaussian); chi_wall = 1 + 2 phi g(sigma) = (1 + phi^2/8)/(1 - phi)^2
+    with enskog (Henderson's g(sigma), written out in this file)."""
     spec = elastic_triangle(**{"dsmc.enskog": enskog, "run.duration": 3e4})
     s = dsmc.run(spec, progress=False).summary
-    body = Body.from_spec(spec)
-    theta, weight, _ = body.quadrature(64)
-    M, m = spec.object.mass, spec.gas.mass
-    flux = np.sum(weight * np.sqrt((s["T_g"] / m + np.sin(theta) ** 2 * s["T_r"] / M) / (2 * np.pi)))
-    chi = wall_contact(spec.gas.packing_fraction) if enskog else 1.0
-    predicted = chi * spec.gas.number_density * body.perimeter * flux
-    rel_err = math.hypot(s["collision_rate_err"] / s["collision_rate"],
-                         0.5 * math.hypot(s["T_g_err"] / s["T_g"], s["T_r_err"] / s["T_r"]))
+    phi = spec.gas.packing_fraction
+    assert wall_contact(phi) == pytest.approx((1 + phi ** 2 / 8) / (1 - phi) ** 2, rel=1e-14)
+    predicted, rel_err = equilibrium_rate(spec, s, wall_contact(phi) if enskog else 1.0)
     assert rel_err < 0.01
     assert abs(s["collision_rate"] / predicted - 1.0) < 3 * rel_err

@@ -183,13 +183,43 @@ def test_checkpoint_of_another_state_layout_is_refused(tmp_path):
 
 
 def test_run_summary_is_consistent():
-    spec = load_spec(spec_dict(obj=TRIANGLE, alpha_dd=0.9, tau_b=10.0, duration=100.0))
+    """The summary against independent predictions (inelastic gas, triangle, bath; 8000 time units, ~2 s):
+
+    * T_g solves the Enskog energy balance 2 Gamma (T_b - T) = (1 - alpha^2) omega_E(T) T / 2 + p_obj,
+      omega_E = 2 n sigma sqrt(pi T/m) g(sigma) (Henderson), n = N / (A - excluded area), p_obj the
+      measured power per disk lost in object collisions (the energy ledger), within 3 standard
+      errors of at most 1/3 %;
+    * the disk-disk collision rate is omega_E(T_g) within 3 Poisson errors (~1.3 %).
+    """
+    from scipy.optimize import brentq
+
+    from tests.test_edmd_gas import henderson_contact
+
+    spec = load_spec(spec_dict(obj=TRIANGLE, alpha_dd=0.9, tau_b=10.0, duration=8000.0)).replace(
+        "run.equilibration", 50.0)
     res = run(spec, progress=False)
     s = res.summary
-    assert s["engine"] == "edmd" and s["duration"] == 100.0
-    assert s["collision_rate"] * 100.0 == pytest.approx(len(res.collision_log), rel=1e-12)
-    assert s["disk_collision_rate"] > 0 and 0 < s["T_g"] < 1.0
+    assert s["engine"] == "edmd" and s["duration"] == 8000.0
+    assert len(res.collision_log) > 1000 and np.all(res.collision_log["time"] >= 50.0)
+    from granratchet_md.geometry import Body
+
+    gas = spec.gas
+    n = gas.n_disks / (gas.area - Body.from_spec(spec).excluded_area)   # the object takes 0.9 %
+    g = henderson_contact(n * math.pi * gas.diameter ** 2 / 4)
+
+    def omega(T):
+        return 2.0 * n * gas.diameter * math.sqrt(math.pi * T / gas.mass) * g
+
     d = res.diagnostics
+    p_obj = -d["energy_ledger"]["object_collisions"] / (8050.0 * gas.n_disks)   # > 0: a sink
+    assert p_obj > 0
+    gamma, a = spec.bath.gamma, gas.restitution
+    T_pred = brentq(lambda T: 2 * gamma * (1.0 - T) - 0.5 * (1 - a * a) * omega(T) * T - p_obj, 1e-6, 1.0)
+    assert 3 * s["T_g_err"] < 0.01 * T_pred
+    assert abs(s["T_g"] - T_pred) < 3 * s["T_g_err"], (s["T_g"], s["T_g_err"], T_pred)
+    n_coll = s["disk_collision_rate"] * gas.n_disks * s["duration"] / 2
+    assert abs(s["disk_collision_rate"] / omega(s["T_g"]) - 1.0) < 3 / math.sqrt(n_coll), \
+        (s["disk_collision_rate"], omega(s["T_g"]))
     tau_dd = d["tc"] / 1e-5
     assert d["bath_interval"] == pytest.approx(min(math.sqrt(4e-3 * 10.0 * tau_dd), 0.05 * 10.0))
     assert d["min_gap_disks"] >= -1e-9 and d["min_gap_object"] >= -1e-9

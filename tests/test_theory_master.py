@@ -108,7 +108,17 @@ def test_engine_master_result(tmp_path):
     back = type(res).read_h5md(res.write_h5md(tmp_path / "master.h5"))
     np.testing.assert_array_equal(back.W.rate, res.W.rate)
     assert set(SUMMARY_KEYS) <= set(res.summary)
-    assert res.summary["eta"] == pytest.approx(res.summary["T_r"] / res.summary["T_g"])
+    # eta from the stationary P(V) itself (M Var(V) / T_g, uniform within each cell) agrees with
+    # the summary to the cell discretisation (0.4 % here), and with the gc closure within its 5 %
+    e, density = res.p_V.edges, res.p_V.density
+    w, c = np.diff(e), 0.5 * (e[1:] + e[:-1])
+    p = density * w
+    mean = np.sum(p * c)
+    var = np.sum(p * (c - mean) ** 2) + np.sum(p * w ** 2) / 12
+    assert abs(mean - res.summary["mean_V"]) < 0.01 * res.summary["mean_V"]
+    assert abs(spec.object.mass * var / res.summary["T_g"] / res.summary["eta"] - 1.0) < 0.01
+    gc = get_engine("gc")(spec).summary
+    assert abs(gc["eta"] / res.summary["eta"] - 1.0) < 0.05
     assert res.summary["mean_V_err"] is None and res.summary["regime"] is not None
     assert np.sum(res.p_V.density * np.diff(res.p_V.edges)) == pytest.approx(1.0, rel=1e-12)
     assert res.W.rate.shape == (len(res.p_V.edges) - 1,) * 2

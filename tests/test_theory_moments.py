@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from granratchet_md.engines import get_engine
+from granratchet_md.engines import get_engine, systematic
 from granratchet_md.spec import load_spec
 from granratchet_md.timescales import disk_collision_frequency, stationary_gas_temperature
 from theory.coefficients import INTEGRANDS
@@ -134,7 +134,13 @@ def test_engine_results(name, tmp_path):
     assert back.summary["T_r"] == res.summary["T_r"]
     s = res.summary
     assert s["engine"] == name and s["mean_V_err"] is None
-    assert s["eta"] == pytest.approx(s["T_r"] / s["T_g"])
+    # eta and <V> against the exact Markov limit (engine master) within the registry's allowance
+    # for this closure (5 %: measured -1.8 % (moments) and +0.3 % (gc) for eta here)
+    exact = get_engine("master")(triangle(1.0)).summary
+    allowance = systematic(name)
+    assert 0 < allowance <= 0.05
+    assert abs(s["eta"] / exact["eta"] - 1.0) < allowance, (s["eta"], exact["eta"])
+    assert abs(s["mean_V"] / exact["mean_V"] - 1.0) < allowance, (s["mean_V"], exact["mean_V"])
     assert res.diagnostics["stable"] and len(res.diagnostics["relaxation_times"]) == 6
     assert np.sum(res.p_V.density * np.diff(res.p_V.edges)) == pytest.approx(1.0, abs=1e-6)
     assert len(res.series["time"]) == len(res.series["mean_V"])
