@@ -92,16 +92,30 @@ def test_disk_disk_time():
     assert disk_disk_time(3.0, 0.0, 2.0, 0.0, 1.0, 1e-12) == math.inf       # receding
     assert disk_disk_time(0.0, 3.0, -1.0, 0.0, 1.0, 1e-12) == math.inf      # miss
     assert disk_disk_time(1.0 - 1e-13, 0.0, -1.0, 0.0, 1.0, 1e-12) == 0.0   # overlap, approaching
-    # random pairs: contact distance exactly sigma at the predicted time
+    # random pairs: contact distance exactly sigma at the predicted time, reached before the
+    # closest approach (the first contact); a predicted miss is checked independently: the
+    # minimum distance of the straight-line paths over t >= 0 exceeds sigma
     rng = np.random.default_rng(3)
+    hits = misses = 0
     for _ in range(2000):
         dr = rng.uniform(-5, 5, 2)
         if dr @ dr <= 1.0:
             continue
         dv = rng.normal(size=2)
         t = disk_disk_time(dr[0], dr[1], dv[0], dv[1], 1.0, 1e-12)
+        t_closest = max(0.0, -float(dr @ dv) / float(dv @ dv))     # argmin over t >= 0 of |dr + dv t|
+        d_min = np.linalg.norm(dr + dv * t_closest)
         if t < math.inf:
+            hits += 1
             assert np.linalg.norm(dr + dv * t) == pytest.approx(1.0, abs=1e-12)
+            assert 0.0 <= t <= t_closest and d_min < 1.0
+        else:
+            misses += 1
+            assert d_min > 1.0 - 1e-12, (dr, dv, d_min)
+            # and densely along the path: never closer than sigma
+            ts = np.linspace(0.0, 2 * t_closest + 10.0, 2001)
+            assert np.min(np.hypot(dr[0] + dv[0] * ts, dr[1] + dv[1] * ts)) > 1.0 - 1e-12
+    assert hits > 150 and misses > 1000, (hits, misses)
 
 
 @pytest.mark.parametrize("alpha", [1.0, 0.5, 0.0])
@@ -128,3 +142,67 @@ def test_object_rules_conserve_x_momentum_and_restitute(alpha):
         w = (v[0] - V) * s - v[1] * c
         assert V2 == pytest.approx(V + (1 + alpha) * eps2 * s / (1 + eps2 * s * s) * w, abs=1e-13)
         assert v2[1] == pytest.approx(v[1] + (1 + alpha) * c / (1 + eps2 * s * s) * w, abs=1e-13)
+
+
+def _head_on_pair(tc, alpha=0.5, box=20.0):
+    """Two disks on a line in a periodic box: disk 0 at x = 5 moving at +1 hits disk 1 at rest at
+    x = 7 (t = 1); disk 1, now faster, wraps round the box and hits disk 0 again from behind
+    (relative speed alpha, gap box - 2 sigma: t = 1 + (box - 2) / alpha)."""
+    from granratchet_md.edmd import Stepper
+    from granratchet_md.edmd import layout as L
+    from granratchet_md.edmd.kernel import initialise
+    from granratchet_md.spec import load_spec
+
+    spec = load_spec({"gas": {"n_disks": 2, "box": [box, box], "restitution": alpha},
+                      "bath": {"relaxation_time": "inf"}, "edmd": {"tc": tc, "cell_size": 2.0},
+                      "run": {"duration": 100.0, "equilibration": 0.0, "sample_interval": 1.0}})
+    stepper = Stepper(spec, 1)
+    P = stepper.state.P
+    P[:, :] = 0.0
+    P[0, [L.X, L.Y, L.VX, L.VY]] = 5.0, 10.0, 1.0, 0.0
+    P[1, [L.X, L.Y, L.VX, L.VY]] = 7.0, 10.0, 0.0, 0.0
+    stepper.state.R[:, L.TLAST] = -np.inf
+    initialise(stepper.state, 0.0)
+    return stepper
+
+
+def _kinetic(stepper):
+    v = stepper.velocities()
+    return 0.5 * float(np.sum(v * v))
+
+
+@pytest.mark.parametrize("tc, second_elastic", [(50.0, True), (20.0, False)])
+def test_tc_guard_makes_a_close_second_collision_elastic(tc, second_elastic):
+    """TC guard (Luding & McNamara): a collision within t_c of a disk's previous one is elastic.
+
+    The pair collides at t = 1 (inelastic: no earlier collision) and again at t = 37, 36 after
+    the first: with t_c = 50 the second conserves kinetic energy (the velocities are exchanged),
+    with t_c = 20 it loses (1 - alpha^2) m g^2 / 4 like the first."""
+    alpha = 0.5
+    stepper = _head_on_pair(tc, alpha)
+    e0 = _kinetic(stepper)
+    stepper.advance(2.0)                                   # after the first collision
+    assert stepper.counters()["collisions"] == 1
+    v = stepper.velocities()[:, 0]
+    assert v == pytest.approx([(1 - alpha) / 2, (1 + alpha) / 2], abs=1e-14)
+    e1 = _kinetic(stepper)
+    assert e0 - e1 == pytest.approx((1 - alpha ** 2) / 4 * 1.0 ** 2, rel=1e-12)   # (1 - a^2) m g^2 / 4, g = 1
+    t2 = 1.0 + (20.0 - 2.0) / alpha
+    stepper.advance(t2 - 0.5)
+    assert stepper.counters()["collisions"] == 1
+    stepper.advance(t2 + 0.5)
+    c = stepper.counters()
+    assert c["collisions"] == 2
+    e2 = _kinetic(stepper)
+    v = stepper.velocities()[:, 0]
+    if second_elastic:
+        assert c["tc_activations"] == 1
+        assert abs(e2 - e1) <= 1e-14 * e1                  # kinetic energy conserved
+        assert v == pytest.approx([(1 + alpha) / 2, (1 - alpha) / 2], abs=1e-14)   # exchanged
+    else:
+        assert c["tc_activations"] == 0
+        g = alpha                                          # relative speed before the second
+        assert e1 - e2 == pytest.approx((1 - alpha ** 2) / 4 * g ** 2, rel=1e-12)
+        assert v[0] - v[1] == pytest.approx(alpha * g, abs=1e-14)
+    assert sum(v) == pytest.approx(1.0, abs=1e-14)          # momentum
+    assert stepper.energy_ledger()["disk_collisions"] == pytest.approx(e2 - e0, abs=1e-13)

@@ -163,3 +163,36 @@ def test_elastic_object_is_in_equilibrium_with_the_gas(closure):
     sc = eqs.scales(X[5])
     assert abs(X[0]) < 1e-8 * sc[0] and abs(X[2]) < 1e-8 * sc[2]
     assert X[1] == pytest.approx(X[5], rel=1e-10)
+
+
+@pytest.mark.parametrize("vertex_radius", [0.0, 1.0])
+@pytest.mark.parametrize("name", ["moments", "gc", "master"])
+def test_theta_quadrature_is_converged_at_16_nodes(name, vertex_radius):
+    """n_theta (Gauss-Legendre nodes per vertex-arc piece, ``Body.quadrature`` via
+    ``CollisionModel.from_spec``) enters every theory engine, which use 16: 16 and 48 nodes give
+    results within 1e-6 (relative to each quantity's scale), while 2 nodes are ~1e-3 off (so the
+    comparison is sensitive to the arcs at all). Rounded vertices (radius 1) weigh the arcs more."""
+    spec = triangle(1.0).replace("object.vertex_radius", vertex_radius)
+    summary = get_engine(name)(spec).summary
+    if name == "master":
+        T = stationary_temperature(spec)
+        sol = {n: solve(CollisionModel.from_spec(spec, n_theta=n), T) for n in (2, 16, 48)}
+        V_th = math.sqrt(2 * sol[48]["T_r"] / spec.object.mass)
+
+        def gap(n):
+            return max(abs(sol[n]["mean_V"] - sol[48]["mean_V"]) / V_th, abs(sol[n]["eta"] - sol[48]["eta"]),
+                       abs(sol[n]["omega_c"] / sol[48]["omega_c"] - 1))
+
+        assert summary["eta"] == sol[16]["eta"] and summary["mean_V"] == sol[16]["mean_V"]   # the engine's 16
+    else:
+        eqs = {n: MomentEquations(spec, name, n_theta=n) for n in (2, 16, 48)}
+        X = {n: e.stationary() for n, e in eqs.items()}
+        scale = eqs[48].scales(X[48][5])
+
+        def gap(n):
+            return float(np.max(np.abs(X[n] - X[48]) / scale))
+
+        assert summary["mean_V"] == pytest.approx(X[16][0], rel=1e-12, abs=1e-14)
+        assert summary["T_r"] == pytest.approx(X[16][1], rel=1e-12)
+    assert gap(16) < 1e-6, gap(16)
+    assert gap(2) > 1e-4, gap(2)

@@ -20,6 +20,22 @@ from validation.store import load_runs
 from validation.sweep import load_sweep, physics_key, run_seed
 
 REPO = Path(__file__).resolve().parents[1]
+#: guards only against a hang (a dead or stuck process): the tests wait on events (files that
+#: mark runs done, workers that registered), never on a deadline that machine load could reach
+SAFETY_TIMEOUT = 600.0
+
+
+def wait_for(condition, what, procs=()):
+    """Poll ``condition()`` until true; fail at once if one of ``procs`` has exited, or after
+    SAFETY_TIMEOUT (a hang)."""
+    start = time.monotonic()
+    while not condition():
+        for p in procs:
+            if p.poll() is not None:
+                raise AssertionError(f"{what}: process {p.args[:2]} exited with {p.returncode} first")
+        if time.monotonic() - start > SAFETY_TIMEOUT:
+            raise AssertionError(f"{what}: nothing after {SAFETY_TIMEOUT} s (hung?)")
+        time.sleep(0.02)
 
 
 def small_sweep(engines=("dsmc", "moments"), alpha=(0.3, 0.9), mass_ratios=(1.0,), replicas=2, duration=2.0e3,
@@ -121,8 +137,13 @@ def dask_cluster(tmp_path):
     try:
         from distributed import Client
 
-        with Client(address, timeout=60) as client:
-            client.wait_for_workers(2, timeout=60)
+        def scheduler_up():
+            with socket.socket() as s:
+                return s.connect_ex(("127.0.0.1", port)) == 0
+
+        wait_for(scheduler_up, "dask scheduler listening", procs)
+        with Client(address, timeout=SAFETY_TIMEOUT) as client:
+            wait_for(lambda: len(client.scheduler_info()["workers"]) >= 2, "2 dask workers registered", procs)
         yield address
     finally:
         try:  # a clean shutdown of scheduler and workers is much faster than SIGTERM
@@ -154,8 +175,11 @@ def test_dask_cluster_gives_the_same_numbers_as_local_pool(tmp_path, dask_cluste
     assert len(a) == 8 and a == b
     point = sweep.points[0].key
     assert a[(point, "dsmc", 0)] != a[(point, "dsmc", 1)]  # replicas have their own seeds
-    hosts = {json.loads(p.read_text())["host"] for p in (tmp_path / "dask").rglob("r*.json")}
-    assert hosts  # recorded where each run ran
+    # where each run ran is recorded: the workers are on this machine (loopback), as is the pool
+    for where in ("local", "dask"):
+        hosts = [json.loads(p.read_text())["host"] for p in (tmp_path / where).rglob("r*.json")
+                 if not p.name.endswith(".error.json")]
+        assert len(hosts) == 8 and set(hosts) == {socket.gethostname()}, (where, hosts)
 
 
 def test_sigkill_midway_then_rerun_loses_and_repeats_nothing(tmp_path):
@@ -180,12 +204,15 @@ def test_sigkill_midway_then_rerun_loses_and_repeats_nothing(tmp_path):
               "run_sweep(load_sweep(sys.argv[1]), sys.argv[2], workers=2, progress=False)")
     killed = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-c", script, str(sweep_def), str(killed)], start_new_session=True)
-    deadline = time.monotonic() + 60
-    while len(list(killed.rglob("r*.json"))) < 3 and time.monotonic() < deadline:
-        time.sleep(0.02)
+    def finished_runs():
+        return [p for p in killed.rglob("r*.json") if not p.name.endswith(".error.json")]
+
+    # kill as soon as 3 runs are done (each takes seconds, so the others are still running)
+    wait_for(lambda: len(finished_runs()) >= 3, "3 sweep runs done", [proc])
     os.killpg(proc.pid, signal.SIGKILL)  # the sweep process and its pool workers
     proc.wait()
-    done = [p for p in killed.rglob("r*.json") if not p.name.endswith(".error.json")]
+    assert not list(killed.rglob("r*.error.json"))
+    done = finished_runs()
     # a run is finished when its .json (written after the .h5) exists
     finished = {p: (p.stat().st_ino, p.stat().st_mtime_ns) for j in done for p in (j, j.with_suffix(".h5"))}
     n_done = len(done)
@@ -224,3 +251,34 @@ def test_reruns_with_other_engines_or_points_keep_earlier_runs(tmp_path):
     assert sorted(engine for _, engine, _ in found) == ["master", "moments"]
     with pytest.raises(SpecError, match="base_seed"):
         run_sweep(dataclasses.replace(small_sweep(engines=("moments",)), base_seed=1), tmp_path, progress=False)
+
+
+def test_an_interrupted_run_is_recorded_as_a_failure(tmp_path, monkeypatch):
+    """A run whose engine returns a partial (interrupted) result is not stored as a result: the
+    worker turns ``diagnostics["interrupted"]`` into an error record, and a rerun retries it."""
+    from granratchet_md import simulation
+    from granratchet_md.driver import DriveOutcome
+    from validation.runner import execute_run
+
+    sweep = small_sweep(engines=("dsmc",), alpha=(0.3,), replicas=1)
+    spec = sweep.points[0].spec
+
+    def stopped_drive(stepper, t_end, **kwargs):   # Ctrl-C in the measured window
+        stepper.advance(0.5 * (spec.run.equilibration + t_end))
+        return DriveOutcome(interrupted=True, wall_seconds=0.1, resumed=False)
+
+    monkeypatch.setattr(simulation, "drive", stopped_drive)
+    out = execute_run(spec, "dsmc", 5)
+    assert out["status"] == "error" and "result" not in out
+    assert out["error"].startswith("KeyboardInterrupt") and "interrupted" in out["error"]
+    with ThreadPoolExecutor(max_workers=1) as threads:
+        outcome = run_sweep(sweep, tmp_path, executor=threads, progress=False, warm=False)
+    assert len(outcome.failed) == 1 and not outcome.executed
+    found, errors = numbers(tmp_path)
+    assert not found and len(errors) == 1 and "interrupted" in errors[0]["error"]
+    monkeypatch.undo()                               # no interrupt this time: the rerun retries it
+    with ThreadPoolExecutor(max_workers=1) as threads:
+        again = run_sweep(sweep, tmp_path, executor=threads, progress=False, warm=False)
+    assert len(again.executed) == 1 and again.ok
+    found, errors = numbers(tmp_path)
+    assert len(found) == 1 and not errors
