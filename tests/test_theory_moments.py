@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from granratchet_md.engines import get_engine
+from granratchet_md.engines import get_engine, systematic
 from granratchet_md.spec import load_spec
 from granratchet_md.timescales import disk_collision_frequency, stationary_gas_temperature
 from theory.coefficients import INTEGRANDS
@@ -134,7 +134,13 @@ def test_engine_results(name, tmp_path):
     assert back.summary["T_r"] == res.summary["T_r"]
     s = res.summary
     assert s["engine"] == name and s["mean_V_err"] is None
-    assert s["eta"] == pytest.approx(s["T_r"] / s["T_g"])
+    # eta and <V> against the exact Markov limit (engine master) within the registry's allowance
+    # for this closure (5 %: measured -1.8 % (moments) and +0.3 % (gc) for eta here)
+    exact = get_engine("master")(triangle(1.0)).summary
+    allowance = systematic(name)
+    assert 0 < allowance <= 0.05
+    assert abs(s["eta"] / exact["eta"] - 1.0) < allowance, (s["eta"], exact["eta"])
+    assert abs(s["mean_V"] / exact["mean_V"] - 1.0) < allowance, (s["mean_V"], exact["mean_V"])
     assert res.diagnostics["stable"] and len(res.diagnostics["relaxation_times"]) == 6
     assert np.sum(res.p_V.density * np.diff(res.p_V.edges)) == pytest.approx(1.0, abs=1e-6)
     assert len(res.series["time"]) == len(res.series["mean_V"])
@@ -157,3 +163,36 @@ def test_elastic_object_is_in_equilibrium_with_the_gas(closure):
     sc = eqs.scales(X[5])
     assert abs(X[0]) < 1e-8 * sc[0] and abs(X[2]) < 1e-8 * sc[2]
     assert X[1] == pytest.approx(X[5], rel=1e-10)
+
+
+@pytest.mark.parametrize("vertex_radius", [0.0, 1.0])
+@pytest.mark.parametrize("name", ["moments", "gc", "master"])
+def test_theta_quadrature_is_converged_at_16_nodes(name, vertex_radius):
+    """n_theta (Gauss-Legendre nodes per vertex-arc piece, ``Body.quadrature`` via
+    ``CollisionModel.from_spec``) enters every theory engine, which use 16: 16 and 48 nodes give
+    results within 1e-6 (relative to each quantity's scale), while 2 nodes are ~1e-3 off (so the
+    comparison is sensitive to the arcs at all). Rounded vertices (radius 1) weigh the arcs more."""
+    spec = triangle(1.0).replace("object.vertex_radius", vertex_radius)
+    summary = get_engine(name)(spec).summary
+    if name == "master":
+        T = stationary_temperature(spec)
+        sol = {n: solve(CollisionModel.from_spec(spec, n_theta=n), T) for n in (2, 16, 48)}
+        V_th = math.sqrt(2 * sol[48]["T_r"] / spec.object.mass)
+
+        def gap(n):
+            return max(abs(sol[n]["mean_V"] - sol[48]["mean_V"]) / V_th, abs(sol[n]["eta"] - sol[48]["eta"]),
+                       abs(sol[n]["omega_c"] / sol[48]["omega_c"] - 1))
+
+        assert summary["eta"] == sol[16]["eta"] and summary["mean_V"] == sol[16]["mean_V"]   # the engine's 16
+    else:
+        eqs = {n: MomentEquations(spec, name, n_theta=n) for n in (2, 16, 48)}
+        X = {n: e.stationary() for n, e in eqs.items()}
+        scale = eqs[48].scales(X[48][5])
+
+        def gap(n):
+            return float(np.max(np.abs(X[n] - X[48]) / scale))
+
+        assert summary["mean_V"] == pytest.approx(X[16][0], rel=1e-12, abs=1e-14)
+        assert summary["T_r"] == pytest.approx(X[16][1], rel=1e-12)
+    assert gap(16) < 1e-6, gap(16)
+    assert gap(2) > 1e-4, gap(2)
