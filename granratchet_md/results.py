@@ -8,7 +8,8 @@ the transition rate W(V|V'). :meth:`RunResult.write_h5md` stores it as an H5MD 1
 /h5md                     version [1, 1]; author, creator (name, version)
 /particles/gas|object/    optional position frames (EDMD): box, position/{step, time, value}
 /observables/<series>/    {step, time, value} for every time series
-/observables/collision_log/{step, time, value}: value columns V_before, V_after, normal_x, normal_y
+/observables/collision_log/{step, time, value}: value columns V_before, V_after, normal_x, normal_y,
+                          disk, u, object, recollision (named in the value's "columns" attribute)
 /parameters/              spec (resolved TOML), spec_hash, engine, seed, package_version
 /granratchet/             summary and diagnostics (JSON), P_V/{edges, density},
                           W/{edges_from, edges_to, rate, counts, time_at}
@@ -28,6 +29,9 @@ import numpy as np
 from . import __version__
 from .files import atomic_path
 from .records import COLLISION_LOG_DTYPE
+
+#: the collision log's columns stored as the value of /observables/collision_log (time is its time)
+LOG_VALUE_COLUMNS = COLLISION_LOG_DTYPE.names[1:]
 
 #: keys every summary carries (contract); ``None`` where not applicable
 SUMMARY_KEYS = (
@@ -151,9 +155,9 @@ class RunResult:
                 _time_series(obs, name, np.asarray(values), times)
             if self.collision_log is not None:
                 log = self.collision_log
-                value = np.column_stack([log["V_before"], log["V_after"], log["normal_x"], log["normal_y"]])
+                value = np.column_stack([log[name].astype(float) for name in LOG_VALUE_COLUMNS])
                 g = _time_series(obs, "collision_log", value, log["time"])
-                g["value"].attrs["columns"] = ["V_before", "V_after", "normal_x", "normal_y"]
+                g["value"].attrs["columns"] = list(LOG_VALUE_COLUMNS)
             if "time" in self.series:
                 obs.create_dataset("sample_time", data=np.asarray(times))
             if self.frames is not None:
@@ -195,7 +199,8 @@ class RunResult:
                 value = obs["collision_log/value"][()]
                 log = np.zeros(len(value), dtype=COLLISION_LOG_DTYPE)
                 log["time"] = obs["collision_log/time"][()]
-                for k, name in enumerate(("V_before", "V_after", "normal_x", "normal_y")):
+                columns = [_str(c) for c in obs["collision_log/value"].attrs["columns"]]
+                for k, name in enumerate(columns):
                     log[name] = value[:, k]
             gr = f["granratchet"]
             p_V = Histogram(gr["P_V/edges"][()], gr["P_V/density"][()]) if "P_V" in gr else None

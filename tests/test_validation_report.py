@@ -1,5 +1,6 @@
 """Report and CLI: the HTML references every figure, every figure is a valid PNG, exit codes."""
 
+import json
 import re
 import struct
 import zlib
@@ -90,12 +91,18 @@ def test_sweep_and_regime_map_commands(tmp_path, capsys):
     assert main(["sweep", str(tmp_path / "s.toml"), "-o", str(tmp_path / "s"), "--workers", "1", "--quiet"]) == 0
     assert main(["sweep", str(tmp_path / "s.toml"), "-o", str(tmp_path / "s"), "--quiet"]) == 0
     assert "0 runs done, 2 already on disk, 0 failed" in capsys.readouterr().err
-    (tmp_path / "m.toml").write_text('name = "m"\nbase = "triangle"\nengines = ["moments", "master"]\n'
+    (tmp_path / "m.toml").write_text('name = "m"\nbase = "triangle"\nengines = ["gc", "master"]\n'
                                      '[set]\n"object.side" = 3.0\n"object.mass_ratio" = 1.0\n'
                                      '[axes]\nlog10_tau_b_over_tau_dd = [1.0]\nlog10_tau_dr0_over_tau_b = [0.5]\n')
     assert main(["regime-map", str(tmp_path / "m.toml"), "-o", str(tmp_path / "m"), "--workers", "1"]) == 0
     out = capsys.readouterr().out
-    assert "moments vs master" in out and "iii" in out
+    assert "gc vs master" in out and "iii" in out
+    stored = json.loads((tmp_path / "m" / "regime_map.json").read_text())   # the contract
+    (point,) = stored["points"]
+    assert set(point["ratios"]) == {"log10_tau_b_over_tau_dd", "log10_tau_dr0_over_tau_b", "log10_tau_dd_over_tau_dr0"}
+    assert point["ratios"]["log10_tau_dr0_over_tau_b"] == pytest.approx(0.5, abs=0.05) and point["regime"] == "iii"
+    verdict = point["pairs"]["gc vs master"]
+    assert isinstance(verdict["pass"], bool) and isinstance(verdict["relative"], float)
     assert png_ok(tmp_path / "m" / "regime_map.png")
 
 
