@@ -53,8 +53,9 @@ from numba import njit
 
 from granratchet_md.geometry import sample_surface
 from granratchet_md.prefetch import prefetch_row
-from granratchet_md.rng import exponential, next_uint64, normal, normal_pair, uniform
+from granratchet_md.rng import exponential, next_uint64, normal, uniform
 
+from .bath import carried_weight, expected, ou, resum, unsampled_variance
 from .layout import (C_CAND_DD, C_CAND_OBJ, C_COLL_DD, C_COLL_OBJ, C_KICK, C_REBASES, C_RING, C_RING_HEAD, C_SAMPLE,
                      C_VIOL_DD, C_VIOL_OBJ, P_ALPHA_DD, P_DT_SAMPLE, P_EPS2, P_GAMMA, P_K, P_KICK_A, P_KICK_H,
                      P_KICK_S, P_N, P_N_INTERVALS, P_PREFETCH, P_RATE_DD, P_RATE_OBJ, P_REBASE, P_T_END,
@@ -64,36 +65,14 @@ from granratchet_md.records import (LOG_DISK, LOG_NX, LOG_NY, LOG_OBJECT, LOG_RE
                                     LOG_V_AFTER, LOG_V_BEFORE)
 
 REFRESH_EVERY = 16          # candidates between refreshes of the majorants
-#: below this Gamma dt the weight is carried by the cubic Taylor factor (error x^4/24 < 1e-17)
-TAYLOR_MAX = 1e-4
 RESUM_EVERY = 1 << 24       # candidates between exact recomputations of the gas sums
-
-
-@njit(cache=True, inline="always")
-def _expected(s1x, s1y, s2, s0, t, t_ref, gamma, tb_m, n):
-    """E[sum v_x], E[sum v_y], E[sum |v|^2] at time t from the lazy sums."""
-    if gamma == 0.0:
-        return s1x, s1y, s2
-    inv_w = math.exp(-gamma * (t - t_ref))
-    inv_w2 = inv_w * inv_w
-    return s1x * inv_w, s1y * inv_w, s2 * inv_w2 + 2.0 * tb_m * (n - s0 * inv_w2)
-
-
-@njit(cache=True, inline="always")
-def _unsampled_variance(s0, t, t_ref, gamma, tb_m, n):
-    """Var(sum v_x(t)) given the lazy state: T_b/m (N - S0 / W^2), the OU noise of every disk
-    since it was last touched (0 without the exact bath)."""
-    if gamma == 0.0:
-        return 0.0
-    inv_w = math.exp(-gamma * (t - t_ref))
-    return tb_m * (n - s0 * inv_w * inv_w)
 
 
 @njit(cache=True, inline="always")
 def _bounds(s1x, s1y, s2, s0, t, t_ref, Vs, gamma, tb_m, n, k):
     """(g_max, w_max) from the current estimate of T_g (kinetic energy about the mean); w_max
     bounds every object ``Vs``: k sqrt(T_est/m) + max |u - V x|."""
-    sx, sy, sv2 = _expected(s1x, s1y, s2, s0, t, t_ref, gamma, tb_m, n)
+    sx, sy, sv2 = expected(s1x, s1y, s2, s0, t, t_ref, gamma, tb_m, n)
     ux, uy = sx / n, sy / n
     t_m = max(0.5 * (sv2 / n - ux * ux - uy * uy), 1e-300)   # T_est / m
     d2 = 0.0
@@ -104,45 +83,10 @@ def _bounds(s1x, s1y, s2, s0, t, t_ref, Vs, gamma, tb_m, n, k):
 
 
 @njit(cache=True, _nrt=False)
-def expected_sums(sc, par, t):
-    """E[sum v_x], E[sum v_y], E[sum |v|^2] at time t given the lazy state."""
-    return _expected(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], t, sc[S_T_REF], par[P_GAMMA],
-                     par[P_TB_M], par[P_N])
-
-
-@njit(cache=True, _nrt=False)
 def refresh_bounds(sc, par, Vs, t):
     """Set g_max and w_max from the current estimate of T_g and the objects' velocities."""
     sc[S_G_MAX], sc[S_W_MAX] = _bounds(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], t, sc[S_T_REF],
                                        Vs, par[P_GAMMA], par[P_TB_M], par[P_N], par[P_K])
-
-
-@njit(cache=True, _nrt=False)
-def resum(gas, sc, par, t):
-    """Move the OU reference time to t (W(t) = 1) and recompute the gas sums exactly (O(N), no RNG)."""
-    gamma = par[P_GAMMA]
-    scale = math.exp(-gamma * (t - sc[S_T_REF])) if gamma > 0.0 else 1.0
-    s1x = s1y = s2 = s0 = 0.0
-    for i in range(gas.shape[0]):
-        w = gas[i, 2] * scale
-        gas[i, 2] = w
-        vx, vy = gas[i, 0], gas[i, 1]
-        s1x += w * vx
-        s1y += w * vy
-        s2 += w * w * (vx * vx + vy * vy)
-        s0 += w * w
-    sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = s1x, s1y, s2, s0
-    if gamma > 0.0:
-        sc[S_T_REF] = t
-    sc[S_W_NOW], sc[S_T_W], sc[S_INV_W] = 1.0, t, 1.0
-
-
-@njit(cache=True, inline="always")
-def _ou(vx, vy, a, tb_m, rs):
-    """Exact OU transition (eq. "bath") over a time with decay a = exp(-Gamma dt) = w / W."""
-    s = math.sqrt(tb_m * (1.0 - a * a))
-    z1, z2 = normal_pair(rs)
-    return a * vx + s * z1, a * vy + s * z2
 
 
 @njit(cache=True, inline="always")
@@ -204,8 +148,8 @@ def _disk_candidate(gas, cnt, rs, slot, sums, g_max, w_now, inv_w, tb_m, half_1p
         s1y -= wi * viy + wj * vjy
         s2 -= wi * wi * (vix * vix + viy * viy) + wj * wj * (vjx * vjx + vjy * vjy)
         s0 -= wi * wi + wj * wj
-        vix, viy = _ou(vix, viy, wi * inv_w, tb_m, rs)
-        vjx, vjy = _ou(vjx, vjy, wj * inv_w, tb_m, rs)
+        vix, viy = ou(vix, viy, wi * inv_w, tb_m, rs)
+        vjx, vjy = ou(vjx, vjy, wj * inv_w, tb_m, rs)
     gx, gy = vix - vjx, viy - vjy
     g2 = gx * gx + gy * gy
     violated = g2 > g_max * g_max
@@ -255,7 +199,7 @@ def _object_candidate(gas, rs, table, sums, V, w_max, w_now, inv_w, tb_m, eps2, 
     s2 -= wj * wj * (vx * vx + vy * vy)
     s0 -= wj * wj
     if bath:
-        vx, vy = _ou(vx, vy, wj * inv_w, tb_m, rs)
+        vx, vy = ou(vx, vy, wj * inv_w, tb_m, rs)
     w = (vx - V) * sin_t - vy * cos_t        # (v - V x) . k_perp, < 0 when approaching
     violated = -w > w_max
     accepted = u < -w
@@ -287,19 +231,6 @@ def _rates(par, sums, t, t_ref, Vs, nf):
     g_max, w_max = _bounds(sums[0], sums[1], sums[2], sums[3], t, t_ref, Vs, par[P_GAMMA], par[P_TB_M], nf,
                            par[P_K])
     return g_max, w_max, 1.0 / (par[P_RATE_DD] * g_max + par[P_RATE_OBJ] * w_max)
-
-
-@njit(cache=True, _nrt=False, inline="always")
-def _carried_weight(gamma, t, t_w, t_ref, w_now, inv_w):
-    """(W, 1/W) at time t from their values at t_w: W(t) = W(t_w) exp(Gamma (t - t_w)).
-    Candidates are dense, so the factor is nearly always a cubic Taylor polynomial (exact to
-    round-off) instead of an exponential."""
-    x = gamma * (t - t_w)
-    if x < TAYLOR_MAX:
-        return (w_now * (1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0)))),
-                inv_w * (1.0 - x * (1.0 - x * (0.5 - x * (1.0 / 6.0)))))
-    w = math.exp(gamma * (t - t_ref))
-    return w, 1.0 / w
 
 
 @njit(cache=True, _nrt=False, inline="always")
@@ -392,9 +323,8 @@ def advance(s, t_target, log, n_log, samples, n_samples):
     stop is the state after the last processed event: the next candidate time is already
     drawn, so stopping never changes the trajectory.
 
-    Each turn of the loop handles the earliest of: a gas sample (conditional expectation from
-    the lazy sums), a split-bath kick, the end of the chunk, or a candidate (then the sums are
-    rebased or the majorants refreshed when due, and the next candidate time is drawn).
+    Each turn of the loop handles the earliest of: a gas sample, a split-bath kick, the end of
+    the chunk, or a candidate (then rebase and majorants when due, the next candidate time).
     """
     gas, sc, cnt, par, rs = s.gas, s.sc, s.cnt, s.par, s.rng
     nf = float(gas.shape[0])
@@ -419,8 +349,8 @@ def advance(s, t_target, log, n_log, samples, n_samples):
         if sampling and t_sample <= t_next and t_sample <= t_target and t_sample < t_kick:
             if n_samples == samples.shape[0]:
                 break
-            sx, sy, sv2 = _expected(sums[0], sums[1], sums[2], sums[3], t_sample, t_ref, gamma, par[P_TB_M], nf)
-            var_x = _unsampled_variance(sums[3], t_sample, t_ref, gamma, par[P_TB_M], nf)
+            sx, sy, sv2 = expected(sums[0], sums[1], sums[2], sums[3], t_sample, t_ref, gamma, par[P_TB_M], nf)
+            var_x = unsampled_variance(sums[3], t_sample, t_ref, gamma, par[P_TB_M], nf)
             _sample(s, samples, n_samples, k_sample, t_sample, sx, sy, sv2, counts[1], var_x)
             n_samples += 1
             k_sample += 1
@@ -446,7 +376,7 @@ def advance(s, t_target, log, n_log, samples, n_samples):
             break
         t = t_next
         if gamma > 0.0:
-            weight = _carried_weight(gamma, t, t_w, t_ref, weight[0], weight[1])
+            weight = carried_weight(gamma, t, t_w, t_ref, weight[0], weight[1])
             t_w = t
         sums, bounds, counts, ring_head, n_log = _candidate(s, consts, t, sums, bounds, weight, t_ref, counts,
                                                             ring_head, log, n_log, nf)
@@ -464,26 +394,3 @@ def advance(s, t_target, log, n_log, samples, n_samples):
     return n_log, n_samples, done
 
 
-@njit(cache=True, _nrt=False)
-def synchronise(gas, sc, par, rs):
-    """Advance every disk to the current time with the exact OU transition (consumes RNG)."""
-    gamma = par[P_GAMMA]
-    if gamma == 0.0:
-        return
-    t = sc[S_TIME]
-    w_now = math.exp(gamma * (t - sc[S_T_REF]))
-    for i in range(gas.shape[0]):
-        if gas[i, 2] != w_now:
-            gas[i, 0], gas[i, 1] = _ou(gas[i, 0], gas[i, 1], gas[i, 2] / w_now, par[P_TB_M], rs)
-            gas[i, 2] = w_now
-    resum(gas, sc, par, sc[S_T_REF])
-
-
-@njit(cache=True, _nrt=False)
-def fill_maxwellian(gas, rs, scale):
-    """Disk rows with Gaussian velocities of standard deviation ``scale`` per component, w = 1."""
-    for i in range(gas.shape[0]):
-        z1, z2 = normal_pair(rs)
-        gas[i, 0] = scale * z1
-        gas[i, 1] = scale * z2
-        gas[i, 2] = 1.0

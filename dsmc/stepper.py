@@ -11,6 +11,7 @@ from granratchet_md import rng
 from granratchet_md.geometry import Body
 from granratchet_md.records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE, RowBuffer
 
+from . import bath as B
 from . import kernel as K
 from . import layout as L
 
@@ -83,11 +84,11 @@ def initial_state(spec, seed: int, body, par) -> L.State:
                 table=body.surface_table if body is not None else NO_BODY_TABLE,
                 V=np.zeros(max(objects, 1)), V_start=np.full(max(objects, 1), math.nan),
                 last=np.zeros(spec.gas.n_disks if objects else 0, dtype=np.int8))
-    K.fill_maxwellian(s.gas, init, math.sqrt(par[L.P_TB_M]))
+    B.fill_maxwellian(s.gas, init, math.sqrt(par[L.P_TB_M]))
     for k in range(objects):
         s.V[k] = rng.normal(init) * math.sqrt(spec.bath.temperature / spec.object.mass)
     cnt[L.C_RING:] = -1
-    K.resum(s.gas, sc, par, 0.0)
+    B.resum(s.gas, sc, par, 0.0)
     K.refresh_bounds(sc, par, s.V, 0.0)
     sc[L.S_T_NEXT] = rng.exponential(s.rng) / total_rate(s)
     return s
@@ -201,5 +202,5 @@ class Stepper:
         copy of the state (the same draw every call; the stepper's state is not touched)."""
         s = self.state
         gas, sc = s.gas.copy(), s.sc.copy()
-        K.synchronise(gas, sc, s.par, s.rng.copy())
+        B.synchronise(gas, sc, s.par, s.rng.copy())
         return gas[:, :2]

@@ -4,6 +4,7 @@ import fcntl
 import io
 import os
 import pty
+import select
 import struct
 import termios
 
@@ -53,7 +54,11 @@ def test_a_zero_width_terminal_gets_no_blank_lines(monkeypatch):
             report.update(float(t), "x")
         report.close()
         stream.flush()
-        text = os.read(master, 65536).decode()
+        text = ""
+        while select.select([master], [], [], 0.5)[0]:   # a pty hands out what it has, in pieces
+            text += os.read(master, 65536).decode()
+            if text.count("\n") >= 11:
+                break
     finally:
         stream.close()
         os.close(master)

@@ -28,7 +28,7 @@ FIG2_MASS_RATIOS = (0.01, 1.0, 10.0)
 #: V_th conventions: the paper's text (eq. pdfnogauss) and its Fig. 3 caption
 V_TH = {"text": (2.0, "V_th = sqrt(2 T_r/M) (paper text)"),
         "caption": (1.0, "V_th = sqrt(T_r/M) (paper Fig. 3 caption)")}
-MARKERS = {"dsmc": "o", "edmd": "s"}
+MARKERS = {"dsmc": "o", "edmd": "s"}   # Fig. 2
 LINESTYLES = {"moments": "-", "gc": "--", "master": ":"}
 
 
@@ -55,10 +55,11 @@ def alpha_series(records, manifests) -> dict:
     return {e: {eng: sorted(pts.items()) for eng, pts in by_engine.items()} for e, by_engine in grouped.items()}
 
 
-def _ratio(summaries, engine, mass, v_th_factor):
-    """<V>/V_th with V_th = sqrt(v_th_factor T_r/M); error from mean_V and T_r (no covariance)."""
-    V = combine(summaries, "mean_V", engine)
-    T = combine(summaries, "T_r", engine)
+def _ratio(summaries, engine, mass, v_th_factor, frame=""):
+    """<V>/V_th with V_th = sqrt(v_th_factor T_r/M) (``frame`` "_gas": both in the gas frame);
+    error from mean_V and T_r (no covariance)."""
+    V = combine(summaries, "mean_V" + frame, engine)
+    T = combine(summaries, "T_r" + frame, engine)
     if V is None or T is None or T.value <= 0:
         return None
     v_th = math.sqrt(v_th_factor * T.value / mass)
@@ -69,43 +70,61 @@ def _ratio(summaries, engine, mass, v_th_factor):
     return value, err
 
 
-def _eta(summaries, engine, _mass):
-    est = combine(summaries, "eta", engine)
+def _eta(summaries, engine, _mass, frame=""):
+    est = combine(summaries, "eta" + frame, engine)
     return None if est is None else (est.value, est.err)
 
 
+#: what each simulation symbol shows: (engine, frame suffix, marker, filled, label)
+SYMBOLS = (("dsmc", "", "o", True, "dsmc, lab frame"), ("dsmc", "_gas", "o", False, "dsmc, gas frame"),
+           ("dsmc_test", "_gas", "D", False, "dsmc test objects (N -> inf object), gas frame"),
+           ("edmd", "", "s", True, "edmd, lab frame"), ("edmd", "_gas", "s", False, "edmd, gas frame"))
+
+
 def _alpha_figure(series, masses, quantity, ylabel, title, path):
-    fig, ax = plt.subplots(figsize=(8.6, 4.8))
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    eps2_all = sorted(series, reverse=True)
-    plotted = False
-    for i, eps2 in enumerate(eps2_all):
-        colour = colours[i % len(colours)]
+    """One panel per eps^2: theory lines, simulation symbols in the lab and the gas frame."""
+    eps2_all = sorted(series, reverse=True) or [None]
+    cols = 2 if len(eps2_all) > 1 else 1
+    rows = math.ceil(len(eps2_all) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(5.4 * cols, 3.6 * rows), squeeze=False)
+    handles = {}
+    for ax, eps2 in zip(axes.flat, eps2_all):
+        if eps2 is None:
+            ax.text(0.5, 0.5, "no runs over alpha_2 found", ha="center", transform=ax.transAxes)
+            continue
         mass = masses[eps2]
         for engine in sorted(series[eps2], key=display_rank):
+            if is_simulation(engine):
+                continue
             pts = [(a, quantity(s, engine, mass)) for a, s in series[eps2][engine]]
+            pts = [(a, v) for a, v in pts if v is not None]
+            if pts:
+                line, = ax.plot([a for a, _ in pts], [v[0] for _, v in pts], LINESTYLES.get(engine, "-."),
+                                color="k", lw=1.2, label=engine)
+                handles.setdefault(engine, line)
+        for k, (engine, frame, marker, filled, label) in enumerate(SYMBOLS):
+            if engine not in series[eps2]:
+                continue
+            pts = [(a, quantity(s, engine, mass, frame)) for a, s in series[eps2][engine]]
             pts = [(a, v) for a, v in pts if v is not None]
             if not pts:
                 continue
-            x = np.array([a for a, _ in pts])
-            y = np.array([v[0] for _, v in pts])
-            e = np.array([v[1] for _, v in pts])
-            label = f"eps^2={eps2:g} {engine}"
-            if not is_simulation(engine):
-                ax.plot(x, y, LINESTYLES.get(engine, "-."), color=colour, label=label)
-            else:
-                ax.errorbar(x, y, yerr=e, fmt=MARKERS.get(engine, "^"), color=colour, ms=5,
-                            capsize=2, mfc="none" if engine == "edmd" else colour, label=label)
-            plotted = True
-    if not plotted:
-        ax.text(0.5, 0.5, "no runs over alpha_2 found", ha="center", transform=ax.transAxes)
-    ax.axhline(0.0, color="0.7", lw=0.8)
-    ax.set_xlabel("alpha_2 (restitution of the right faces)")
-    ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=9)
-    if plotted:
-        ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
-    fig.tight_layout()
+            shift = 0.012 * (k - 2)                # side by side at each alpha_2
+            colour = "tab:blue" if engine.startswith("dsmc") else "tab:red"
+            bar = ax.errorbar([a + shift for a, _ in pts], [v[0] for _, v in pts], yerr=[v[1] for _, v in pts],
+                              fmt=marker, color=colour, ms=5, capsize=2, mfc=colour if filled else "white",
+                              label=label)
+            handles.setdefault(label, bar)
+        ax.axhline(0.0, color="0.8", lw=0.8)
+        ax.set_title(f"eps^2 = {eps2:g}", fontsize=9)
+        ax.set_xlabel("alpha_2 (restitution of the right faces)")
+        ax.set_ylabel(ylabel, fontsize=8)
+    for ax in list(axes.flat)[len(eps2_all):]:
+        ax.set_visible(False)
+    if handles:
+        fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=4, fontsize=7, frameon=False)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout(rect=(0, 0.07, 1, 0.95))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)
@@ -126,7 +145,7 @@ def fig3_mean_V(records, manifests, path, v_th: str = "caption") -> Path:
     factor, name = V_TH[v_th]
     series = alpha_series(records, manifests)
     return _alpha_figure(series, _masses(records, manifests),
-                         lambda s, e, m: _ratio(s, e, m, factor), f"<V> / V_th,  {name}",
+                         lambda s, e, m, frame="": _ratio(s, e, m, factor, frame), f"<V> / V_th,  {name}",
                          f"Fig. 3: mean velocity of the object\n{name}; each engine uses its own T_r", path)
 
 

@@ -24,7 +24,7 @@ from .store import load_runs
 
 STYLE = """
 body { font-family: sans-serif; max-width: 72em; margin: 1em auto; padding: 0 1em; }
-table { border-collapse: collapse; font-size: 0.85em; margin: 0.5em 0; }
+table { border-collapse: collapse; font-size: 0.85em; margin: 0.5em 0; display: block; overflow-x: auto; max-width: 100%; }
 td, th { border: 1px solid #bbb; padding: 2px 6px; text-align: left; }
 .pass { background: #d8f0d8; } .explained { background: #fbe7c2; } .fail { background: #f6d0d0; }
 img { max-width: 100%; border: 1px solid #ddd; }

@@ -34,10 +34,11 @@ from numba import njit
 from granratchet_md import rng
 from granratchet_md.edmd.calendar import heap_build
 from granratchet_md.edmd.cells import cell_insert, cell_remove
+from granratchet_md.edmd.decorrelation import decorrelate
 from granratchet_md.edmd.collision import contact_normal, object_impulse, object_time, surface_alpha
 from granratchet_md.edmd.layout import (ALPHA_DD, ALPHA_L, ALPHA_R, BATH_A, BATH_B, BATH_DT, CDIR, CNT,
                                         CROSS, CX, CY, DD, DECORRELATE, E_BATH, E_DD, E_OBJ, EPS2, EVENTS,
-                                        HAS_OBJ, LASTOBJ, SIGMA2, SUMVX,
+                                        HAS_OBJ, LASTOBJ, SUMVX,
                                         INVALID, KICK, KICK_STEP, KNEXT, KROUND, LX, LY, MINUS_X, NCX,
                                         NCY, NEXT, NLOG, NROI, NSAMP, OBJC, OT, OV, OX, OXREF, OY, PART,
                                         PCNT, PLUS_X, PLUS_Y, PREFETCH, R_E, ROIEV, SAMPLE_DT, SHIFT,
@@ -169,49 +170,6 @@ def _repredict_region(s, skip, t):
             k = s.Q[k, NEXT]
 
 
-@njit(cache=True, _nrt=False, inline="always")
-def _free_place(s, i, x, y, cx, cy, t):
-    """Whether a disk centred at (x, y) in cell (cx, cy) at time t overlaps no disk but ``i``."""
-    P, par = s.P, s.par
-    ncx = s.ipar[NCX]
-    ncy = s.ipar[NCY]
-    for a in range(-1, 2):
-        yy = cell_index(cy + a, ncy)
-        for b in range(-1, 2):
-            k = s.head[cell_index(cx + b, ncx) + ncx * yy]
-            while k >= 0:
-                if k != i:
-                    dx = wrap(P[k, X] + P[k, VX] * (t - P[k, T]) - x, par[LX])
-                    dy = wrap(P[k, Y] + P[k, VY] * (t - P[k, T]) - y, par[LY])
-                    if dx * dx + dy * dy <= par[SIGMA2] * (1.0 + 1e-9):
-                        return False
-                k = s.Q[k, NEXT]
-    return True
-
-
-@njit(cache=True, _nrt=False)
-def _decorrelate(s, i, t):
-    """``[edmd] decorrelate``: move disk i (velocity kept) to a uniformly random place outside
-    the object's region of interest where it overlaps no disk: a control experiment that
-    removes recollisions (the disk's memory of the object) and nothing else."""
-    P, Q, par = s.P, s.Q, s.par
-    ncx = s.ipar[NCX]
-    while True:
-        x = par[LX] * rng.uniform(s.rng_state)
-        y = par[LY] * rng.uniform(s.rng_state)
-        cx = min(int(x / par[WX]), ncx - 1)
-        cy = min(int(y / par[WY]), s.ipar[NCY] - 1)
-        if s.roi_flag[cx + ncx * cy] == 0 and _free_place(s, i, x, y, cx, cy, t):
-            break
-    cell_remove(s.head, Q, i, Q[i, CX] + ncx * Q[i, CY])
-    P[i, X] = x
-    P[i, Y] = y
-    P[i, T] = t
-    Q[i, CX] = cx
-    Q[i, CY] = cy
-    cell_insert(s.head, Q, i, cx + ncx * cy)
-
-
 @njit(cache=True, _nrt=False)
 def _object_collision(s, i, t, log):
     """Eq. "rules" between disk i and the object at time t: exact x-impulse on the object."""
@@ -258,7 +216,7 @@ def _object_collision(s, i, t, log):
         R[i, TLAST] = t
         R[i, LASTOBJ] = 1.0
         if s.ipar[DECORRELATE]:
-            _decorrelate(s, i, t)
+            decorrelate(s, i, t)
         _repredict_region(s, i, t)
         update(s, n, region_time(O, t, par))
     s.Q[i, CNT] += 1
