@@ -14,8 +14,9 @@ point from the runs' own summaries and the spec:
 * ``gas shape``: |kurtosis / 3 - 1| of DSMC's disk velocities (an inelastic gas is not Gaussian);
 * ``drift``: |<V>| / sqrt(T_r/M), the parameter of the paper's linearisation in <V>;
 * ``skewness``: |xi| / (T_r/M)^(3/2), what the Gram-Charlier closure truncates;
-* ``recollisions``: the share of EDMD's object collisions whose disk hit the object last,
-  beyond molecular chaos's (DSMC's) share;
+* ``recollisions``: the share of the object's collisions whose disk hit the object last, beyond
+  the other engine's share (a theory's is 0: every collision is with a fresh disk; DSMC's grows
+  when the gas has few disks);
 * ``density``: chi - 1 = 2 phi g(sigma), the excess of the contact density over the dilute gas.
 
 Verdict (:func:`classify`): "agrees" when the comparison passes (:mod:`validation.compare`);
@@ -49,9 +50,9 @@ PAIRS = (
     Pair("moments", "dsmc", "the paper's claim: the closed moment equations against molecular chaos",
          ("drift", "skewness", "finite N", "gas temperature", "regime", "gas shape")),
     Pair("master", "dsmc", "the Markov limit: a Maxwellian gas at rest at the theory's T_g, N -> infinity",
-         ("finite N", "gas temperature", "regime", "gas shape")),
+         ("finite N", "gas temperature", "regime", "gas shape", "recollisions")),
     Pair("dsmc_test", "master", "a Maxwellian gas (test objects: no feedback on the gas, no finite-N share)",
-         ("gas shape", "finite N")),
+         ("gas shape", "finite N", "recollisions")),
     Pair("dsmc_enskog", "edmd", "molecular chaos, at EDMD's collision rates (Enskog factors)",
          ("recollisions", "density")),
     Pair("edmd_decorrelated", "edmd", "no recollisions (the control also empties the object's surroundings "
@@ -105,7 +106,9 @@ def measure(name: str, context: dict):
             abs(xi) / thermal ** 3 if name == "skewness" and xi is not None else None)
     if name == "recollisions":
         r_a, r_b = _mean(a, "recollision_fraction"), _mean(b, "recollision_fraction")
-        return None if r_a is None or r_b is None else abs(r_a - r_b)
+        if r_a is None and r_b is None:
+            return None
+        return abs((r_a or 0.0) - (r_b or 0.0))
     if name == "density":
         phi = context.get("phi")
         return None if phi is None else 2.0 * phi * _henderson(phi)
