@@ -175,23 +175,28 @@ def pooled_W(rates: list):
     return TransitionRates(first.edges_from, first.edges_to, rate, counts, time_at)
 
 
-def _section(W, along: str):
-    """(x, rate, err, fixed) of W(V|V'): along "from" (vs V' at V ~ 0) or "to" (vs V at V' ~ 0)."""
+#: simulation bins with fewer jumps than this are drawn hollow (their Poisson error is > 30 %)
+SPARSE_COUNTS = 10
+
+
+def _section(W, along: str, at: float = 0.0):
+    """(x, rate, err, counts, fixed) of W(V|V'): along "from" (vs V' in the bin of V nearest
+    ``at``) or "to" (vs V in the bin of V' nearest ``at``); ``at`` is the same for every engine."""
     centers_from = 0.5 * (W.edges_from[1:] + W.edges_from[:-1])
     centers_to = 0.5 * (W.edges_to[1:] + W.edges_to[:-1])
     if along == "from":
-        j = int(np.argmin(np.abs(centers_to)))
+        j = int(np.argmin(np.abs(centers_to - at)))
         x, rate, fixed = centers_from, W.rate[:, j], centers_to[j]
         counts = None if W.counts is None else W.counts[:, j]
     else:
-        i = int(np.argmin(np.abs(centers_from)))
+        i = int(np.argmin(np.abs(centers_from - at)))
         x, rate, fixed = centers_to, W.rate[i, :], centers_from[i]
         counts = None if W.counts is None else W.counts[i, :]
     if counts is None:
-        return x, rate, None, fixed
+        return x, rate, None, None, fixed
     keep = counts > 0
     err = np.where(keep, rate / np.sqrt(np.maximum(counts, 1)), np.nan)
-    return x[keep], rate[keep], err[keep], fixed
+    return x[keep], rate[keep], err[keep], counts[keep], fixed
 
 
 def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
@@ -223,15 +228,18 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
                     if W is not None:
                         by_engine.setdefault(r.engine, []).append(W)
                 for engine in sorted(by_engine, key=display_rank):
-                    x, rate, err, fixed = _section(pooled_W(by_engine[engine]), along)
+                    x, rate, err, counts, fixed = _section(pooled_W(by_engine[engine]), along)
                     fixed_name = "V" if along == "from" else "V'"
                     label = f"{engine} ({fixed_name}={fixed:.3g})"
                     if not is_simulation(engine):
                         ax.plot(x, rate, LINESTYLES.get(engine, "-"), color="k", label=label)
                     else:
-                        ax.errorbar(x, rate, yerr=err, fmt=MARKERS.get(engine, "^"), ms=3, capsize=1,
-                                    label=label)
-                        sim_x.extend(x)
+                        dense = counts >= SPARSE_COUNTS
+                        bar = ax.errorbar(x[dense], rate[dense], yerr=err[dense], fmt=MARKERS.get(engine, "^"), ms=3,
+                                          capsize=1, label=label)
+                        ax.plot(x[~dense], rate[~dense], MARKERS.get(engine, "^"), ms=3, mfc="white",
+                                color=bar[0].get_color())   # sparse bins: hollow, no error bar
+                        sim_x.extend(x[dense])
                     drawn = True
                 title = f"({letter}) eps^2={key[0]:g}, alpha_2={key[1]:g}"
             else:
@@ -245,8 +253,9 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
                 ax.set_xlim(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo))
             ax.set_title(title, fontsize=9)
             ax.set_xlabel("V'" if along == "from" else "V")
-            ax.set_ylabel("W(V|V')")
-    fig.suptitle("Fig. 2: transition rate W(V|V') sections\n(velocities in units of sqrt(T_b/m); no V_th used)",
+            ax.set_ylabel("W(V|V')  [1/(time x velocity)]", fontsize=8)
+    fig.suptitle("Fig. 2: transition rate W(V|V') sections at the same V (or V') = 0 for every engine\n"
+                 f"(velocities in units of sqrt(T_b/m); hollow: bins with < {SPARSE_COUNTS} jumps; no V_th used)",
                  fontsize=9)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
