@@ -31,6 +31,9 @@ from .sweep import apply_overrides, load_sweep
 
 _THEORY_ALPHAS = [round(0.1 * k, 1) for k in range(0, 11)]
 _ENGINES = list(ENGINES)
+#: the paper preset runs the five engines of the paper's comparison (the variants are controls;
+#: issue 13 sizes the reproduction by target errors)
+_BASE_ENGINES = [e for e in ENGINES if not ENGINES[e].overrides]
 
 PRESETS = {
     "quick": {
@@ -60,7 +63,7 @@ PRESETS = {
         },
     },
     "paper": {
-        "engines": _ENGINES,
+        "engines": _BASE_ENGINES,
         "base": "triangle",
         "set": {"run.duration": 1.0e6, "run.equilibration": 2.0e4, "run.sample_interval": 1.0},
         "sim_run": {"dsmc": {"run.duration": 1.0e7}, "edmd": {"run.duration": 4.0e6}},
