@@ -45,6 +45,7 @@ class DriveOutcome:
     interrupted: bool
     wall_seconds: float
     resumed: bool
+    stopped: bool = False    #: ended early by ``until`` (a target error reached)
 
 
 def save_checkpoint(path, state: dict, meta: dict) -> None:
@@ -73,12 +74,15 @@ class CheckpointMismatch(ValueError):
 
 
 def drive(stepper, t_end: float, *, chunk_time: float, progress=None, checkpoint=None,
-          meta: dict | None = None, checkpoint_every: float = 60.0, label: str = "") -> DriveOutcome:
+          meta: dict | None = None, checkpoint_every: float = 60.0, label: str = "",
+          until=None) -> DriveOutcome:
     """Advance ``stepper`` to ``t_end`` in chunks; see the module docstring for the order of things.
 
     ``meta`` identifies the run (spec hash, engine, seed, state layout: each engine's
     ``checkpoint_meta``); a checkpoint whose meta differs is refused with
-    :class:`CheckpointMismatch`.
+    :class:`CheckpointMismatch`. ``until(stepper) -> (done, status)``, if given, is asked after
+    every chunk: ``done`` ends the run there (``DriveOutcome.stopped``), ``status`` joins the
+    progress report (a pure function of the state, so a resumed run stops where it would have).
     """
     meta = dict(meta or {})
     resumed = False
@@ -102,13 +106,18 @@ def drive(stepper, t_end: float, *, chunk_time: float, progress=None, checkpoint
     report = Progress(t_end, initial=stepper.time, label=label, enabled=progress)
     wall0 = last_save = time.perf_counter()
     last_wall, last_coll = wall0, stepper.counters()["collisions"]
+    stopped = bool(resumed and until is not None and until(stepper)[0])   # a run that had stopped
     try:
-        while stepper.time < t_end and not stop.is_set():
+        while stepper.time < t_end and not stop.is_set() and not stopped:
             target = min(t_end, (math.floor(stepper.time / chunk_time + 1e-9) + 1) * chunk_time)
             stepper.advance(target)
             now = time.perf_counter()
             coll = stepper.counters()["collisions"]
-            report.update(stepper.time, f"{(coll - last_coll) / max(now - last_wall, 1e-9):.3g} coll/s")
+            status = f"{(coll - last_coll) / max(now - last_wall, 1e-9):.3g} coll/s"
+            if until is not None:
+                stopped, extra = until(stepper)
+                status = f"{status}, {extra}" if extra else status
+            report.update(stepper.time, status)
             last_wall, last_coll = now, coll
             if checkpoint is not None and (now - last_save >= checkpoint_every or stop.is_set()):
                 save_checkpoint(checkpoint, stepper.get_state(), meta)
@@ -119,4 +128,5 @@ def drive(stepper, t_end: float, *, chunk_time: float, progress=None, checkpoint
             signal.signal(signal.SIGINT, previous)
     if checkpoint is not None:
         save_checkpoint(checkpoint, stepper.get_state(), meta)
-    return DriveOutcome(interrupted=stop.is_set(), wall_seconds=time.perf_counter() - wall0, resumed=resumed)
+    return DriveOutcome(interrupted=stop.is_set(), wall_seconds=time.perf_counter() - wall0, resumed=resumed,
+                        stopped=stopped)

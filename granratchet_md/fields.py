@@ -139,9 +139,17 @@ def apex(name, x):
     return x
 
 
-def schema_field(check, default=dataclasses.MISSING, doc=""):
-    """A schema field: ``check(dotted_name, value) -> value``; no default means required."""
-    return field(default=default, metadata={"check": check, "doc": doc})
+def schema_field(check, default=dataclasses.MISSING, doc="", *, optional: bool = False):
+    """A schema field: ``check(dotted_name, value) -> value``; no default means required.
+
+    ``optional``: unset (None) means absent, and the canonical form leaves it out (so adding such
+    a field changes no spec hash)."""
+    return field(default=default, metadata={"check": check, "doc": doc, "optional": optional})
+
+
+def optional_positive(name, x):
+    """An optional positive number (None: not given)."""
+    return None if x is None else positive(name, x)
 
 
 def majorant_bound(name, x):

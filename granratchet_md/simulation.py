@@ -17,6 +17,10 @@ both. :func:`run` does, in this order:
    window is shorter than ``CONVERGED_RELAXATIONS`` relaxation times of the object
    (:func:`granratchet_md.timescales.object_relaxation_time`).
 
+With ``[run] target_error`` (:class:`TargetError`) ``duration`` is the maximum: step 3 also asks,
+after each chunk, whether the window's errors have reached the target, and stops there; the
+summary's ``target_reached`` says whether they did (None without a target).
+
 A stepper exposes its state, its measured window and its diagnostics, nothing else:
 
 * ``STATE_LAYOUT``: version of its checkpoint layout (a checkpoint of another is refused);
@@ -33,12 +37,13 @@ A stepper exposes its state, its measured window and its diagnostics, nothing el
 
 from __future__ import annotations
 
+import math
 import warnings
 
 from .driver import RunInterrupted, drive
 from .observables import simulation_result
 from .spec import load_spec
-from .timescales import object_relaxation_time
+from .timescales import object_relaxation_time, stationary_gas_temperature, timescales
 
 #: a measured window shorter than this many object relaxation times draws a warning
 CONVERGED_RELAXATIONS = 10.0
@@ -68,6 +73,95 @@ def convergence_warnings(spec, summary: dict) -> list:
             f"{CONVERGED_RELAXATIONS * tau:.2g} is advised"]
 
 
+def window_result(engine, spec, seed, stepper, t_stop, diagnostics=None, wall_seconds=0.0):
+    """The result of the measured window up to the last gas sample at or before ``t_stop``
+    (None while the window holds fewer than two samples)."""
+    log, samples, V_start = stepper.measured()
+    samples = samples[samples["time"] <= t_stop]
+    if len(samples) < 2:
+        return None
+    t_stop = float(samples["time"][-1])   # an interrupted or stopped run ends at its last sample
+    return simulation_result(spec, engine=engine, seed=seed, log=log[log["time"] <= t_stop], samples=samples,
+                             t_start=spec.run.equilibration, t_end=t_stop, V_start=V_start,
+                             events=stepper.counters()["events"], wall_seconds=wall_seconds,
+                             diagnostics=diagnostics or {}, frames=stepper.frames())
+
+
+def target_errors(spec, summary: dict) -> list:
+    """The errors ``[run] target_error`` is judged on: of <V> in units of sqrt(T_r/M) and the
+    relative error of eta (gas-frame keys), or of T_g for a gas without object (None if missing)."""
+    if spec.object is None:
+        T_g, err = summary.get("T_g"), summary.get("T_g_err")
+        return [err / T_g if T_g and err is not None else None]
+    T_r, eta = summary.get("T_r_gas"), summary.get("eta_gas")
+    V_err, eta_err = summary.get("mean_V_gas_err"), summary.get("eta_gas_err")
+    return [V_err / math.sqrt(T_r / spec.object.mass) if T_r and T_r > 0 and V_err is not None else None,
+            eta_err / abs(eta) if eta and eta_err is not None else None]
+
+
+class TargetError:
+    """The stop rule of ``[run] target_error`` (the ``until`` of :func:`granratchet_md.driver.drive`).
+
+    The errors are checked only once the window covers ``CONVERGED_RELAXATIONS`` predicted
+    relaxation times of the object (10 tau_dd for a gas): before that the blocking estimate of a
+    correlated error is not sound (too few blocks beyond the correlation time), and a run would
+    stop on an underestimated error. After that they are checked whenever the window has grown
+    by ``GROWTH`` (so the cost of the checks stays a few percent of the run), at the chunk
+    boundaries only: the rule is a function of the state, and a resumed run stops where the
+    uninterrupted one would.
+    """
+
+    GROWTH = 1.1
+
+    def __init__(self, engine: str, spec, seed: int, chunk_time: float):
+        """``chunk_time``: the engine's; chunks are cut to at most one check step, (GROWTH - 1)
+        times the minimum window, so the run stops within one step of the target."""
+        self.engine, self.spec, self.seed = engine, spec, seed
+        self.target = spec.run.target_error
+        self.minimum = CONVERGED_RELAXATIONS * predicted_relaxation_time(spec)
+        self.chunk_time = min(chunk_time, (self.GROWTH - 1.0) * self.minimum)
+
+    def _due(self, window: float) -> bool:
+        """Whether the chunk ending at this window length crosses a check point
+        ``minimum * GROWTH^k``."""
+        if window < self.minimum:
+            return False
+        before = window - self.chunk_time
+        if before < self.minimum:
+            return True
+        return math.floor(math.log(window / self.minimum, self.GROWTH)) > math.floor(
+            math.log(before / self.minimum, self.GROWTH))
+
+    def reached(self, summary: dict) -> bool:
+        """Whether a window's summary meets the target (and is long enough to be judged)."""
+        errors = target_errors(self.spec, summary)
+        return (summary["duration"] >= self.minimum and all(e is not None and math.isfinite(e) for e in errors)
+                and max(errors) <= self.target)
+
+    def __call__(self, stepper):
+        window = stepper.time - self.spec.run.equilibration
+        if not self._due(window):
+            return False, f"target {self.target:g} (checked from t = {self.spec.run.equilibration + self.minimum:.4g})"
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NotConvergedWarning)
+            result = window_result(self.engine, self.spec, self.seed, stepper, stepper.time)
+        if result is None:
+            return False, ""
+        errors = [e for e in target_errors(self.spec, result.summary) if e is not None]
+        worst = max(errors) if errors else math.inf
+        return self.reached(result.summary), f"error {worst:.3g} / target {self.target:g}"
+
+
+def predicted_relaxation_time(spec) -> float:
+    """The object's relaxation time predicted from the spec (T_g from the dilute balance, T_r =
+    T_g); tau_dd for a gas without object."""
+    T_g = stationary_gas_temperature(spec) or spec.bath.temperature
+    ts = timescales(spec, T_g=T_g)
+    if spec.object is None:
+        return ts.tau_dd
+    return object_relaxation_time(spec, tau_rd0=ts.tau_rd0, tau_dr0=ts.tau_dr0)
+
+
 def run(engine: str, stepper_class, spec, *, seed: int | None = None, progress=None, checkpoint=None):
     """Run the simulation ``engine`` with ``stepper_class`` on ``spec`` -> RunResult (module docstring).
 
@@ -80,24 +174,23 @@ def run(engine: str, stepper_class, spec, *, seed: int | None = None, progress=N
     stepper = stepper_class(spec, seed)
     t_start = spec.run.equilibration
     t_end = t_start + spec.run.duration
-    outcome = drive(stepper, t_end, chunk_time=stepper.chunk_time(), progress=progress, checkpoint=checkpoint,
-                    meta=checkpoint_meta(engine, spec, seed, stepper.STATE_LAYOUT), label=engine)
+    chunk_time, target = stepper.chunk_time(), None
+    if spec.run.target_error:
+        target = TargetError(engine, spec, seed, chunk_time)
+        chunk_time = target.chunk_time     # chunks no longer than a check step
+    outcome = drive(stepper, t_end, chunk_time=chunk_time, progress=progress, checkpoint=checkpoint,
+                    meta=checkpoint_meta(engine, spec, seed, stepper.STATE_LAYOUT), label=engine, until=target)
     t_stop = min(stepper.time, t_end)
     if t_stop <= t_start:
         raise RunInterrupted(f"interrupted at t = {t_stop:.6g}, before the measurement started (t = {t_start:.6g})")
-    log, samples, V_start = stepper.measured()
-    samples = samples[samples["time"] <= t_stop]
-    if len(samples) < 2:
+    diagnostics = {**stepper.diagnostics(), "interrupted": outcome.interrupted, "resumed": outcome.resumed}
+    result = window_result(engine, spec, seed, stepper, t_stop, diagnostics, outcome.wall_seconds)
+    if result is None:
         if outcome.interrupted:
             raise RunInterrupted(f"interrupted at t = {t_stop:.6g}, before the measured window had two samples")
         raise RuntimeError(f"{engine} run stopped before the measured window had two samples")
-    t_stop = float(samples["time"][-1])   # an interrupted run ends at its last sample
-    log = log[log["time"] <= t_stop]
-    diagnostics = {**stepper.diagnostics(), "interrupted": outcome.interrupted, "resumed": outcome.resumed}
-    result = simulation_result(spec, engine=engine, seed=seed, log=log, samples=samples, t_start=t_start,
-                               t_end=t_stop, V_start=V_start, events=stepper.counters()["events"],
-                               wall_seconds=outcome.wall_seconds, diagnostics=diagnostics,
-                               frames=stepper.frames())
+    if target is not None:
+        result.summary["target_reached"] = target.reached(result.summary)
     messages = convergence_warnings(spec, result.summary)
     result.diagnostics["warnings"] = messages
     for message in messages:

@@ -28,7 +28,7 @@ from typing import Any
 import tomli_w
 
 from .fields import (SpecError, apex, auto_or_non_negative, auto_or_positive, boolean, box_pair,
-                     majorant_bound, non_negative, positive, positive_int, positive_or_inf, restitution,
+                     majorant_bound, non_negative, optional_positive, positive, positive_int, positive_or_inf, restitution,
                      schema_field, seed_int, shape_name, suggest, vertex_list)
 from .presets import preset_description, preset_names, preset_text
 
@@ -106,6 +106,9 @@ class RunSpec:
     equilibration: float = schema_field(non_negative, 1.0e3, "discarded time before measuring")
     sample_interval: float = schema_field(positive, 1.0, "time between samples of the gas")
     seed: int = schema_field(seed_int, 1, "seed of all random streams")
+    target_error: float | None = schema_field(optional_positive, None, "stop at the first chunk where the errors "
+                                              "of <V>/sqrt(T_r/M) and eta are below this; duration is then "
+                                              "the maximum", optional=True)
 
 
 @dataclass(frozen=True)
@@ -287,7 +290,8 @@ class Spec:
             table = {}
             for f in fields(part):
                 value = getattr(part, f.name)
-                if name == "object" and f.name in ("side", "apex_angle", "vertices") and value is None:
+                if value is None and (f.metadata["optional"] or
+                                      (name == "object" and f.name in ("side", "apex_angle", "vertices"))):
                     continue
                 if value is None:
                     value = "auto"
