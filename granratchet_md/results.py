@@ -129,8 +129,10 @@ class RunResult:
         return json.dumps(self.summary_dict(), allow_nan=False, **kwargs)
 
     # ------------------------------------------------------------------ H5MD
-    def write_h5md(self, path, *, author: str = "granratchet user") -> Path:
-        """Write an H5MD 1.1 file atomically (temporary name, then rename)."""
+    def write_h5md(self, path, *, author: str = "granratchet user", keep_log: bool = True) -> Path:
+        """Write an H5MD 1.1 file atomically (temporary name, then rename); arrays are
+        gzip-compressed. ``keep_log=False`` leaves out the object's collision log (the summary,
+        series, P(V) and W counts stay: what the report needs)."""
         import h5py
 
         path = Path(path)
@@ -153,7 +155,7 @@ class RunResult:
                 if name == "time":
                     continue
                 _time_series(obs, name, np.asarray(values), times)
-            if self.collision_log is not None:
+            if self.collision_log is not None and keep_log:
                 log = self.collision_log
                 value = np.column_stack([log[name].astype(float) for name in LOG_VALUE_COLUMNS])
                 g = _time_series(obs, "collision_log", value, log["time"])
@@ -226,10 +228,16 @@ def _time_series(parent, name, value, times):
     n = len(value)
     if times is not None and len(times) != n:
         raise ValueError(f"series {name!r} has {n} values for {len(times)} times")
-    g["step"] = np.arange(n, dtype=np.int64)
-    g["time"] = np.asarray(times, dtype=float) if times is not None else np.arange(n, dtype=float)
-    g["value"] = value
+    g.create_dataset("step", data=np.arange(n, dtype=np.int64), **_compressed(n))
+    g.create_dataset("time", data=np.asarray(times, dtype=float) if times is not None else np.arange(n, dtype=float),
+                     **_compressed(n))
+    g.create_dataset("value", data=value, **_compressed(np.size(value)))
     return g
+
+
+def _compressed(size: int) -> dict:
+    """h5py's built-in gzip filter (with byte shuffling) for arrays of at least 256 numbers."""
+    return {"compression": "gzip", "compression_opts": 4, "shuffle": True} if size >= 256 else {}
 
 
 def _write_frames(f, frames, spec):

@@ -8,6 +8,8 @@ import pyh5md
 import pytest
 
 from granratchet_md.records import COLLISION_LOG_DTYPE
+
+from .conftest import small_dict
 from granratchet_md.results import (SUMMARY_KEYS, Histogram, RunResult,
                                     TransitionRates, empty_summary)
 
@@ -110,3 +112,32 @@ def test_every_series_shares_its_sample_times(tmp_path):
     with h5py.File(path) as f:
         for name in ("V", "T_g", "mean_vx", "mean_vy"):
             np.testing.assert_array_equal(f[f"observables/{name}/time"][()], times)
+
+
+def test_files_are_compressed_and_the_log_is_optional(tmp_path, triangle_spec):
+    import h5py
+
+    result = make_result(triangle_spec)
+    without = RunResult.read_h5md(result.write_h5md(tmp_path / "a.h5", keep_log=False))
+    assert without.collision_log is None and without.summary["mean_V"] == result.summary["mean_V"]
+    assert np.array_equal(without.W.counts, result.W.counts)
+    with h5py.File(result.write_h5md(tmp_path / "b.h5"), "r") as f:
+        assert f["particles/gas/position/value"].compression == "gzip"
+
+
+def test_sweeps_keep_collision_logs_only_when_asked(tmp_path):
+    from concurrent.futures import ThreadPoolExecutor
+
+    from validation.runner import run_sweep
+    from validation.store import load_runs
+    from validation.sweep import load_sweep
+
+    definition = {"name": "s", "base": small_dict(**{"run.duration": 200.0}), "engines": ["dsmc"],
+                  "grid": {"object.restitution_right": [0.5]}}
+    for keep, out in ((False, tmp_path / "lean"), (True, tmp_path / "full")):
+        sweep = load_sweep({**definition, "keep_logs": keep})
+        with ThreadPoolExecutor(1) as pool:
+            run_sweep(sweep, out, executor=pool, progress=False, warm=False)
+        (record,) = load_runs(out)[0]
+        log = record.load_result().collision_log
+        assert (log is not None and len(log) > 0) if keep else log is None

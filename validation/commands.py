@@ -24,6 +24,8 @@ def _executor_options(parser) -> None:
     parser.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786")
     parser.add_argument("--engines", help="comma-separated engines, replacing those of the file")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    parser.add_argument("--keep-logs", action="store_true",
+                        help="store every run's object collision log too (large; the report does not need it)")
 
 
 def usable_engines(requested) -> list:
@@ -63,7 +65,8 @@ def cmd_sweep(args) -> int:
 
     sweep = load_sweep(args.sweep)
     writable_dir(args.out, "-o")
-    sweep = dataclasses.replace(sweep, engines=tuple(usable_engines(_requested(args, sweep.engines))))
+    sweep = dataclasses.replace(sweep, engines=tuple(usable_engines(_requested(args, sweep.engines))),
+                                keep_logs=sweep.keep_logs or args.keep_logs)
     return _finish(run_sweep(sweep, args.out, **_sweep_kwargs(args)), "sweep")
 
 
@@ -73,7 +76,7 @@ def cmd_regime_map(args) -> int:
     sweep, _ = load_map(args.map)
     writable_dir(args.out, "-o")
     outcome = run_map(args.map, args.out, engines=usable_engines(_requested(args, sweep.engines)),
-                      **_sweep_kwargs(args))
+                      keep_logs=args.keep_logs, **_sweep_kwargs(args))
     print((outcome.out_dir / "regime_map.md").read_text())
     return _finish(outcome, "regime map")
 
@@ -96,7 +99,7 @@ def cmd_validate(args) -> int:
     from .compare import compare_records, format_pair_summary
     from .store import load_runs
 
-    index, outcomes = validate(args.preset, args.out, engines=engines, **_sweep_kwargs(args))
+    index, outcomes = validate(args.preset, args.out, engines=engines, keep_logs=args.keep_logs, **_sweep_kwargs(args))
     print(format_pair_summary(compare_records(load_runs(args.out)[0])))
     print(index)
     failed = sum(len(o.failed) for o in outcomes)

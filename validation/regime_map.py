@@ -46,7 +46,7 @@ from .store import load_runs, write_json
 from .sweep import Point, Sweep, apply_overrides, load_base, physics_key, read_definition
 
 MAP_KEYS = ("name", "base", "set", "axes", "engines", "replicas", "base_seed", "keep", "T_r_over_T_g", "pairs",
-            "disk_range")
+            "disk_range", "keep_logs")
 MAP_FILE = "regime_map.json"
 
 
@@ -86,7 +86,8 @@ def load_map(source, *, engines=None) -> tuple:
     engine_list = list(engines) if engines else definition["engines"]
     sweep = Sweep(name=str(definition.get("name", "regime_map")), points=tuple(points),
                   engines=tuple(engine_list), replicas=int(definition.get("replicas", 1)),
-                  base_seed=int(definition.get("base_seed", 0)), definition=sweep_def)
+                  base_seed=int(definition.get("base_seed", 0)), definition=sweep_def,
+                  keep_logs=bool(definition.get("keep_logs", False)))
     pairs = [tuple(p) for p in definition.get("pairs", [])] or default_pairs(engine_list)
     pairs = [p for p in pairs if p[0] in engine_list and p[1] in engine_list]
     ranges = definition.get("disk_range", {})
@@ -126,10 +127,11 @@ def engine_sweeps(sweep: Sweep) -> list:
     return out
 
 
-def run_map(source, out_dir, *, engines=None, **sweep_options):
+def run_map(source, out_dir, *, engines=None, keep_logs: bool = False, **sweep_options):
     """Build, run (validation.runner.run_sweep options) and store a regime map; returns the outcome
-    (of all its sweeps together)."""
+    (of all its sweeps together). ``keep_logs``: store the collision logs too."""
     sweep, pairs = load_map(source, engines=engines)
+    sweep = dataclasses.replace(sweep, keep_logs=sweep.keep_logs or keep_logs)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     eta = sweep.definition.get("T_r_over_T_g", 1.0)

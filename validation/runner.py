@@ -178,7 +178,7 @@ def _collect(sweep: Sweep, futures: dict, out_dir: Path, outcome: SweepOutcome, 
                 "wall_seconds": float("nan"),
             }
         task = (point, engine, replica)
-        if store_run(out_dir, point, engine, replica, seed, result):
+        if store_run(out_dir, point, engine, replica, seed, result, keep_log=sweep.keep_logs):
             outcome.executed.append(task)
         else:
             outcome.failed.append(task)

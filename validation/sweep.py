@@ -7,6 +7,7 @@ A sweep file (TOML, or the same dict)::
     engines = ["moments", "dsmc"]
     replicas = 2
     base_seed = 2012
+    keep_logs = false            # store every run's collision log (large; off: what the report needs)
     [set]                        # dotted overrides applied to every point
     "run.duration" = 2.0e4
     [grid]                       # cartesian product of dotted fields
@@ -31,7 +32,7 @@ import numpy as np
 
 from granratchet_md.spec import Spec, SpecError, load_spec
 
-SWEEP_KEYS = ("name", "base", "set", "grid", "engines", "replicas", "base_seed")
+SWEEP_KEYS = ("name", "base", "set", "grid", "engines", "replicas", "base_seed", "keep_logs")
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,7 @@ class Sweep:
     replicas: int = 1
     base_seed: int = 0
     definition: dict = field(default_factory=dict)
+    keep_logs: bool = False          #: store every run's collision log (large)
 
     def tasks(self):
         """All (point, engine, replica) triples, in a fixed order."""
@@ -157,6 +159,7 @@ def load_sweep(source, *, engines=None) -> Sweep:
         replicas=replicas,
         base_seed=base_seed,
         definition=definition,
+        keep_logs=bool(definition.get("keep_logs", False)),
     )
 
 

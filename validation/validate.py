@@ -17,6 +17,7 @@ value at the same spec to be compared with), and a regime map with every engine.
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 from granratchet_md.engines import ENGINES, base_engine, is_simulation
@@ -107,7 +108,8 @@ def fig_sweeps(preset: dict, engines) -> list:
     return sweeps
 
 
-def validate(preset, out_dir, *, engines=None, workers=None, scheduler=None, progress=None) -> tuple:
+def validate(preset, out_dir, *, engines=None, workers=None, scheduler=None, progress=None,
+             keep_logs: bool = False) -> tuple:
     """Run a preset's sweeps and map under out_dir, then write out_dir/report; (index, outcomes).
 
     `preset`: a name of PRESETS or a dict of the same form.
@@ -118,8 +120,9 @@ def validate(preset, out_dir, *, engines=None, workers=None, scheduler=None, pro
     map_def = dict(preset["map"])
     map_def["engines"] = [e for e in map_def.get("engines", engines) if e in engines]
     with open_executor(workers, scheduler) as executor:  # one pool (or Dask client) for everything
-        outcomes = [run_sweep(sweep, out_dir / sweep.name, executor=executor, progress=progress)
-                    for sweep in fig_sweeps(preset, engines)]
-        outcomes.append(run_map(map_def, out_dir / map_def["name"], executor=executor, progress=progress))
+        outcomes = [run_sweep(dataclasses.replace(sweep, keep_logs=keep_logs), out_dir / sweep.name,
+                              executor=executor, progress=progress) for sweep in fig_sweeps(preset, engines)]
+        outcomes.append(run_map(map_def, out_dir / map_def["name"], executor=executor, progress=progress,
+                                keep_logs=keep_logs))
     index = build_report(out_dir, out_dir / "report")
     return index, outcomes
