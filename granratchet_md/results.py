@@ -161,7 +161,7 @@ class RunResult:
                 g = _time_series(obs, "collision_log", value, log["time"])
                 g["value"].attrs["columns"] = list(LOG_VALUE_COLUMNS)
             if "time" in self.series:
-                obs.create_dataset("sample_time", data=np.asarray(times))
+                obs.create_dataset("sample_time", data=np.asarray(times), **_compressed(len(times)))
             if self.frames is not None:
                 _write_frames(f, self.frames, self.spec)
             gr = f.create_group("granratchet")
@@ -174,7 +174,8 @@ class RunResult:
                 g = gr.create_group("W")
                 for name in ("edges_from", "edges_to", "rate", "counts", "time_at"):
                     if getattr(self.W, name) is not None:
-                        g[name] = getattr(self.W, name)
+                        data = np.asarray(getattr(self.W, name))
+                        g.create_dataset(name, data=data, **_compressed(data.size))
         return path
 
     @classmethod

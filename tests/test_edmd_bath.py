@@ -11,13 +11,13 @@ from tests.test_edmd_object import equilibrium_rate
 def test_elastic_with_bath_has_no_drift_and_equipartition():
     """Everything elastic, bath on: <V> = 0 and eta = T_r / T_g = 1 within 3 standard errors,
     the errors small enough that a 5 % defect of eta (or <V> = 5 % of the object's thermal
-    speed sqrt(T/M)) fails by 3 of them (24000 time units, ~3 s)."""
+    speed sqrt(T/M)) fails by 3 of them (36000 time units, ~5 s)."""
     spec = load_spec({
         "gas": {"n_disks": 300, "packing_fraction": 0.05, "restitution": 1.0},
         "bath": {"relaxation_time": 50.0},
         "object": {"shape": "triangle", "side": 6.0, "mass_ratio": 0.5,
                    "restitution_left": 1.0, "restitution_right": 1.0},
-        "run": {"duration": 24000.0, "equilibration": 100.0, "sample_interval": 2.0, "seed": 21}})
+        "run": {"duration": 36000.0, "equilibration": 100.0, "sample_interval": 2.0, "seed": 21}})
     s = run(spec, progress=False).summary
     V_scale = math.sqrt(s["T_g"] / spec.object.mass)
     assert abs(s["mean_V"]) < 3 * s["mean_V_err"], (s["mean_V"], s["mean_V_err"])
@@ -54,7 +54,7 @@ def test_bath_interval_convergence():
     ordering T_g(0.2 tau_b) < T_g(0.15 tau_b) < T_g(0.1 tau_b) < T_g(default), the exponent p of
     bias ~ dt^p fitted to the three steps (generalised least squares, the default run as the
     common reference) is 2 within 3 standard errors and excludes 1 by more than 3, and the dt^2
-    law puts the default's bias below half a standard error.
+    law puts the default's bias at most 0.1 % of T_g (the rule of edmd.stepper.bath_epsilon).
 
     The steps are small on purpose: at dt = 0.2-0.4 tau_b the bias is no longer a pure power
     (measured with 1.2e5-long runs: local exponent 1.67 +- 0.04 between 0.2 and 0.4, 2.12 +- 0.16
@@ -72,6 +72,6 @@ def test_bath_interval_convergence():
     print(f"EDMD bath interval: bias ~ dt^p, p = {p:.3f} +- {p_err:.3f}")
     assert abs(p - 2.0) < 3 * p_err, (p, p_err)
     assert abs(p - 1.0) > 3 * p_err, (p, p_err)
-    c2 = b20 / 0.2 ** 2
-    assert c2 * f0 ** 2 < 0.5 * e0, (c2 * f0 ** 2, e0)
-    assert c * f0 ** p < 0.5 * e0, (c * f0 ** p, e0)
+    c2 = b20 / 0.2 ** 2                 # the bias rule of the default interval: at most 0.1 % of T_g
+    assert c2 * f0 ** 2 < 1e-3 * t0, (c2 * f0 ** 2, t0)
+    assert c * f0 ** p < 1e-3 * t0, (c * f0 ** p, t0)

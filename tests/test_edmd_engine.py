@@ -9,7 +9,7 @@ from granratchet_md.driver import CheckpointMismatch, load_checkpoint, save_chec
 from granratchet_md.edmd import Stepper, run
 from granratchet_md.edmd.layout import STATE_LAYOUT
 from granratchet_md.edmd.cells import CELL_SIDE_FACTOR
-from granratchet_md.edmd.stepper import OverlapError, edmd_parameters
+from granratchet_md.edmd.stepper import OverlapError, bath_epsilon, edmd_parameters
 from granratchet_md.spec import load_spec
 
 
@@ -221,7 +221,7 @@ def test_run_summary_is_consistent():
     assert abs(s["disk_collision_rate"] / omega(s["T_g"]) - 1.0) < 3 / math.sqrt(n_coll), \
         (s["disk_collision_rate"], omega(s["T_g"]))
     tau_dd = d["tc"] / 1e-5
-    assert d["bath_interval"] == pytest.approx(min(math.sqrt(4e-3 * 10.0 * tau_dd), 0.05 * 10.0))
+    assert d["bath_interval"] == pytest.approx(min(math.sqrt(bath_epsilon(spec) * 10.0 * tau_dd), 0.05 * 10.0))
     assert d["min_gap_disks"] >= -1e-9 and d["min_gap_object"] >= -1e-9
 
 

@@ -61,7 +61,7 @@ def test_edmd_u_is_the_exact_mean_x_velocity():
     assert stepper.counters()["object_collisions"] > 50 and stepper.counters()["bath_kicks"] > 1000
 
 
-@pytest.mark.parametrize("engine, duration", [("dsmc", 4e5), ("edmd", 3e5)])
+@pytest.mark.parametrize("engine, duration", [("dsmc", 4e5), ("edmd", 5e5)])
 def test_equilibrium_gas_frame_temperature_carries_the_centre_of_mass_noise(engine, duration):
     """Everything elastic, bath on: the stationary state is canonical, so V and u are independent
     Maxwellians and T_r = T_b in the lab while T_r_gas = M Var(V - u) = T_b (1 + M/(N m)) (here

@@ -275,4 +275,20 @@ def run(spec, *, seed=None, progress=None, checkpoint=None) -> RunResult:
     V_th = math.sqrt(2.0 * sol["T_r"] / model.M)
     diagnostics.update(mean_V_over_V_th=sol["mean_V"] / V_th, n_cells=len(p))
     return RunResult("master", spec, None, gas_at_rest(summary), p_V=Histogram(edges, p / h),
-                     W=TransitionRates(edges, edges, (Q.toarray() / h[:, None]).T), diagnostics=diagnostics)
+                     W=coarse_rates(Q, edges), diagnostics=diagnostics)
+
+
+#: W(V|V') is reported on at most this many bins per axis (the solve's grid can be much finer)
+W_BINS = 256
+
+
+def coarse_rates(Q, edges) -> TransitionRates:
+    """W(V|V') from the cell rates Q[i, j] (jumps j -> i): rate per unit time at V' per unit V,
+    averaged over blocks of cells so that each axis has at most ``W_BINS`` bins."""
+    n = len(edges) - 1
+    k = max(1, math.ceil(n / W_BINS))
+    m = n // k
+    dense = Q.toarray()[: m * k, : m * k]
+    blocks = dense.reshape(m, k, m, k).sum(axis=(1, 3)) / k      # rate from a block (mean over its cells) ...
+    coarse = edges[: m * k + 1: k]
+    return TransitionRates(coarse, coarse, (blocks / np.diff(coarse)[:, None]).T)  # ... into a block, per unit V

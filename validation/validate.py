@@ -32,9 +32,6 @@ from .sweep import apply_overrides, load_sweep
 
 _THEORY_ALPHAS = [round(0.1 * k, 1) for k in range(0, 11)]
 _ENGINES = list(ENGINES)
-#: the paper preset runs the five engines of the paper's comparison (the variants are controls;
-#: issue 13 sizes the reproduction by target errors)
-_BASE_ENGINES = [e for e in ENGINES if not ENGINES[e].overrides]
 
 PRESETS = {
     "quick": {
@@ -42,7 +39,8 @@ PRESETS = {
         "base": "triangle",
         "set": {"gas.n_disks": 400, "gas.box": [111.8, 111.8], "run.duration": 1.0e5,
                 "run.equilibration": 1.0e4, "run.sample_interval": 5.0},
-        "sim_run": {"dsmc": {"run.duration": 1.0e6}, "edmd": {"run.duration": 1.0e5}},
+        # DSMC samples every 50 (2e4 intervals: errors unchanged, files small), EDMD every 5
+        "sim_run": {"dsmc": {"run.duration": 1.0e6, "run.sample_interval": 50.0}, "edmd": {"run.duration": 1.0e5}},
         "tau_b_over_tau_dd": 137.5,
         "theory_alphas": _THEORY_ALPHAS,
         "sim_alphas": [0.3, 0.6, 0.9],
@@ -64,24 +62,31 @@ PRESETS = {
         },
     },
     "paper": {
-        "engines": _BASE_ENGINES,
+        # the paper's systems; every simulation stops at its target error (gas-frame <V> in units
+        # of sqrt(T_r/M) and eta), duration being the maximum: DSMC (N = 2000, the paper's) and
+        # its test objects (the N -> infinity object) at 2 %, EDMD at 5 %
+        "engines": ["moments", "gc", "master", "dsmc", "dsmc_test", "edmd"],
         "base": "triangle",
-        "set": {"run.duration": 1.0e6, "run.equilibration": 2.0e4, "run.sample_interval": 1.0},
-        "sim_run": {"dsmc": {"run.duration": 1.0e7}, "edmd": {"run.duration": 4.0e6}},
+        "set": {"run.duration": 2.0e7, "run.equilibration": 2.0e4, "run.sample_interval": 20.0,
+                "run.target_error": 0.02},
+        "sim_run": {"edmd": {"run.duration": 2.0e6, "run.sample_interval": 5.0, "run.target_error": 0.05}},
         "tau_b_over_tau_dd": 137.5,
         "theory_alphas": _THEORY_ALPHAS,
         "sim_alphas": [0.1, 0.3, 0.5, 0.7, 0.9, 1.0],
         "mass_ratios": list(FIG3_MASS_RATIOS),
-        "replicas": 4,
+        "replicas": 1,
         "map": {
             "name": "regime_map",
             "base": "triangle",
-            "set": {"object.side": 3.0, "object.mass_ratio": 1.0, "object.restitution_right": 0.5,
-                    "run.duration": 5.0e5, "run.equilibration": 2.0e4},
+            # the paper's triangle (side 10) as a light object: N = 10 ... 1055 spans (i), (ii), (iii)
+            "set": {"object.mass_ratio": 10.0, "object.restitution_right": 0.5, "run.duration": 2.0e5,
+                    "run.equilibration": 5.0e3, "run.sample_interval": 5.0, "run.target_error": 0.05},
             "keep": "packing_fraction",
-            "axes": {"log10_tau_b_over_tau_dd": [0.5, 1.0, 1.5, 2.0],
-                     "log10_tau_dr0_over_tau_b": [-1.0, -0.5, 0.0, 0.5, 1.0]},
-            "replicas": 2,
+            "axes": {"log10_tau_b_over_tau_dd": [0.25, 0.65, 1.05, 1.45, 1.85, 2.25],
+                     "log10_tau_dd_over_tau_dr0": [0.6, 0.2, -0.2, -0.6, -1.0, -1.4]},
+            "engines": ["moments", "gc", "master", "dsmc", "dsmc_test", "dsmc_enskog", "edmd"],
+            "disk_range": {"edmd": [20, 500]},
+            "replicas": 1,
             "base_seed": 11,
         },
     },

@@ -16,12 +16,16 @@ from granratchet_md.edmd.placement import maxwell_scale, maxwellian, object_mask
 from granratchet_md.geometry import Body
 from granratchet_md.records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE, RowBuffer
 from granratchet_md.spec import SpecError
-from granratchet_md.timescales import timescales
+from granratchet_md.timescales import stationary_gas_temperature, timescales
 
-#: default bath interval dt = min(sqrt(BATH_EPSILON tau_b tau_dd), BATH_CAP tau_b): the bias
-#: of the kick scheme, measured as ~0.1 (T_b - T_g) dt^2 / (tau_b tau_dd) (docs/edmd.md), is
-#: then ~4e-4 (T_b - T_g)
-BATH_EPSILON = 4e-3
+#: default bath interval dt = min(sqrt(epsilon tau_b tau_dd), BATH_CAP tau_b), with epsilon set by
+#: the bias rule: the kicks bias T_g by ~BIAS_COEFFICIENT epsilon (T_b - T_g) (measured in the
+#: benchmark's bath case: 4e-4 at epsilon = 1.6e-2, docs/edmd.md; none in an elastic gas), so
+#: epsilon = min(BATH_EPSILON, BATH_BIAS T_g / (BIAS_COEFFICIENT (T_b - T_g))) keeps the bias of
+#: T_g at most BATH_BIAS of it (T_g: the dilute balance's prediction)
+BATH_BIAS = 1e-3
+BIAS_COEFFICIENT = 0.05
+BATH_EPSILON = 1.6e-2
 BATH_CAP = 0.05
 #: default TC-model time t_c in units of tau_dd
 TC_FRACTION = 1e-5
@@ -41,22 +45,32 @@ class OverlapError(RuntimeError):
 def edmd_parameters(spec) -> dict:
     """Resolved ``[edmd]`` knobs: bath_interval, tc, cell grid (the "auto" defaults filled in).
 
-    ``bath_interval = min(sqrt(BATH_EPSILON tau_b tau_dd), BATH_CAP tau_b)`` and
-    ``tc = TC_FRACTION tau_dd`` with tau_dd at T_g = T_b; the cell side follows the density and
-    the kick rate (:func:`cells.cell_grid`, rescan ratio ``1 + tau_dd / bath_interval``).
+    ``bath_interval = min(sqrt(epsilon tau_b tau_dd), BATH_CAP tau_b)`` with epsilon from the
+    bias rule (:func:`bath_epsilon`) and ``tc = TC_FRACTION tau_dd``, tau_dd at T_g = T_b; the
+    cell side follows the density and the kick rate (:func:`cells.cell_grid`, rescan ratio
+    ``1 + tau_dd / bath_interval``).
     """
     ts = timescales(spec, T_g=spec.bath.temperature)
     knobs = spec.edmd
     bath_interval = None
     if spec.bath.enabled:
         tau_b = spec.bath.relaxation_time
-        bath_interval = knobs.bath_interval or min(math.sqrt(BATH_EPSILON * tau_b * ts.tau_dd), BATH_CAP * tau_b)
+        bath_interval = knobs.bath_interval or min(math.sqrt(bath_epsilon(spec) * tau_b * ts.tau_dd), BATH_CAP * tau_b)
     tc = knobs.tc if knobs.tc is not None else TC_FRACTION * ts.tau_dd
     rescan_ratio = 1.0 if bath_interval is None else 1.0 + ts.tau_dd / bath_interval
     ncx, ncy = cell_grid(spec.gas.box, spec.gas.diameter, spec.gas.number_density, knobs.cell_size,
                          rescan_ratio)
     return {"bath_interval": bath_interval, "tc": tc, "ncx": ncx, "ncy": ncy,
             "cell_size": (spec.gas.box[0] / ncx, spec.gas.box[1] / ncy), "tau_dd": ts.tau_dd}
+
+
+def bath_epsilon(spec) -> float:
+    """epsilon of the default bath interval: the T_g bias of the kicks at most BATH_BIAS."""
+    T_b = spec.bath.temperature
+    T_g = stationary_gas_temperature(spec) or T_b
+    if T_g >= T_b:
+        return BATH_EPSILON
+    return min(BATH_EPSILON, BATH_BIAS * T_g / (BIAS_COEFFICIENT * (T_b - T_g)))
 
 
 def _constants(spec, knobs: dict, body) -> tuple[np.ndarray, np.ndarray]:
