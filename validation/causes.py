@@ -53,6 +53,8 @@ PAIRS = (
          ("finite N", "gas temperature", "regime", "gas shape", "recollisions")),
     Pair("dsmc_test", "master", "a Maxwellian gas (test objects: no feedback on the gas, no finite-N share)",
          ("gas shape", "finite N", "recollisions")),
+    Pair("master", "edmd", "everything at once: the Markov limit and molecular chaos against the exact dynamics",
+         ("finite N", "gas temperature", "regime", "recollisions", "density")),
     Pair("dsmc_enskog", "edmd", "molecular chaos, at EDMD's collision rates (Enskog factors)",
          ("recollisions", "density")),
     Pair("edmd_decorrelated", "edmd", "no recollisions (the control also empties the object's surroundings "

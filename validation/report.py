@@ -9,13 +9,14 @@ seeds, versions, run times). Figures are files next to the page, referenced rela
 from __future__ import annotations
 
 import html
+import math
 import json
 import time
 from pathlib import Path
 
 import numpy as np
 
-from granratchet_md.engines import available_engines, is_simulation
+from granratchet_md.engines import available_engines, display_rank, is_simulation
 
 from . import figures, regime_map
 from .causes import AGREES, MEASURED, classify, format_causes
@@ -154,6 +155,56 @@ def provenance_section(records, errors, manifests) -> str:
     return "\n".join(parts)
 
 
+def _value(summary, key, digits=4):
+    v, e = summary.get(key), summary.get(f"{key}_err")
+    if v is None:
+        return "-"
+    return f"{v:.{digits}g} ± {e:.2g}" if e is not None else f"{v:.{digits}g}"
+
+
+def points_markdown(records, comparisons) -> str:
+    """Every simulated point of the Figs. 2-4 sweeps as a Markdown table: per engine its
+    gas-frame and lab <V>/sqrt(T_r/M) and eta with errors, the window and whether the target
+    error was met, the theory's values (master, moments) and the verdict of the engine against
+    master with the measured causes."""
+    by_point = {}
+    for r in records:
+        if "object.restitution_right" in r.label:
+            by_point.setdefault(r.physics_key, {}).setdefault(r.engine, r)
+    verdicts = {(c.point, c.engine_a, c.engine_b): c for c in comparisons}
+    head = ["eps^2", "alpha_2", "engine", "<V>/V_th gas", "<V>/V_th lab", "eta gas", "eta lab", "window",
+            "target", "master <V>/V_th", "master eta", "moments eta", "vs master: verdict (causes)"]
+    rows = []
+    for point, engines in by_point.items():
+        spec = next(iter(engines.values())).spec
+        M = spec.object.mass
+        theory = {e: engines[e].summary for e in ("master", "moments") if e in engines}
+
+        def ratio(s, frame):
+            V, T = s.get("mean_V" + frame), s.get("T_r" + frame)
+            return "-" if V is None or not T else f"{V / math.sqrt(T / M):+.4f}"
+
+        for engine, r in engines.items():
+            if not is_simulation(engine):
+                continue
+            s = r.summary
+            c = verdicts.get((point, "master", engine)) or verdicts.get((point, engine, "master"))
+            verdict = "-"
+            if c is not None:
+                v, causes = classify(c)
+                verdict = v if v == AGREES else f"{v} ({format_causes(causes, 2)})"
+            target = {True: "met", False: "not met", None: "-"}[s.get("target_reached")]
+            rows.append([f"{spec.mass_ratio:g}", f"{spec.object.restitution_right:g}", engine, ratio(s, "_gas"),
+                         ratio(s, ""), _value(s, "eta_gas"), _value(s, "eta"), f"{s['duration']:.3g}", target,
+                         ratio(theory["master"], "") if "master" in theory else "-",
+                         _value(theory["master"], "eta") if "master" in theory else "-",
+                         _value(theory["moments"], "eta") if "moments" in theory else "-", verdict])
+    rows.sort(key=lambda row: (-float(row[0]), float(row[1]), display_rank(row[2])))
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines) + "\n"
+
+
 def build_report(root, report_dir) -> Path:
     """Write report_dir/index.html (and its PNG figures) from every run stored under `root`."""
     root, report_dir = Path(root), Path(report_dir)
@@ -184,6 +235,8 @@ def build_report(root, report_dir) -> Path:
     f4 = figures.fig4_eta(records, manifests, report_dir / "fig4_eta.png")
     figs.append(_figure("Fig. 4", f4, "eta = T_r/T_g vs alpha_2 for each eps^2; no V_th is used."))
     body.append("<h2>The paper's figures</h2>" + "\n".join(figs))
+    (report_dir / "points.md").write_text(points_markdown(records, comparisons) + "\n" + thresholds_text() + "\n")
+    body.append("<p>Every simulated point, with its theory values and verdict: <a href='points.md'>points.md</a>.</p>")
 
     maps = regime_map.find_maps(root)
     if maps:
