@@ -1,0 +1,87 @@
+"""The reproduction of the paper kept in the repository: a finished ``validate --preset paper``
+run distilled to its figures (PNG) and tables (Markdown) under ``docs/reproduction/``.
+
+    python -m validation.reproduction RUN_DIR docs/reproduction --wall SECONDS --command "..."
+
+writes ``fig2_W.png``, ``fig3_mean_V.png``, ``fig4_eta.png``, ``regime_map.png``, ``points.md``
+(every simulated point: values, errors, theory, verdict and causes) and ``README.md`` (the
+command, the commit, the wall time, the worst error per engine and the pair summary). No run
+data is copied.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import shutil
+import tempfile
+from pathlib import Path
+
+from .compare import compare_records, format_pair_summary
+from .report import build_report
+from .store import load_runs
+
+FIGURES = ("fig2_W.png", "fig3_mean_V.png", "fig4_eta.png", "regime_map_0.png", "points.md")
+
+
+def worst_errors(records) -> dict:
+    """Per simulation engine: the largest gas-frame error of <V>/sqrt(T_r/M) and of eta, and
+    the share of runs that met their target error."""
+    out = {}
+    for r in records:
+        s = r.summary
+        if s.get("eta_gas_err") is None or r.spec.object is None:
+            continue
+        v_err = s["mean_V_gas_err"] / math.sqrt(s["T_r_gas"] / r.spec.object.mass)
+        e_err = s["eta_gas_err"] / s["eta_gas"]
+        w = out.setdefault(r.engine, {"V": 0.0, "eta": 0.0, "runs": 0, "met": 0})
+        w["V"], w["eta"] = max(w["V"], v_err), max(w["eta"], e_err)
+        w["runs"] += 1
+        w["met"] += bool(s.get("target_reached"))
+    return out
+
+
+def write_reproduction(run_dir, out_dir, *, command: str, commit: str, wall_seconds: float) -> Path:
+    """Write the figures, points.md and README.md of a finished paper run into ``out_dir``."""
+    run_dir, out_dir = Path(run_dir), Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    records = load_runs(run_dir)[0]
+    with tempfile.TemporaryDirectory() as tmp:
+        build_report(run_dir, Path(tmp))
+        for name in FIGURES:
+            if (Path(tmp) / name).is_file():
+                shutil.copy(Path(tmp) / name, out_dir / name.replace("_0.png", ".png"))
+    worst = worst_errors(records)
+    lines = ["# The paper reproduced", "",
+             f"`{command}` at commit `{commit}`: {wall_seconds / 60:.0f} min wall on the 2-core machine, "
+             f"{len(records)} runs. Figures: Fig. 2 (`fig2_W.png`), Fig. 3 (`fig3_mean_V.png`), "
+             "Fig. 4 (`fig4_eta.png`), the regime map (`regime_map.png`); every simulated point in "
+             "`points.md`.", "",
+             "![Fig. 3](fig3_mean_V.png)", "", "![Fig. 4](fig4_eta.png)", "",
+             "| engine | runs | target met | worst error of <V>/sqrt(T_r/M) | worst relative error of eta |",
+             "|---|---|---|---|---|"]
+    for engine, w in worst.items():
+        lines.append(f"| {engine} | {w['runs']} | {w['met']} | {w['V']:.3f} | {w['eta']:.3f} |")
+    lines += ["", "Errors in the gas frame (the object's velocity relative to the disks' mean velocity), "
+              "one standard error from correlated samples.", "", "## Every engine pair", "",
+              format_pair_summary(compare_records(records)), ""]
+    (out_dir / "README.md").write_text("\n".join(lines))
+    return out_dir
+
+
+def main(argv=None) -> int:
+    """The command line of this module (module docstring)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("run_dir")
+    ap.add_argument("out_dir")
+    ap.add_argument("--command", required=True, help="the command that produced the run")
+    ap.add_argument("--commit", required=True, help="the commit it ran")
+    ap.add_argument("--wall", type=float, required=True, help="its wall time in seconds")
+    args = ap.parse_args(argv)
+    print(write_reproduction(args.run_dir, args.out_dir, command=args.command, commit=args.commit,
+                             wall_seconds=args.wall))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
