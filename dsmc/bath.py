@@ -72,7 +72,11 @@ def resum(gas, sc, par, t):
 
 @njit(cache=True, inline="always")
 def ou(vx, vy, a, tb_m, rs):
-    """Exact OU transition (eq. "bath") over a time with decay a = exp(-Gamma dt) = w / W."""
+    """Exact OU transition (eq. "bath") over a time with decay a = exp(-Gamma dt) = w / W.
+
+    The carried W and 1/W drift apart by round-off (~1e-13 between rebases), so a disk touched
+    twice within that much Gamma dt has w / W just above 1: such an ``a`` is the identity."""
+    a = min(a, 1.0)
     s = math.sqrt(tb_m * (1.0 - a * a))
     z1, z2 = normal_pair(rs)
     return a * vx + s * z1, a * vy + s * z2

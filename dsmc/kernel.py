@@ -386,6 +386,8 @@ def advance(s, t_target, log, n_log, samples, n_samples):
         if candidates % REFRESH_EVERY == 0:
             bounds = _rates(par, sums, t, t_ref, s.V, nf)
         t_next = t + exponential(rs) * bounds[2]
+        if not t_next >= t:   # a NaN would loop for ever: no sample, kick or chunk end precedes it
+            raise FloatingPointError("DSMC: the next candidate time is NaN (a non-finite velocity)")
     sc[S_TIME], sc[S_T_NEXT], sc[S_G_MAX], sc[S_W_MAX] = t, t_next, bounds[0], bounds[1]
     sc[S_T_REF], sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0] = t_ref, sums[0], sums[1], sums[2], sums[3]
     sc[S_W_NOW], sc[S_T_W], sc[S_INV_W] = weight[0], t_w, weight[1]

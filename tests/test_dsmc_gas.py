@@ -1,14 +1,19 @@
-"""DSMC gas alone: Boltzmann collision rate, bath/cooling balance, Haff's law, Maxwellian."""
+"""DSMC gas alone: Boltzmann collision rate, bath/cooling balance, Haff's law, Maxwellian;
+the exact bath at round-off decay and a non-finite state."""
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from granratchet_md import rng
 from granratchet_md.spec import load_spec
 from granratchet_md.statistics import block_average, jackknife
 from granratchet_md.timescales import disk_collision_frequency
+from dsmc.bath import ou
 from dsmc.stepper import Stepper
 
 
@@ -136,3 +141,22 @@ def test_results_do_not_depend_on_the_majorant():
     assert abs(T4 - T7) < 3 * math.hypot(e4, e7)
     assert abs(r4 - r7) < 3 * math.hypot(re4, re7)
     assert acc4 / acc7 == pytest.approx(7.0 / 4.0, rel=0.02)   # acceptance = <|g|> / g_max
+
+
+@pytest.mark.parametrize("a", [1.0, 1.0 + 2.0 ** -52, 1.0 + 1e-13])
+def test_ou_transition_at_round_off_decay_is_the_identity(a):
+    """w_i / W a little above 1 (the carried W and 1/W drift apart by round-off; a disk touched
+    twice within ~1e-13 / Gamma has it): the velocity is unchanged, not NaN. An N = 2000 run of
+    the paper preset (eps^2 = 0.01, alpha_2 = 0.3) met it after 1.3e8 candidates."""
+    assert ou(0.3, -1.2, a, 1.0, rng.seed_state(1)) == (0.3, -1.2)
+
+
+def test_a_non_finite_velocity_stops_the_kernel_with_an_error():
+    """A NaN velocity makes the next candidate time NaN, which precedes no sample or chunk end:
+    the kernel raises instead of looping for ever (run in a child process, so a hang fails)."""
+    code = ("import numpy as np; from tests.test_dsmc_gas import gas_spec; from dsmc.stepper import Stepper\n"
+            "s = Stepper(gas_spec(0.9, 137.5, n=200), 1); s.state.gas[:, 0] = np.nan\n"
+            "try:\n    s.advance(100.0)\nexcept FloatingPointError as e:\n    print('raised:', e)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("raised: DSMC: the next candidate time is NaN")

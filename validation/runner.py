@@ -14,6 +14,7 @@ import multiprocessing
 import os
 import socket
 import sys
+import threading
 import time
 import traceback
 import warnings
@@ -27,6 +28,9 @@ from granratchet_md.spec import Spec, SpecError
 
 from .store import record_paths, store_run, write_manifest
 from .sweep import Sweep, apply_overrides, run_seed
+
+#: seconds between looks at a sweep's ``stop`` event
+STOP_POLL = 0.5
 
 
 @dataclass
@@ -118,13 +122,16 @@ def run_sweep(
     scheduler: str | None = None,
     progress: bool | None = None,
     warm: bool = True,
+    stop: threading.Event | None = None,
 ) -> SweepOutcome:
     """Run every (point, engine, replica) of `sweep` not yet on disk under `out_dir`.
 
     `executor`: any concurrent.futures.Executor; otherwise one is opened by `open_executor`
     (local spawn pool of `workers`, or Dask at `scheduler`). Results are written as they
     complete; failures are recorded and the others go on. `progress`: points done
-    (granratchet_md.progress.Progress; False: silent).
+    (granratchet_md.progress.Progress; False: silent). `stop`: set by another thread, it ends
+    the sweep like Ctrl-C (within STOP_POLL seconds): what has not started is cancelled,
+    KeyboardInterrupt is raised.
     """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -155,7 +162,7 @@ def run_sweep(
                 future = executor.submit(execute_run, point.spec, engine, seed)
                 futures[future] = (point, engine, replica, seed)
             try:
-                _collect(sweep, futures, out_dir, outcome, left, bar)
+                _collect(sweep, futures, out_dir, outcome, left, bar, stop)
             except KeyboardInterrupt:  # finished runs are on disk; drop what has not started
                 for future in futures:
                     future.cancel()
@@ -163,26 +170,39 @@ def run_sweep(
     return outcome
 
 
-def _collect(sweep: Sweep, futures: dict, out_dir: Path, outcome: SweepOutcome, left: dict, bar) -> None:
-    """Store every task's result as it completes; count a point on the bar when all its runs are done."""
-    for future in cf.as_completed(futures):
-        point, engine, replica, seed = futures[future]
-        try:
-            result = future.result()
-        except Exception as exc:  # the executor itself failed (e.g. a worker died)
-            result = {
-                "status": "error",
-                "error": f"{type(exc).__name__}: {exc}",
-                "traceback": traceback.format_exc(),
-                "host": "",
-                "wall_seconds": float("nan"),
-            }
-        task = (point, engine, replica)
-        if store_run(out_dir, point, engine, replica, seed, result, keep_log=sweep.keep_logs):
-            outcome.executed.append(task)
-        else:
-            outcome.failed.append(task)
-            bar.write(f"{sweep.name}: {engine} failed on {point.label or point.key}: {result['error']}")
-        left[point.key] -= 1
-        if left[point.key] == 0:
-            bar.update(bar.done + 1)
+def _collect(sweep: Sweep, futures: dict, out_dir: Path, outcome: SweepOutcome, left: dict, bar,
+             stop: threading.Event | None) -> None:
+    """Store every task's result as it completes; count a point on the bar when all its runs are
+    done; raise KeyboardInterrupt once ``stop`` is set (the results of that moment are not stored:
+    runs interrupted with the sweep come back as errors)."""
+    remaining = set(futures)
+    while remaining:
+        done, remaining = cf.wait(remaining, timeout=STOP_POLL, return_when=cf.FIRST_COMPLETED)
+        if stop is not None and stop.is_set():
+            raise KeyboardInterrupt("the sweep was stopped")
+        for future in done:
+            _store(sweep, future, futures[future], out_dir, outcome, left, bar)
+
+
+def _store(sweep: Sweep, future, submitted, out_dir: Path, outcome: SweepOutcome, left: dict, bar) -> None:
+    """Store one finished task (or the executor's own failure) and move the bar."""
+    point, engine, replica, seed = submitted
+    try:
+        result = future.result()
+    except Exception as exc:  # the executor itself failed (e.g. a worker died)
+        result = {
+            "status": "error",
+            "error": f"{type(exc).__name__}: {exc}",
+            "traceback": traceback.format_exc(),
+            "host": "",
+            "wall_seconds": float("nan"),
+        }
+    task = (point, engine, replica)
+    if store_run(out_dir, point, engine, replica, seed, result, keep_log=sweep.keep_logs):
+        outcome.executed.append(task)
+    else:
+        outcome.failed.append(task)
+        bar.write(f"{sweep.name}: {engine} failed on {point.label or point.key}: {result['error']}")
+    left[point.key] -= 1
+    if left[point.key] == 0:
+        bar.update(bar.done + 1)

@@ -17,7 +17,9 @@ value at the same spec to be compared with), and a regime map with every engine.
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import dataclasses
+import threading
 from pathlib import Path
 
 from granratchet_md.engines import ENGINES, base_engine, is_simulation
@@ -27,7 +29,7 @@ from .figures import FIG3_MASS_RATIOS
 from .regime_map import run_map
 from .regimes import spec_with_tau_b_over_tau_dd
 from .report import build_report
-from .runner import open_executor, run_sweep
+from .runner import open_executor, run_sweep, warm_up
 from .sweep import apply_overrides, load_sweep
 
 _THEORY_ALPHAS = [round(0.1 * k, 1) for k in range(0, 11)]
@@ -124,10 +126,20 @@ def validate(preset, out_dir, *, engines=None, workers=None, scheduler=None, pro
     out_dir = Path(out_dir)
     map_def = dict(preset["map"])
     map_def["engines"] = [e for e in map_def.get("engines", engines) if e in engines]
-    with open_executor(workers, scheduler) as executor:  # one pool (or Dask client) for everything
-        outcomes = [run_sweep(dataclasses.replace(sweep, keep_logs=keep_logs), out_dir / sweep.name,
-                              executor=executor, progress=progress) for sweep in fig_sweeps(preset, engines)]
-        outcomes.append(run_map(map_def, out_dir / map_def["name"], executor=executor, progress=progress,
-                                keep_logs=keep_logs))
+    sweeps = [dataclasses.replace(sweep, keep_logs=keep_logs) for sweep in fig_sweeps(preset, engines)]
+    # one pool (or Dask client) for everything; the sweeps and the map submit their runs side by
+    # side (a thread each in this process), so a long run of one never leaves a worker idle
+    with open_executor(workers, scheduler) as executor, cf.ThreadPoolExecutor(len(sweeps) + 1) as threads:
+        # compile every engine once, before the threads submit
+        warm_up([(sweep.points[0].spec, e) for sweep in sweeps for e in sweep.engines]
+                + [(sweeps[0].points[0].spec, e) for e in map_def["engines"]] if sweeps else [])
+        options = {"executor": executor, "progress": progress, "warm": False, "stop": threading.Event()}
+        parts = [threads.submit(run_sweep, sweep, out_dir / sweep.name, **options) for sweep in sweeps]
+        parts.append(threads.submit(run_map, map_def, out_dir / map_def["name"], keep_logs=keep_logs, **options))
+        try:
+            outcomes = [part.result() for part in parts]
+        except KeyboardInterrupt:   # Ctrl-C reaches this thread only: stop the sweeps' threads too
+            options["stop"].set()
+            raise
     index = build_report(out_dir, out_dir / "report")
     return index, outcomes
