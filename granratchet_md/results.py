@@ -129,10 +129,11 @@ class RunResult:
         return json.dumps(self.summary_dict(), allow_nan=False, **kwargs)
 
     # ------------------------------------------------------------------ H5MD
-    def write_h5md(self, path, *, author: str = "granratchet user", keep_log: bool = True) -> Path:
+    def write_h5md(self, path, *, author: str = "granratchet user", lean: bool = False) -> Path:
         """Write an H5MD 1.1 file atomically (temporary name, then rename); arrays are
-        gzip-compressed. ``keep_log=False`` leaves out the object's collision log (the summary,
-        series, P(V) and W counts stay: what the report needs)."""
+        gzip-compressed. ``lean``: what the report needs, for sweeps: no collision log of the
+        object, series values as float32 (7 digits: far below any statistical error; the
+        summary comes from the float64 values); the summary, P(V) and W are the same."""
         import h5py
 
         path = Path(path)
@@ -150,18 +151,21 @@ class RunResult:
             par.attrs["seed"] = -1 if self.seed is None else int(self.seed)
             par.attrs["package_version"] = __version__
             obs = f.create_group("observables")
-            times = self.series.get("time")
+            times, shared = self.series.get("time"), None
             for name, values in self.series.items():
                 if name == "time":
                     continue
-                _time_series(obs, name, np.asarray(values), times)
-            if self.collision_log is not None and keep_log:
+                shared = _time_series(obs, name, _series_values(values, lean), times, shared)
+            if self.collision_log is not None and not lean:
                 log = self.collision_log
                 value = np.column_stack([log[name].astype(float) for name in LOG_VALUE_COLUMNS])
                 g = _time_series(obs, "collision_log", value, log["time"])
                 g["value"].attrs["columns"] = list(LOG_VALUE_COLUMNS)
             if "time" in self.series:
-                obs.create_dataset("sample_time", data=np.asarray(times), **_compressed(len(times)))
+                if shared is None:
+                    obs.create_dataset("sample_time", data=np.asarray(times, dtype=float), **_compressed(len(times)))
+                else:
+                    obs["sample_time"] = shared["time"]
             if self.frames is not None:
                 _write_frames(f, self.frames, self.spec)
             gr = f.create_group("granratchet")
@@ -196,7 +200,8 @@ class RunResult:
             for name in obs:
                 if name in ("collision_log", "sample_time"):
                     continue
-                series[name] = obs[name]["value"][()]
+                value = obs[name]["value"][()]
+                series[name] = value.astype(np.float64) if value.dtype == np.float32 else value
             log = None
             if "collision_log" in obs:
                 value = obs["collision_log/value"][()]
@@ -224,14 +229,25 @@ def _str(x) -> str:
     return x.decode() if isinstance(x, bytes) else str(x)
 
 
-def _time_series(parent, name, value, times):
+def _series_values(values, lean: bool) -> np.ndarray:
+    """A series as stored: float64 values as float32 in a lean file, anything else as it is."""
+    values = np.asarray(values)
+    return values.astype(np.float32) if lean and values.dtype == np.float64 else values
+
+
+def _time_series(parent, name, value, times, shared=None):
+    """H5MD time-dependent group ``name`` (step, time, value); its step and time are hard links
+    to those of ``shared`` (an earlier group with as many samples), as H5MD allows."""
     g = parent.create_group(name)
     n = len(value)
     if times is not None and len(times) != n:
         raise ValueError(f"series {name!r} has {n} values for {len(times)} times")
-    g.create_dataset("step", data=np.arange(n, dtype=np.int64), **_compressed(n))
-    g.create_dataset("time", data=np.asarray(times, dtype=float) if times is not None else np.arange(n, dtype=float),
-                     **_compressed(n))
+    if shared is not None and len(shared["step"]) == n:
+        g["step"], g["time"] = shared["step"], shared["time"]
+    else:
+        g.create_dataset("step", data=np.arange(n, dtype=np.int64), **_compressed(n))
+        g.create_dataset("time", data=np.asarray(times, dtype=float) if times is not None else np.arange(n, dtype=float),
+                         **_compressed(n))
     g.create_dataset("value", data=value, **_compressed(np.size(value)))
     return g
 

@@ -3,6 +3,7 @@
 import json
 import math
 
+import h5py
 import numpy as np
 import pyh5md
 import pytest
@@ -76,6 +77,12 @@ def test_file_is_h5md_conformant_for_pyh5md(tmp_path, triangle_spec):
         assert log.value.shape == (50, 8)   # every log column but the time, named in "columns"
         T_g = pyh5md.element(f["observables"], "T_g")
         assert T_g.value.shape == (11,) and np.array_equal(T_g.time[()], np.arange(11.0))
+        V = pyh5md.element(f["observables"], "V")
+        assert np.array_equal(V.time[()], np.arange(11.0)) and np.array_equal(V.step[()], np.arange(11))
+    with h5py.File(path, "r") as f:   # the series share one step and one time dataset (hard links)
+        obs = f["observables"]
+        assert obs["V/time"] == obs["T_g/time"] == obs["sample_time"] and obs["V/step"] == obs["T_g/step"]
+        assert obs["collision_log/time"] != obs["V/time"]
         pos = pyh5md.element(f["particles/gas"], "position")
         assert pos.value.shape == (2, triangle_spec.gas.n_disks, 2)
         assert f["particles/gas/box"].attrs["dimension"] == 2
@@ -114,13 +121,17 @@ def test_every_series_shares_its_sample_times(tmp_path):
             np.testing.assert_array_equal(f[f"observables/{name}/time"][()], times)
 
 
-def test_files_are_compressed_and_the_log_is_optional(tmp_path, triangle_spec):
+def test_files_are_compressed_and_lean_files_keep_what_the_report_needs(tmp_path, triangle_spec):
     import h5py
 
     result = make_result(triangle_spec)
-    without = RunResult.read_h5md(result.write_h5md(tmp_path / "a.h5", keep_log=False))
+    without = RunResult.read_h5md(result.write_h5md(tmp_path / "a.h5", lean=True))
     assert without.collision_log is None and without.summary["mean_V"] == result.summary["mean_V"]
     assert np.array_equal(without.W.counts, result.W.counts)
+    for name, values in result.series.items():   # float32 values, read back as float64
+        assert without.series[name].dtype == np.float64
+        assert np.array_equal(without.series[name], values.astype(np.float32))
+        assert name == "time" or not np.array_equal(without.series[name], values)
     with h5py.File(result.write_h5md(tmp_path / "b.h5"), "r") as f:
         assert f["particles/gas/position/value"].compression == "gzip"
 

@@ -65,64 +65,75 @@ def _antiderivatives(g, mu, sigma):
     return sigma * pdf - mu * cdf, (2.0 * mu * sigma + sigma * sigma * t) * pdf - (mu * mu + sigma * sigma) * cdf
 
 
+@njit(cache=True, inline="always")
+def _landing_range(Vp, a, s_k, sigma, centres, h):
+    """(g_lo, g_hi, i0, i1) of a jump from V' with kick a and sin s_k: g = (x - V')/a in
+    [mu - 9 sigma, min(mu + 9 sigma, 0)] (G, K constant to 1e-17 outside) lands between the
+    grid points i0 ... i1 (i1 <= i0: nowhere)."""
+    n = centres.size
+    mu = -Vp * s_k
+    g_lo = mu - 9.0 * sigma
+    g_hi = min(mu + 9.0 * sigma, 0.0)
+    if g_hi <= g_lo:
+        return g_lo, g_hi, 0, -1
+    x_a, x_b = Vp + a * g_lo, Vp + a * g_hi
+    i0 = max(int(math.floor((min(x_a, x_b) - centres[0]) / h)) - 1, 0)
+    i1 = min(int(math.ceil((max(x_a, x_b) - centres[0]) / h)) + 1, n - 1)
+    return g_lo, g_hi, i0, i1
+
+
 @njit(cache=True)
 def _cell_rates(centres, kick, sin, weight, sigma, prefactor):
-    """Rates (1/time) of jumps from grid point j to grid point i, as COO triplets.
+    """Rates (1/time) of jumps from grid point j to grid point i, as a CSC matrix
+    (indptr, indices, data): column j holds the rows of one contiguous range that includes j.
 
     A jump from V'_j lands at x with density W(x|V'_j) (eq. "trate"); landing between the
     grid points c_k and c_{k+1} it is shared linearly between them (cloud in cell), using the
     exact mass and first moment of W over [c_k, c_{k+1}] (closed forms G, K). The discrete
     drift is then exact for any kick size (grazing kicks smaller than a cell included) and
-    the second moment is off by O(h^2). Only g = (x - V'_j)/a in [mu - 9 sigma, 0] is
-    evaluated (G, K constant to 1e-17 outside). First sweep counts, second fills.
+    the second moment is off by O(h^2). The first sweep finds each column's row range, the
+    second adds every node's jumps into it.
     """
     n = centres.size
     h = centres[1] - centres[0]
-    count = 0
-    rows = np.empty(0, np.int64)
-    cols = np.empty(0, np.int64)
-    vals = np.empty(0)
-    for sweep in range(2):
-        if sweep == 1:
-            rows = np.empty(count, np.int64)
-            cols = np.empty(count, np.int64)
-            vals = np.empty(count)
-            count = 0
+    first = np.arange(n)
+    last = np.arange(n)
+    for j in range(n):
+        for k in range(kick.size):
+            if abs(kick[k]) < 1e-14 or weight[k] == 0.0:
+                continue
+            _, _, i0, i1 = _landing_range(centres[j], kick[k], sin[k], sigma, centres, h)
+            if i1 > i0:
+                first[j] = min(first[j], i0)
+                last[j] = max(last[j], i1)
+    indptr = np.zeros(n + 1, np.int64)
+    for j in range(n):
+        indptr[j + 1] = indptr[j] + last[j] - first[j] + 1
+    indices = np.empty(indptr[n], np.int64)
+    data = np.zeros(indptr[n])
+    for j in range(n):
+        Vp, base = centres[j], indptr[j] - first[j]
+        for i in range(first[j], last[j] + 1):
+            indices[base + i] = i
         for k in range(kick.size):
             a = kick[k]
             if abs(a) < 1e-14 or weight[k] == 0.0:
                 continue
+            g_lo, g_hi, i0, i1 = _landing_range(Vp, a, sin[k], sigma, centres, h)
+            if i1 <= i0:
+                continue
             wk = prefactor * weight[k]
             sgn = 1.0 if a > 0.0 else -1.0
-            for j in range(n):
-                Vp = centres[j]
-                mu = -Vp * sin[k]
-                g_lo = mu - 9.0 * sigma
-                g_hi = min(mu + 9.0 * sigma, 0.0)
-                if g_hi <= g_lo:
-                    continue
-                x_a, x_b = Vp + a * g_lo, Vp + a * g_hi
-                i0 = max(int(math.floor((min(x_a, x_b) - centres[0]) / h)) - 1, 0)
-                i1 = min(int(math.ceil((max(x_a, x_b) - centres[0]) / h)) + 1, n - 1)
-                if i1 <= i0:
-                    continue
-                if sweep == 0:
-                    count += 2 * (i1 - i0)
-                    continue
-                G1, K1 = _antiderivatives(min((centres[i0] - Vp) / a, 0.0), mu, sigma)
-                for i in range(i0, i1):
-                    G2, K2 = _antiderivatives(min((centres[i + 1] - Vp) / a, 0.0), mu, sigma)
-                    mass = sgn * (G2 - G1)
-                    moment = sgn * ((Vp - centres[i]) * (G2 - G1) + a * (K2 - K1))
-                    rows[count] = i
-                    cols[count] = j
-                    vals[count] = wk * (mass - moment / h)
-                    rows[count + 1] = i + 1
-                    cols[count + 1] = j
-                    vals[count + 1] = wk * moment / h
-                    count += 2
-                    G1, K1 = G2, K2
-    return rows, cols, vals
+            mu = -Vp * sin[k]
+            G1, K1 = _antiderivatives(min((centres[i0] - Vp) / a, 0.0), mu, sigma)
+            for i in range(i0, i1):
+                G2, K2 = _antiderivatives(min((centres[i + 1] - Vp) / a, 0.0), mu, sigma)
+                mass = sgn * (G2 - G1)
+                moment = sgn * ((Vp - centres[i]) * (G2 - G1) + a * (K2 - K1))
+                data[base + i] += wk * (mass - moment / h)
+                data[base + i + 1] += wk * moment / h
+                G1, K1 = G2, K2
+    return indptr, indices, data
 
 
 def _merged_nodes(model: CollisionModel):
@@ -141,10 +152,10 @@ def cell_rates(model: CollisionModel, T_g: float, edges) -> sparse.csc_matrix:
     edges = np.asarray(edges, float)
     centres = 0.5 * (edges[1:] + edges[:-1])
     kick, sin, weight = _merged_nodes(model)
-    rows, cols, vals = _cell_rates(centres, kick, sin, weight, math.sqrt(T_g / model.m),
-                                   model.density * model.perimeter)
+    indptr, indices, data = _cell_rates(centres, kick, sin, weight, math.sqrt(T_g / model.m),
+                                        model.density * model.perimeter)
     n = len(centres)
-    return sparse.coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsc()
+    return sparse.csc_matrix((data, indices, indptr), shape=(n, n))
 
 
 def escape_rate(model: CollisionModel, T_g: float, V) -> np.ndarray:
@@ -158,16 +169,23 @@ def stationary_cells(model: CollisionModel, T_g: float, edges):
     """Stationary cell probabilities p (sum 1) of the discretised eq. "boleq", and Q.
 
     The generator L = Q - diag(sum_i Q[i, j]) conserves probability; p solves L p = 0 with
-    p fixed to 1 in the middle cell (that equation dropped), then normalised.
+    equation k (the middle cell) replaced by p_k = 1, then normalised. L is Q's own CSC
+    arrays (each column a contiguous row range holding its diagonal) with the diagonal and
+    row k rewritten.
     """
     Q = cell_rates(model, T_g, edges)
     n = Q.shape[0]
-    L = (Q - sparse.diags(np.asarray(Q.sum(axis=0)).ravel())).tocsc()
+    start, first = Q.indptr[:-1], Q.indices[Q.indptr[:-1]]
+    diagonal = start + np.arange(n) - first
+    data = Q.data.copy()
+    data[diagonal] -= np.add.reduceat(Q.data, start)
     k = n // 2
-    keep = np.r_[0:k, k + 1:n]
-    p = np.empty(n)
-    p[keep] = spsolve(L[keep][:, keep].tocsc(), -L[keep][:, [k]].toarray().ravel())
-    p[k] = 1.0
+    holds_k = (first <= k) & (Q.indices[Q.indptr[1:] - 1] >= k)
+    data[(start + k - first)[holds_k]] = 0.0
+    data[diagonal[k]] = 1.0
+    rhs = np.zeros(n)
+    rhs[k] = 1.0
+    p = spsolve(sparse.csc_matrix((data, Q.indices, Q.indptr), shape=(n, n)), rhs)
     return p / p.sum(), Q
 
 
@@ -278,8 +296,9 @@ def run(spec, *, seed=None, progress=None, checkpoint=None) -> RunResult:
                      W=coarse_rates(Q, edges), diagnostics=diagnostics)
 
 
-#: W(V|V') is reported on at most this many bins per axis (the solve's grid can be much finer)
-W_BINS = 256
+#: W(V|V') is reported on at most this many bins per axis (the solve's grid can be much finer;
+#: the report draws sections of W, a curve of 128 points each, and the file stays ~0.1 MB)
+W_BINS = 128
 
 
 def coarse_rates(Q, edges) -> TransitionRates:

@@ -25,7 +25,8 @@ def _executor_options(parser) -> None:
     parser.add_argument("--engines", help="comma-separated engines, replacing those of the file")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.add_argument("--keep-logs", action="store_true",
-                        help="store every run's object collision log too (large; the report does not need it)")
+                        help="store every run in full: the object collision log and float64 series (large; the report "
+                             "does not need them)")
 
 
 def usable_engines(requested) -> list:

@@ -3,8 +3,9 @@
 Layout of an output directory::
 
     DIR/sweep.json                                  the sweep: definition, points, versions
-    DIR/runs/<spec_hash>/<engine>/r<k>.h5           the RunResult (H5MD, compressed; the collision
-                                                    log only with keep_logs), written first
+    DIR/runs/<spec_hash>/<engine>/r<k>.h5           the RunResult (H5MD, compressed; lean: no
+                                                    collision log, float32 series, unless
+                                                    keep_logs), written first
     DIR/runs/<spec_hash>/<engine>/r<k>.json         summary + seed + timing; marks the run done
     DIR/runs/<spec_hash>/<engine>/r<k>.error.json   a failed run (retried by a rerun)
 
@@ -104,8 +105,8 @@ def record_paths(out_dir: Path, point: Point, engine: str, replica: int):
 
 def store_run(out_dir: Path, point: Point, engine: str, replica: int, seed: int, outcome: dict,
               keep_log: bool = False) -> bool:
-    """Write one finished task (result or error) atomically; True if it succeeded. The object's
-    collision log is stored only with ``keep_log`` (it dominates the size of a sweep)."""
+    """Write one finished task (result or error) atomically; True if it succeeded. The file is
+    lean (no collision log, float32 series: RunResult.write_h5md) unless ``keep_log``."""
     done, h5, error = record_paths(out_dir, point, engine, replica)
     done.parent.mkdir(parents=True, exist_ok=True)
     record = {
@@ -120,7 +121,7 @@ def store_run(out_dir: Path, point: Point, engine: str, replica: int, seed: int,
     }
     if outcome["status"] == "ok":
         result = outcome["result"]
-        result.write_h5md(h5, keep_log=keep_log)
+        result.write_h5md(h5, lean=not keep_log)
         record["summary"] = json.loads(result.to_json())
         write_json(done, record)
         error.unlink(missing_ok=True)

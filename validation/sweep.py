@@ -7,7 +7,7 @@ A sweep file (TOML, or the same dict)::
     engines = ["moments", "dsmc"]
     replicas = 2
     base_seed = 2012
-    keep_logs = false            # store every run's collision log (large; off: what the report needs)
+    keep_logs = false            # store runs in full: collision log, float64 series (off: lean)
     [set]                        # dotted overrides applied to every point
     "run.duration" = 2.0e4
     [grid]                       # cartesian product of dotted fields
@@ -57,7 +57,7 @@ class Sweep:
     replicas: int = 1
     base_seed: int = 0
     definition: dict = field(default_factory=dict)
-    keep_logs: bool = False          #: store every run's collision log (large)
+    keep_logs: bool = False          #: store runs in full (collision log, float64 series)
 
     def tasks(self):
         """All (point, engine, replica) triples, in a fixed order."""
