@@ -1,4 +1,5 @@
-"""Sweeps: seeds independent of scheduling, Dask = local pool, SIGKILL + rerun loses nothing."""
+"""Sweeps: seeds independent of scheduling, Dask = local pool, a SIGKILLed Dask worker or sweep
+loses nothing."""
 
 import dataclasses
 import json
@@ -183,6 +184,41 @@ def test_dask_cluster_gives_the_same_numbers_as_local_pool(tmp_path, dask_cluste
         assert len(hosts) == 8 and set(hosts) == {socket.gethostname()}, (where, hosts)
 
 
+def finished_runs(out_dir):
+    """The .json records of finished runs under out_dir (errors excluded)."""
+    return [p for p in Path(out_dir).rglob("r*.json") if not p.name.endswith(".error.json")]
+
+
+def test_dask_worker_sigkilled_midway_the_sweep_completes_every_run_once(tmp_path, dask_cluster):
+    """One of the two dask workers is killed (SIGKILL) while it runs a task, after a first run
+    is stored: the scheduler reruns its tasks elsewhere (the nanny restarts it), the sweep
+    completes with every run stored exactly once, and the numbers equal a serial run's."""
+    from distributed import Client
+
+    sweep = small_sweep(engines=("dsmc",), alpha=(0.2, 0.4, 0.6, 0.8), replicas=2, duration=4.0e4)
+    out = tmp_path / "dask"
+    with ThreadPoolExecutor(max_workers=1) as driver, Client(dask_cluster, timeout=SAFETY_TIMEOUT) as client:
+        before = client.run(os.getpid)                    # worker address -> pid
+
+        def busy_worker():
+            return next((w for w, keys in client.processing().items() if keys), None)
+
+        part = driver.submit(run_sweep, sweep, out, scheduler=dask_cluster, progress=False)
+        wait_for(lambda: part.done() or (finished_runs(out) and busy_worker()), "a run stored, another running")
+        assert not part.done(), "the sweep ended before the kill"
+        victim = busy_worker()
+        os.kill(before[victim], signal.SIGKILL)
+        outcome = part.result(timeout=SAFETY_TIMEOUT)
+        assert before[victim] not in client.run(os.getpid).values()   # that process is gone
+    assert outcome.ok and len(outcome.executed) == 8 and not outcome.skipped
+    assert len(finished_runs(out)) == 8 and not list(out.rglob("r*.error.json"))
+    found, errors = numbers(out)
+    assert len(found) == 8 and not errors
+    with ThreadPoolExecutor(max_workers=1) as serial:
+        run_sweep(sweep, tmp_path / "serial", executor=serial, progress=False)
+    assert numbers(tmp_path / "serial")[0] == found
+
+
 def test_sigkill_midway_then_rerun_loses_and_repeats_nothing(tmp_path):
     sweep_def = tmp_path / "sweep.toml"
     base = load_spec("triangle").replace({"gas.n_disks": 200, "gas.box": [79.06, 79.06]})
@@ -205,15 +241,12 @@ def test_sigkill_midway_then_rerun_loses_and_repeats_nothing(tmp_path):
               "run_sweep(load_sweep(sys.argv[1]), sys.argv[2], workers=2, progress=False)")
     killed = tmp_path / "killed"
     proc = subprocess.Popen([sys.executable, "-c", script, str(sweep_def), str(killed)], start_new_session=True)
-    def finished_runs():
-        return [p for p in killed.rglob("r*.json") if not p.name.endswith(".error.json")]
-
     # kill as soon as 3 runs are done (each takes seconds, so the others are still running)
-    wait_for(lambda: len(finished_runs()) >= 3, "3 sweep runs done", [proc])
+    wait_for(lambda: len(finished_runs(killed)) >= 3, "3 sweep runs done", [proc])
     os.killpg(proc.pid, signal.SIGKILL)  # the sweep process and its pool workers
     proc.wait()
     assert not list(killed.rglob("r*.error.json"))
-    done = finished_runs()
+    done = finished_runs(killed)
     # a run is finished when its .json (written after the .h5) exists
     finished = {p: (p.stat().st_ino, p.stat().st_mtime_ns) for j in done for p in (j, j.with_suffix(".h5"))}
     n_done = len(done)
