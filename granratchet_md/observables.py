@@ -19,7 +19,8 @@ Errors are one standard error from correlated samples: the measured window is cu
 sample intervals, the exact interval averages of V, V^2, V^3, W, W^2 and the gas samples form
 correlated series, and :mod:`granratchet_md.statistics` does the rest (blocking for means,
 block jackknife for T_r, xi, eta). With K >= 2 test objects (DSMC) the object statistics are
-the means over the objects and their errors the spread of the objects' values over sqrt(K).
+the means over the objects, their errors from the series of all objects together (the
+objects share one gas, so their values are not independent).
 """
 
 from __future__ import annotations
@@ -119,31 +120,38 @@ def _object_series(log, grid, t_start, t_end, V_start, u_samples, u_variance, re
             "values": values}
 
 
-def _one_object(o, M, width, gas_series):
-    """Summary values and errors of one object from its interval series (blocking, jackknife)."""
+def _object_stats(objects: list, M: float, width, gas_series) -> dict:
+    """Summary values and errors of K >= 1 objects in one gas from their interval series.
+
+    Each value is the mean over the objects of the object's own value; its error comes from
+    blocking (means) or the block jackknife (T_r, xi, eta) of the series of all objects
+    together, so fluctuations the objects share (the gas's u and T_g) count in it."""
     vx, vy, v2 = gas_series
-    n = min(len(o["m1"]), len(vx))
-    mean_V, mean_V_err = block_average(o["m1"])
-    mean_W, mean_W_err = block_average(o["w1"])
-    _, rate_err = block_average(o["counts"] / width)
-    out = {"mean_V": (mean_V, mean_V_err), "mean_V_gas": (mean_W, mean_W_err),
-           "T_r": jackknife(lambda a, b: M * (b - a * a), o["m1"], o["m2"]),
-           "T_r_gas": jackknife(lambda a, b: M * (b - a * a), o["w1"], o["w2"]),
-           "xi": jackknife(lambda a, b, c: c - 3 * a * b + 2 * a ** 3, o["m1"], o["m2"], o["m3"])}
+    n = min(len(objects[0]["m1"]), len(vx))
+    k = len(objects)
+
+    def joint(*names):
+        return [o[name][:n] for name in names for o in objects]
+
+    def temperature(a, b):
+        return M * np.mean(b - a * a)
+
+    def ratio(a, b, c, d, e):
+        return temperature(a, b) / (0.5 * (e - c * c - d * d))
+
+    def split(f, groups):   # f of the K objects' means, the series given as groups of K
+        return lambda *means: f(*(np.array(means[g * k:(g + 1) * k]) for g in range(groups)),
+                                *means[groups * k:])
+
+    out = {"mean_V": block_average(np.mean(joint("m1"), axis=0)),
+           "mean_V_gas": block_average(np.mean(joint("w1"), axis=0)),
+           "T_r": jackknife(split(temperature, 2), *joint("m1", "m2")),
+           "T_r_gas": jackknife(split(temperature, 2), *joint("w1", "w2")),
+           "xi": jackknife(split(lambda a, b, c: np.mean(c - 3 * a * b + 2 * a * a * a), 3), *joint("m1", "m2", "m3"))}
     for key, (s1, s2) in (("eta", ("m1", "m2")), ("eta_gas", ("w1", "w2"))):
-        out[key] = jackknife(lambda a, b, c, d, e: M * (b - a * a) / (0.5 * (e - c * c - d * d)),
-                             o[s1][:n], o[s2][:n], vx[:n], vy[:n], v2[:n])
-    out["collision_rate"] = (float(np.sum(o["counts"]) / np.sum(width)), rate_err)
-    return out
-
-
-def _pooled(per_object: list) -> dict:
-    """Means over K objects with the error of the mean from their spread (K >= 2)."""
-    k = len(per_object)
-    out = {}
-    for key in per_object[0]:
-        values = np.array([o[key][0] for o in per_object])
-        out[key] = (float(values.mean()), float(values.std(ddof=1) / math.sqrt(k)))
+        out[key] = jackknife(split(ratio, 2), *joint(s1, s2), vx[:n], vy[:n], v2[:n])
+    counts = np.sum([o["counts"] for o in objects], axis=0)
+    out["collision_rate"] = (float(np.sum(counts) / (k * np.sum(width))), block_average(counts / (k * width))[1])
     return out
 
 
@@ -188,9 +196,7 @@ def simulation_result(spec, *, engine: str, seed, log, samples, t_start: float, 
         u_variance = samples["var_vx"] / N ** 2 if len(samples) > 1 else np.zeros(2)
         objects = [_object_series(log[log["object"] == k], grid, t_start, t_end, V_starts[k], u_samples,
                                   u_variance, reaction) for k in range(len(V_starts))]
-        per_object = [_one_object(o, M, np.diff(grid), (vx, vy, v2)) for o in objects]
-        stats = per_object[0] if len(per_object) == 1 else _pooled(per_object)
-        for key, (value, err) in stats.items():
+        for key, (value, err) in _object_stats(objects, M, np.diff(grid), (vx, vy, v2)).items():
             summary[key], summary[f"{key}_err"] = value, err
         T_r = summary["T_r"]
         summary["recollision_fraction"] = float(np.mean(log["recollision"])) if len(log) else None

@@ -45,8 +45,11 @@ from .observables import simulation_result
 from .spec import load_spec
 from .timescales import object_relaxation_time, stationary_gas_temperature, timescales
 
-#: a measured window shorter than this many object relaxation times draws a warning
-CONVERGED_RELAXATIONS = 10.0
+#: a measured window shorter than this many object relaxation times draws a warning (and is
+#: too short for a target error to be judged): blocking with at least 16 blocks underestimates
+#: the standard error of an exponentially correlated series by ~20 % at 100 correlation times,
+#: and by a factor ~2 at 10 (tests/test_statistics.py)
+CONVERGED_RELAXATIONS = 100.0
 
 
 class NotConvergedWarning(UserWarning):
@@ -62,14 +65,13 @@ def convergence_warnings(spec, summary: dict) -> list:
     """Why the object statistics of a summary may not have converged (empty list: no reason)."""
     if spec.object is None or not summary.get("tau_rd0") or not summary.get("duration"):
         return []
-    tau = object_relaxation_time(spec, tau_rd0=summary["tau_rd0"], tau_dr0=summary["tau_dr0"],
-                                 eta=summary.get("eta") or 1.0)
+    tau = object_relaxation_time(spec, tau_rd0=summary["tau_rd0"], eta=summary.get("eta") or 1.0)
     covered = summary["duration"] / tau
     if covered >= CONVERGED_RELAXATIONS:
         return []
     return [f"object statistics not converged: the measured window {summary['duration']:.4g} covers "
             f"{covered:.3g} relaxation times of the object ({tau:.4g}, from tau_rd0 = "
-            f"{summary['tau_rd0']:.4g}, tau_dr0 = {summary['tau_dr0']:.4g}); run.duration >= "
+            f"{summary['tau_rd0']:.4g} and tau_b = {spec.bath.relaxation_time:.4g}); run.duration >= "
             f"{CONVERGED_RELAXATIONS * tau:.2g} is advised"]
 
 
@@ -159,7 +161,7 @@ def predicted_relaxation_time(spec) -> float:
     ts = timescales(spec, T_g=T_g)
     if spec.object is None:
         return ts.tau_dd
-    return object_relaxation_time(spec, tau_rd0=ts.tau_rd0, tau_dr0=ts.tau_dr0)
+    return object_relaxation_time(spec, tau_rd0=ts.tau_rd0)
 
 
 def run(engine: str, stepper_class, spec, *, seed: int | None = None, progress=None, checkpoint=None):

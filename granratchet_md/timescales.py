@@ -75,19 +75,20 @@ def timescales(spec, T_g: float, T_r: float | None = None) -> TimeScales:
                       regime(tau_dd, tau_b, tau_dr0))
 
 
-def object_relaxation_time(spec, *, tau_rd0: float, tau_dr0: float, eta: float = 1.0) -> float:
-    """Time over which the object's statistics decorrelate: ``max(tau_V, min(tau_dr0, tau_b))``.
+def object_relaxation_time(spec, *, tau_rd0: float, eta: float = 1.0) -> float:
+    """Time over which the object's statistics decorrelate: ``max(tau_V, tau_b)``.
 
     ``tau_V = (1 + M/m) / omega_0`` is the relaxation time of the object's velocity (each
     collision changes V by ~eps^2 of the relative velocity, so ~M/m collisions relax it; a light
     object forgets its velocity in one), with ``omega_0 = n C~ sqrt(T_g / (2 pi m))`` the rate of
     collisions on an object at rest, i.e. ``1/omega_0 = 2 sqrt(pi) eps sqrt(eta) tau_rd0``. The
-    gas momentum the object rides on relaxes on ``min(tau_dr0, tau_b)`` (its exchange with the
-    object, or the bath). Derivation: docs/derivations.md.
+    lab-frame V also rides on the gas's mean velocity u, which collisions conserve and only the
+    bath moves, with correlation time tau_b (without a bath u is constant). Derivation:
+    docs/derivations.md.
     """
     eps = math.sqrt(spec.mass_ratio)
     tau_V = 2.0 * math.sqrt(math.pi) * eps * math.sqrt(eta) * tau_rd0 * (1.0 + 1.0 / eps ** 2)
-    return max(tau_V, min(tau_dr0, spec.bath.relaxation_time))
+    return max(tau_V, spec.bath.relaxation_time if spec.bath.enabled else 0.0)
 
 
 def disk_collision_frequency(spec, T_g: float, g_contact: float = 1.0) -> float:

@@ -111,6 +111,6 @@ def test_a_short_run_warns_that_its_object_statistics_have_not_converged(tmp_pat
     warning = [line for line in captured.err.splitlines() if line.startswith("granratchet: warning:")]
     assert len(warning) == 1 and "not converged" in warning[0] and "relaxation times" in warning[0]
     assert json.loads(captured.out)["diagnostics"]["warnings"]
-    long_spec = small_dict(**{"run.duration": 4000.0, "run.equilibration": 100.0})
+    long_spec = small_dict(**{"run.duration": 1.0e4, "run.equilibration": 100.0})   # 200 tau_b
     assert main(["run", str(write_toml(tmp_path / "long.toml", long_spec)), "--engine", "dsmc", "--quiet"]) == 0
     assert "warning" not in capsys.readouterr().err

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.signal import lfilter
 
 from granratchet_md.statistics import block_average, jackknife
 
@@ -31,6 +32,32 @@ def test_blocking_error_matches_the_exact_error_of_an_ar1_mean(a):
 def test_naive_error_would_be_too_small_for_correlated_data():
     x = ar1(0.95, 2 ** 13, np.random.default_rng(1))
     assert block_average(x)[1] > 3 * x.std(ddof=1) / math.sqrt(len(x))
+
+
+def blocking_over_exact(windows: int, reps: int = 200, seed: int = 7) -> tuple[float, float]:
+    """Mean (and its standard error) over ``reps`` AR(1) series of correlation time 10 samples
+    and length ``windows`` correlation times of the blocking error over the exact finite-n one."""
+    a, n = math.exp(-0.1), 10 * windows
+    exact = math.sqrt(((1 + a) / (1 - a) - 2 * a * (1 - a ** n) / (n * (1 - a) ** 2)) / (n * (1 - a * a)))
+    rngen = np.random.default_rng(seed)
+    ratios = []
+    for _ in range(reps):
+        e = rngen.normal(size=n)
+        e[0] /= math.sqrt(1 - a * a)                 # a stationary start
+        ratios.append(block_average(lfilter([1.0], [1.0, -a], e))[1] / exact)
+    return float(np.mean(ratios)), float(np.std(ratios) / math.sqrt(reps))
+
+
+def test_blocking_needs_about_a_hundred_correlation_times():
+    """The low bias of blocking (at least 16 blocks) that sets CONVERGED_RELAXATIONS = 100: on an
+    exponentially correlated series the error comes out about half the exact one at 10
+    correlation times, within 25 % at 100 and closer still at 400 (3 standard errors each)."""
+    short, short_se = blocking_over_exact(10)
+    hundred, hundred_se = blocking_over_exact(100)
+    long, long_se = blocking_over_exact(400)
+    assert short + 3 * short_se < 0.5
+    assert hundred - 3 * hundred_se > 0.75
+    assert long - hundred > 3 * math.hypot(long_se, hundred_se) and long < 1.0 + 3 * long_se
 
 
 def test_jackknife_of_a_linear_function_equals_blocking_and_handles_ratios():
