@@ -5,10 +5,9 @@ Presets:
 * ``quick``: small systems and short runs, every figure drawn, a few minutes on 2 cores with
   all engines; its error bars are wide (it checks the machinery and gross disagreements).
 * ``paper``: the paper's systems (N = 2000, the equilateral triangle of side 10 at packing
-  fraction 0.025, alpha_dd = 0.9, tau_b/tau_dd = 137.5) and runs long enough for <= 2 %
-  statistical error on <V>/V_th and eta (extrapolated from the quick errors: the worst case,
-  eps^2 = 0.01, needs ~2e7 time units of DSMC and ~1.5e7 of EDMD, reached with 4 replicas of
-  1e7 and 4e6); ~30 CPU-hours, use a Dask cluster.
+  fraction 0.025, alpha_dd = 0.9, tau_b/tau_dd = 137.5), every simulation stopping at its target
+  error (DSMC and its test objects 2 %, EDMD and the map 5 %) once its window covers 100 object
+  relaxation times; docs/reproduction/README.md gives its wall time on 2 cores.
 
 Both run the theory engines on a fine alpha_2 grid (the lines of Figs. 3-4), the simulation
 engines on a coarse one (the symbols; a subset of the fine grid, so every symbol has a theory
@@ -80,8 +79,9 @@ PRESETS = {
         "map": {
             "name": "regime_map",
             "base": "triangle",
-            # the paper's triangle (side 10) as a light object: N = 10 ... 1055 spans (i), (ii), (iii)
-            "set": {"object.mass_ratio": 10.0, "object.restitution_right": 0.5, "run.duration": 2.0e5,
+            # the paper's triangle (side 10) as a light object: N = 10 ... 1055 spans (i), (ii), (iii);
+            # duration 5e5 covers 100 relaxation times (tau_b) at the largest tau_b, 4.8e3
+            "set": {"object.mass_ratio": 10.0, "object.restitution_right": 0.5, "run.duration": 5.0e5,
                     "run.equilibration": 5.0e3, "run.sample_interval": 5.0, "run.target_error": 0.05},
             "keep": "packing_fraction",
             "axes": {"log10_tau_b_over_tau_dd": [0.25, 0.65, 1.05, 1.45, 1.85, 2.25],
