@@ -20,6 +20,7 @@ def tiny_preset():
     preset = dict(quick, theory_alphas=[0.3, 0.9], sim_alphas=[0.3, 0.9], mass_ratios=[1.0, 0.01])
     preset["set"] = dict(quick["set"], **{"gas.n_disks": 100, "gas.box": [55.9, 55.9], "run.duration": 1.0e3,
                                           "run.equilibration": 2.0e2})
+    preset["limit"] = {"engines": ["dsmc"], "mass_ratios": [0.01], "n_disks": [50]}   # and the sweep's 100
     preset["map"] = dict(quick["map"], axes={"log10_tau_b_over_tau_dd": [1.0], "log10_tau_dr0_over_tau_b": [0.5]})
     return preset
 
@@ -69,6 +70,33 @@ def test_report_references_every_figure_and_each_is_a_valid_png(validated):
         assert figure in page
     assert "sqrt(T_r/M)" in page and "sqrt(2 T_r/M)" in page  # the V_th of each figure is stated
     assert "Pass/fail per engine pair" in page and "Provenance" in page and "seed" in page
+
+
+def test_the_heavy_objects_limit_is_fitted_drawn_and_compared(validated):
+    from validation.limit import limit_comparisons, limits_from_records
+    from validation.store import load_runs
+
+    out, index, _ = validated
+    records = load_runs(out)[0]
+    limits = [lim for lim in limits_from_records(records) if lim["engine"] == "dsmc"]
+    assert len(limits) == 2 and all(lim["n_disks"] == [50, 100] for lim in limits)   # alpha_2 = 0.3, 0.9
+    for lim in limits:   # two points: the line through them, a = (N2 v2 - N1 v1) / (N2 - N1)
+        spec = lim["records"][0].spec
+        assert spec.mass_ratio == pytest.approx(0.01) and spec.gas.n_disks == 100
+        at = {r.spec.gas.n_disks: r.summary for r in records if r.engine == "dsmc"
+              and r.spec.mass_ratio == spec.mass_ratio
+              and r.spec.object.restitution_right == spec.object.restitution_right}
+        for key in ("mean_V_gas", "eta_gas", "T_g"):
+            assert lim["limit"][key] == pytest.approx((100 * at[100][key] - 50 * at[50][key]) / 50, rel=1e-9)
+    compared = limit_comparisons(records)
+    assert {c.engine_b for c in compared} == {"dsmc N->inf"} and len(compared) == 2
+    assert all(c.engine_a == "master" and {r.observable for r in c.rows} >= {"mean_V_gas", "eta_gas"} for c in compared)
+    points = (index.parent / "points.md").read_text()
+    limit_rows = [line.split(" | ") for line in points.splitlines() if "| dsmc N->inf | inf |" in line]
+    assert len(limit_rows) == 2 and "| dsmc | 50 |" in points
+    assert all(row[10] != "-" and row[11] != "-" for row in limit_rows)   # master's <V>/V_th and eta beside them
+    page = index.read_text()
+    assert "master vs dsmc N-&gt;inf" in page   # the pair table (HTML-escaped)
 
 
 def test_report_command_and_bad_input_exit_codes(validated, tmp_path, capsys):

@@ -55,6 +55,10 @@ PAIRS = (
          ("gas shape", "finite N", "recollisions")),
     Pair("master", "edmd", "everything at once: the Markov limit and molecular chaos against the exact dynamics",
          ("finite N", "gas temperature", "regime", "recollisions", "density")),
+    Pair("master", "dsmc N->inf", "the Markov limit: a Maxwellian gas at rest at the theory's T_g, finite N "
+         "removed (DSMC at several N fitted as a + b/N)", ("gas temperature", "regime", "gas shape", "recollisions")),
+    Pair("master", "edmd N->inf", "the Markov limit and molecular chaos against the exact dynamics, finite N "
+         "removed (EDMD at several N fitted as a + b/N)", ("gas temperature", "regime", "recollisions", "density")),
     Pair("dsmc_enskog", "edmd", "molecular chaos, at EDMD's collision rates (Enskog factors)",
          ("recollisions", "density")),
     Pair("edmd_decorrelated", "edmd", "no recollisions (the control also empties the object's surroundings "

@@ -21,6 +21,7 @@ from granratchet_md.results import TransitionRates  # noqa: E402
 from granratchet_md.engines import display_rank, is_simulation  # noqa: E402
 
 from .compare import combine  # noqa: E402
+from .limit import limit_engine, limits_from_records  # noqa: E402
 
 #: the mass ratios of the paper's Figs. 3-4, and of Fig. 2's rows
 FIG3_MASS_RATIOS = (10.0, 1.0, 0.1, 0.01)
@@ -37,16 +38,28 @@ def specs_by_hash(manifests) -> dict:
     return {p["spec_hash"]: p["spec"] for m in manifests for p in m["points"]}
 
 
+def is_figure_run(record) -> bool:
+    """Whether a run is a point of the Figs. 2-4 sweeps: swept over alpha_2 at the sweep's own N
+    (the runs of an N -> infinity sweep, labelled with ``gas.n_disks``, enter only their limit)."""
+    return "object.restitution_right" in record.label and "gas.n_disks" not in record.label
+
+
 def alpha_series(records, manifests) -> dict:
     """{eps^2: {engine: [(alpha_2, summaries)]}} for the runs of sweeps over alpha_2.
 
-    Only records whose sweep label contains ``object.restitution_right`` are used (the
-    Fig. 3-4 sweeps), grouped by the mass ratio eps^2 = m/M of the resolved spec.
+    Only the Figs. 2-4 runs (:func:`is_figure_run`) are used, grouped by the mass ratio
+    eps^2 = m/M of the resolved spec; each N -> infinity limit of them
+    (:func:`validation.limit.limits_from_records`) is one more engine, ``<engine> N->inf``.
     """
     specs = specs_by_hash(manifests)
     grouped = {}
+    for lim in limits_from_records([r for r in records if "object.restitution_right" in r.label]):
+        spec = lim["records"][0].spec
+        eps2 = float(f"{spec.mass_ratio:.6g}")
+        grouped.setdefault(eps2, {}).setdefault(limit_engine(lim["engine"]), {})[
+            spec.object.restitution_right] = [lim["limit"]]
     for r in records:
-        if "object.restitution_right" not in r.label:
+        if not is_figure_run(r):
             continue
         spec = specs[r.spec_hash]
         eps2 = float(f"{spec['gas']['mass'] / spec['object']['mass']:.6g}")
@@ -77,8 +90,10 @@ def _eta(summaries, engine, _mass, frame=""):
 
 #: what each simulation symbol shows: (engine, frame suffix, marker, filled, label)
 SYMBOLS = (("dsmc", "", "o", True, "dsmc, lab frame"), ("dsmc", "_gas", "o", False, "dsmc, gas frame"),
+           (limit_engine("dsmc"), "_gas", "P", True, "dsmc N -> inf (fit a + b/N), gas frame"),
            ("dsmc_test", "_gas", "D", False, "dsmc test objects (N -> inf object), gas frame"),
-           ("edmd", "", "s", True, "edmd, lab frame"), ("edmd", "_gas", "s", False, "edmd, gas frame"))
+           ("edmd", "", "s", True, "edmd, lab frame"), ("edmd", "_gas", "s", False, "edmd, gas frame"),
+           (limit_engine("edmd"), "_gas", "*", True, "edmd N -> inf (fit a + b/N), gas frame"))
 
 
 def _alpha_figure(series, masses, quantity, ylabel, title, path):
@@ -109,7 +124,7 @@ def _alpha_figure(series, masses, quantity, ylabel, title, path):
             pts = [(a, v) for a, v in pts if v is not None]
             if not pts:
                 continue
-            shift = 0.012 * (k - 2)                # side by side at each alpha_2
+            shift = 0.01 * (k - 3)                 # side by side at each alpha_2
             colour = "tab:blue" if engine.startswith("dsmc") else "tab:red"
             bar = ax.errorbar([a + shift for a, _ in pts], [v[0] for _, v in pts], yerr=[v[1] for _, v in pts],
                               fmt=marker, color=colour, ms=5, capsize=2, mfc=colour if filled else "white",
@@ -134,7 +149,7 @@ def _masses(records, manifests):
     specs = specs_by_hash(manifests)
     out = {}
     for r in records:
-        if "object.restitution_right" in r.label:
+        if is_figure_run(r):
             spec = specs[r.spec_hash]
             out[float(f"{spec['gas']['mass'] / spec['object']['mass']:.6g}")] = spec["object"]["mass"]
     return out
@@ -209,7 +224,7 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
     by_key = {}
     specs = specs_by_hash(manifests)
     for r in records:
-        if "object.restitution_right" in r.label:
+        if is_figure_run(r):
             spec = specs[r.spec_hash]
             eps2 = float(f"{spec['gas']['mass'] / spec['object']['mass']:.6g}")
             by_key.setdefault((eps2, spec["object"]["restitution_right"]), []).append(r)

@@ -14,13 +14,17 @@ runs.
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import sys
 
 import numpy as np
 
+from granratchet_md.engines import is_simulation
 from granratchet_md.spec import SpecError, load_spec
 
+from .compare import combine, compare
 from .runner import execute_run, open_executor, warm_up
 
 #: the keys fitted (contract: at least these), then the lab-frame ones for comparison
@@ -77,15 +81,99 @@ def limit(spec, engine: str, n_disks, *, workers=None, scheduler=None, progress=
             if progress is not False:
                 print(f"limit: N = {n} done ({outcome['wall_seconds']:.1f} s)", file=sys.stderr)
     runs = [r.summary_dict() for r in outcomes]
-    out = {"engine": engine, "n_disks": n_disks, "runs": runs, "limit": {}, "slope": {}, "chi2": {}, "dof": {}}
+    return {"engine": engine, "n_disks": n_disks, "runs": runs, **fit_runs(n_disks, runs)}
+
+
+def fit_runs(n_disks, runs) -> dict:
+    """The fit ``a + b / N`` of every key of LIMIT_KEYS present in all ``runs`` (summaries at
+    ``n_disks``): ``limit`` (``{key: a, key_err: error}``), ``slope`` (b), ``chi2``, ``dof``."""
+    out = {"limit": {}, "slope": {}, "chi2": {}, "dof": {}}
     for key in LIMIT_KEYS:
-        values = [r[key] for r in runs]
+        values = [r.get(key) for r in runs]
         if any(v is None for v in values):
             continue
         fit = fit_inverse_n(n_disks, values, [r.get(f"{key}_err") for r in runs])
         out["limit"][key], out["limit"][f"{key}_err"] = fit["a"], fit["a_err"]
         out["slope"][key], out["slope"][f"{key}_err"] = fit["b"], fit["b_err"]
         out["chi2"][key], out["dof"][key] = fit["chi2"], fit["dof"]
+    return out
+
+
+def size_free_key(spec) -> str:
+    """Hash of a system up to its size: its physics with ``gas.n_disks`` and ``gas.box`` replaced
+    by the packing fraction and the aspect ratio (to 9 digits), so the runs of one limit share it."""
+    data = {k: v for k, v in spec.to_dict().items() if k not in ("run", "edmd", "dsmc")}
+    data["gas"] = {k: v for k, v in data["gas"].items() if k not in ("n_disks", "box")}
+    data["gas"]["packing_fraction"] = float(f"{spec.gas.packing_fraction:.9g}")
+    data["gas"]["aspect"] = float(f"{spec.gas.box[0] / spec.gas.box[1]:.9g}")
+    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
+
+
+def limits_from_records(records) -> list:
+    """The N -> infinity limit of every system stored at two or more N with one engine.
+
+    ``records``: :class:`validation.store.RunRecord` objects (replicas at one N are averaged
+    first, :func:`validation.compare.combine`). Returns one dict per (system, engine) with the
+    keys of :func:`fit_runs` plus ``engine``, ``n_disks``, ``runs`` (the combined summaries per
+    N) and ``records`` (those at the largest N: their spec and label stand for the system)."""
+    groups = {}
+    for r in records:
+        if r.spec.object is None or not is_simulation(r.engine):
+            continue
+        by_n = groups.setdefault((size_free_key(r.spec), r.engine), {})
+        by_n.setdefault(r.spec.gas.n_disks, []).append(r)
+    out = []
+    for (_, engine), by_n in groups.items():
+        if len(by_n) < 2:
+            continue
+        n_disks = sorted(by_n)
+        runs = [_combined(by_n[n], engine) for n in n_disks]
+        out.append({"engine": engine, "n_disks": n_disks, "runs": runs, "records": by_n[n_disks[-1]],
+                    **fit_runs(n_disks, runs)})
+    return out
+
+
+#: the observables a limit is compared on (the fitted ones)
+LIMIT_OBSERVABLES = ("mean_V_gas", "T_r_gas", "eta_gas", "T_g", "collision_rate")
+
+
+def limit_engine(engine: str) -> str:
+    """The name a limit of ``engine`` carries in figures and comparisons: ``edmd N->inf``."""
+    return f"{engine} N->inf"
+
+
+def limit_comparisons(records, theory: str = "master") -> list:
+    """Each limit of :func:`limits_from_records` against ``theory`` on the same system (the
+    theory's run at the limit's largest N; the theory does not depend on N): a
+    :class:`validation.compare.Comparison` of engines ``theory`` and ``limit_engine(engine)``
+    on LIMIT_OBSERVABLES, its context at N = infinity (no finite-N cause)."""
+    by_point = {}
+    for r in records:
+        if r.engine == theory:
+            by_point.setdefault(r.physics_key, []).append(r.summary)
+    out = []
+    for lim in limits_from_records(records):
+        ref = lim["records"][0]
+        if ref.physics_key not in by_point:
+            continue
+        extra = {k: ref.summary.get(k) for k in ("tau_dr0", "recollision_fraction")}
+        spec = ref.spec
+        context = {"M": spec.object.mass, "m": spec.gas.mass, "N": math.inf,
+                   "phi": spec.gas.packing_fraction, "tau_b": spec.bath.relaxation_time}
+        out.append(compare(by_point[ref.physics_key], [{**lim["limit"], **extra}], theory,
+                           limit_engine(lim["engine"]), point=ref.physics_key, label=ref.label,
+                           object_mass=spec.object.mass, observables=LIMIT_OBSERVABLES, context=context))
+    return out
+
+
+def _combined(records, engine) -> dict:
+    """One summary of the replicas of a run: every LIMIT_KEYS value and error combined."""
+    summaries = [r.summary for r in records]
+    out = {}
+    for key in LIMIT_KEYS:
+        est = combine(summaries, key, engine)
+        if est is not None:
+            out[key], out[f"{key}_err"] = est.value, est.err
     return out
 
 

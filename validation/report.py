@@ -21,6 +21,7 @@ from granratchet_md.engines import available_engines, display_rank, is_simulatio
 from . import figures, regime_map
 from .causes import AGREES, MEASURED, classify, format_causes
 from .compare import compare_records, estimate_text, format_label, format_table, pair_summary, thresholds_text
+from .limit import limit_comparisons
 from .store import load_runs
 
 STYLE = """
@@ -163,46 +164,65 @@ def _value(summary, key, digits=4):
 
 
 def points_markdown(records, comparisons) -> str:
-    """Every simulated point of the Figs. 2-4 sweeps as a Markdown table: per engine its
-    gas-frame and lab <V>/sqrt(T_r/M) and eta with errors, the window and whether the target
-    error was met, the theory's values (master, moments) and the verdict of the engine against
-    master with the measured causes."""
+    """Every simulated point of the Figs. 2-4 sweeps (and of their N -> infinity sweeps) as a
+    Markdown table: per engine and N its gas-frame and lab <V>/sqrt(T_r/M) and eta with errors,
+    the window and whether the target error was met, the theory's values (master, moments) and
+    the verdict of the engine against master with the measured causes; each N -> infinity
+    limit (N = inf) with its verdict against master."""
     by_point = {}
     for r in records:
         if "object.restitution_right" in r.label:
             by_point.setdefault(r.physics_key, {}).setdefault(r.engine, r)
     verdicts = {(c.point, c.engine_a, c.engine_b): c for c in comparisons}
-    head = ["eps^2", "alpha_2", "engine", "<V>/V_th gas", "<V>/V_th lab", "eta gas", "eta lab", "window",
+    head = ["eps^2", "alpha_2", "engine", "N", "<V>/V_th gas", "<V>/V_th lab", "eta gas", "eta lab", "window",
             "target", "master <V>/V_th", "master eta", "moments eta", "vs master: verdict (causes)"]
+    limits = {(c.point, c.engine_b): c for c in comparisons if c.engine_b.endswith(" N->inf")}
+    theory_at = {}
+    for engines in by_point.values():
+        r = next(iter(engines.values()))
+        theory_at.setdefault((r.spec.mass_ratio, r.spec.object.restitution_right), {}).update(
+            {e: engines[e].summary for e in ("master", "moments") if e in engines})
     rows = []
+
+    def verdict_of(c):
+        if c is None:
+            return "-"
+        v, causes = classify(c)
+        return v if v == AGREES else f"{v} ({format_causes(causes, 2)})"
+
+    def theory_cells(spec):
+        theory = theory_at.get((spec.mass_ratio, spec.object.restitution_right), {})
+        return [_ratio(theory["master"], "", spec.object.mass) if "master" in theory else "-",
+                _value(theory["master"], "eta") if "master" in theory else "-",
+                _value(theory["moments"], "eta") if "moments" in theory else "-"]
+
     for point, engines in by_point.items():
-        spec = next(iter(engines.values())).spec
-        M = spec.object.mass
-        theory = {e: engines[e].summary for e in ("master", "moments") if e in engines}
-
-        def ratio(s, frame):
-            V, T = s.get("mean_V" + frame), s.get("T_r" + frame)
-            return "-" if V is None or not T else f"{V / math.sqrt(T / M):+.4f}"
-
         for engine, r in engines.items():
             if not is_simulation(engine):
                 continue
-            s = r.summary
+            s, spec = r.summary, r.spec
             c = verdicts.get((point, "master", engine)) or verdicts.get((point, engine, "master"))
-            verdict = "-"
-            if c is not None:
-                v, causes = classify(c)
-                verdict = v if v == AGREES else f"{v} ({format_causes(causes, 2)})"
             target = {True: "met", False: "not met", None: "-"}[s.get("target_reached")]
-            rows.append([f"{spec.mass_ratio:g}", f"{spec.object.restitution_right:g}", engine, ratio(s, "_gas"),
-                         ratio(s, ""), _value(s, "eta_gas"), _value(s, "eta"), f"{s['duration']:.3g}", target,
-                         ratio(theory["master"], "") if "master" in theory else "-",
-                         _value(theory["master"], "eta") if "master" in theory else "-",
-                         _value(theory["moments"], "eta") if "moments" in theory else "-", verdict])
-    rows.sort(key=lambda row: (-float(row[0]), float(row[1]), display_rank(row[2])))
+            rows.append([f"{spec.mass_ratio:g}", f"{spec.object.restitution_right:g}", engine, str(spec.gas.n_disks),
+                         _ratio(s, "_gas", spec.object.mass), _ratio(s, "", spec.object.mass), _value(s, "eta_gas"),
+                         _value(s, "eta"), f"{s['duration']:.3g}", target, *theory_cells(spec), verdict_of(c)])
+    for (point, engine), c in limits.items():
+        spec = next(r for r in records if r.physics_key == point).spec
+        s = {row.observable: row.b.value for row in c.rows} | {
+            f"{row.observable}_err": row.b.err for row in c.rows}
+        rows.append([f"{spec.mass_ratio:g}", f"{spec.object.restitution_right:g}", engine, "inf",
+                     _ratio(s, "_gas", spec.object.mass), "-", _value(s, "eta_gas"), "-", "-", "-",
+                     *theory_cells(spec), verdict_of(c)])
+    rows.sort(key=lambda row: (-float(row[0]), float(row[1]), display_rank(row[2]), -float(row[3])))
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     lines += ["| " + " | ".join(row) + " |" for row in rows]
     return "\n".join(lines) + "\n"
+
+
+def _ratio(s: dict, frame: str, M: float) -> str:
+    """<V>/sqrt(T_r/M) of a summary in a frame ("" lab, "_gas"), "-" where it lacks them."""
+    V, T = s.get("mean_V" + frame), s.get("T_r" + frame)
+    return "-" if V is None or not T else f"{V / math.sqrt(T / M):+.4f}"
 
 
 def build_report(root, report_dir) -> Path:
@@ -212,7 +232,7 @@ def build_report(root, report_dir) -> Path:
         raise FileNotFoundError(f"no such run directory: {root}")
     report_dir.mkdir(parents=True, exist_ok=True)
     records, errors, manifests = load_runs(root)
-    comparisons = compare_records(records)
+    comparisons = compare_records(records) + limit_comparisons(records)
 
     body = [f"<h1>granratchet validation report</h1><p>generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} "
             f"from <code>{_e(root.resolve())}</code>; {len(records)} finished runs, {len(errors)} failed; "

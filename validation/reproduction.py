@@ -18,6 +18,7 @@ import tempfile
 from pathlib import Path
 
 from .compare import compare_records, format_pair_summary
+from .limit import limit_comparisons
 from .report import build_report
 from .store import load_runs
 
@@ -64,7 +65,7 @@ def write_reproduction(run_dir, out_dir, *, command: str, commit: str, wall_seco
         lines.append(f"| {engine} | {w['runs']} | {w['met']} | {w['V']:.3f} | {w['eta']:.3f} |")
     lines += ["", "Errors in the gas frame (the object's velocity relative to the disks' mean velocity), "
               "one standard error from correlated samples.", "", "## Every engine pair", "",
-              format_pair_summary(compare_records(records)), ""]
+              format_pair_summary(compare_records(records) + limit_comparisons(records)), ""]
     (out_dir / "README.md").write_text("\n".join(lines))
     return out_dir
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
+import math
 import threading
 from pathlib import Path
 
@@ -25,11 +26,12 @@ from granratchet_md.engines import ENGINES, base_engine, is_simulation
 from granratchet_md.spec import load_spec
 
 from .figures import FIG3_MASS_RATIOS
+from .limit import spec_at
 from .regime_map import run_map
 from .regimes import spec_with_tau_b_over_tau_dd
 from .report import build_report
 from .runner import open_executor, run_sweep, warm_up
-from .sweep import apply_overrides, load_sweep
+from .sweep import Point, apply_overrides, load_sweep
 
 _THEORY_ALPHAS = [round(0.1 * k, 1) for k in range(0, 11)]
 _ENGINES = list(ENGINES)
@@ -47,6 +49,8 @@ PRESETS = {
         "sim_alphas": [0.3, 0.6, 0.9],
         "mass_ratios": list(FIG3_MASS_RATIOS),
         "replicas": 1,
+        # the heavy object's N -> infinity limit: EDMD at N = 100, 200 besides the sweep's 400
+        "limit": {"engines": ["edmd"], "mass_ratios": [0.01], "n_disks": [100, 200]},
         "map": {
             "name": "regime_map",
             "base": "triangle",
@@ -76,6 +80,9 @@ PRESETS = {
         "sim_alphas": [0.1, 0.3, 0.5, 0.7, 0.9, 1.0],
         "mass_ratios": list(FIG3_MASS_RATIOS),
         "replicas": 1,
+        # finite N matters for heavy objects (M/(N m) = 0.05 and 0.005 at N = 2000): EDMD's
+        # limit from N = 500, 1000 and the sweep's 2000 (DSMC's is its test objects)
+        "limit": {"engines": ["edmd"], "mass_ratios": [0.1, 0.01], "n_disks": [500, 1000]},
         "map": {
             "name": "regime_map",
             "base": "triangle",
@@ -115,6 +122,29 @@ def fig_sweeps(preset: dict, engines) -> list:
     return sweeps
 
 
+def limit_sweeps(preset: dict, sweeps) -> list:
+    """The N -> infinity sweeps of a preset (``limit``: engines, mass_ratios, n_disks): each
+    point of an engine's Figs. 3-4 sweep at those mass ratios again at every N of ``n_disks``
+    (packing fraction, bath and everything else fixed; :func:`validation.limit.spec_at`), so
+    :func:`validation.limit.limits_from_records` fits a + b/N with the sweep's own point."""
+    spec = preset.get("limit")
+    if not spec:
+        return []
+    out = []
+    for sweep in sweeps:
+        engine = sweep.engines[0]
+        if not sweep.name.startswith("fig_") or engine not in spec["engines"]:
+            continue
+        points = tuple(Point(label={**p.label, "gas.n_disks": n}, spec=spec_at(p.spec, n))
+                       for p in sweep.points if any(math.isclose(p.spec.mass_ratio, e, rel_tol=1e-9)
+                                                    for e in spec["mass_ratios"])
+                       for n in spec["n_disks"])
+        if points:
+            out.append(dataclasses.replace(sweep, name=f"limit_{engine}", points=points,
+                                           definition={**sweep.definition, "limit": spec}))
+    return out
+
+
 def validate(preset, out_dir, *, engines=None, workers=None, scheduler=None, progress=None,
              keep_logs: bool = False) -> tuple:
     """Run a preset's sweeps and map under out_dir, then write out_dir/report; (index, outcomes).
@@ -126,7 +156,8 @@ def validate(preset, out_dir, *, engines=None, workers=None, scheduler=None, pro
     out_dir = Path(out_dir)
     map_def = dict(preset["map"])
     map_def["engines"] = [e for e in map_def.get("engines", engines) if e in engines]
-    sweeps = [dataclasses.replace(sweep, keep_logs=keep_logs) for sweep in fig_sweeps(preset, engines)]
+    sweeps = fig_sweeps(preset, engines)
+    sweeps = [dataclasses.replace(sweep, keep_logs=keep_logs) for sweep in sweeps + limit_sweeps(preset, sweeps)]
     # one pool (or Dask client) for everything; the sweeps and the map submit their runs side by
     # side (a thread each in this process), so a long run of one never leaves a worker idle
     with open_executor(workers, scheduler) as executor, cf.ThreadPoolExecutor(len(sweeps) + 1) as threads:
