@@ -68,14 +68,47 @@ def transition_rates(log, values, weights, edges) -> TransitionRates:
     return TransitionRates(np.asarray(edges, float), np.asarray(edges, float), rate, counts, time_at)
 
 
-def default_edges(values, weights, n_bins: int = 80, width: float = 6.0) -> np.ndarray:
-    """Bins covering mean +- ``width`` standard deviations of the time-weighted V."""
+#: bins of P(V) and W(V|V') per sqrt(T_b/M) at most, and at least per collision kick (below)
+BINS_PER_THERMAL = 1.0 / 0.15
+BINS_PER_KICK = 4.0
+#: the most bins one axis of W(V|V') gets (the lattice step grows beyond it)
+MAX_BINS = 400
+
+
+def velocity_lattice(spec) -> float:
+    """Step h of the velocity bins of P(V) and W(V|V') (velocity units), from the spec alone, so
+    that every engine bins on one lattice: bins centred on the multiples of h, one on V = 0
+    (:func:`lattice_edges`).
+
+    ``h = sqrt(T_b/M) min(0.15, 0.5 eps / (1 + eps^2))``: 0.15 of the object's thermal velocity,
+    and at most a quarter of the velocity a collision gives the object,
+    ``2 eps^2 / (1 + eps^2) sqrt(T_b/m)``, so a heavy object's W (as wide as that kick) is
+    resolved (eps^2 = 0.01: h = 0.05 sqrt(T_b/M))."""
+    eps2 = spec.mass_ratio
+    kick = 2.0 * eps2 / (1.0 + eps2) * math.sqrt(spec.bath.temperature / spec.gas.mass)
+    thermal = math.sqrt(spec.bath.temperature / spec.object.mass)
+    return min(thermal / BINS_PER_THERMAL, kick / BINS_PER_KICK)
+
+
+def lattice_edges(h: float, lo: float, hi: float) -> np.ndarray:
+    """Edges ``(k + 1/2) h`` covering [lo, hi] (one bin centred on V = 0), the step doubled
+    until at most MAX_BINS bins remain (every engine then still shares the lattice of 2^j h)."""
+    while True:
+        k_lo, k_hi = math.floor(lo / h - 0.5), math.ceil(hi / h - 0.5)
+        if k_hi - k_lo <= MAX_BINS:
+            return (np.arange(k_lo, k_hi + 1) + 0.5) * h
+        h *= 2.0
+
+
+def default_edges(values, weights, h: float, width: float = 6.0) -> np.ndarray:
+    """Lattice bins of step ``h`` (:func:`velocity_lattice`) covering mean +- ``width`` standard
+    deviations of the time-weighted V."""
     w = weights / weights.sum()
     mean = float(np.sum(w * values))
     std = math.sqrt(max(float(np.sum(w * (values - mean) ** 2)), 0.0))
     if std == 0.0:
         std = max(abs(mean), 1.0) * 1e-3
-    return np.linspace(mean - width * std, mean + width * std, n_bins + 1)
+    return lattice_edges(h, mean - width * std, mean + width * std)
 
 
 def gas_frame_means(log, grid, u_samples, V_start: float, reaction: float) -> tuple[np.ndarray, np.ndarray]:
@@ -157,7 +190,7 @@ def _object_stats(objects: list, M: float, width, gas_series) -> dict:
 
 def simulation_result(spec, *, engine: str, seed, log, samples, t_start: float, t_end: float,
                       V_start, events: int, wall_seconds: float, diagnostics=None,
-                      frames=None, edges=None) -> RunResult:
+                      frames=None) -> RunResult:
     """Summary, series, P(V) and W(V|V') of a simulated window ``[t_start, t_end]``.
 
     ``log``: object collisions in the window (``COLLISION_LOG_DTYPE``, time-ordered; empty for a
@@ -205,8 +238,7 @@ def simulation_result(spec, *, engine: str, seed, log, samples, t_start: float, 
         breaks = [o["breaks"] for o in objects]
         values = np.concatenate([o["values"] for o in objects])
         weights = np.concatenate([np.diff(b) for b in breaks])
-        if edges is None:
-            edges = default_edges(values, weights)
+        edges = default_edges(values, weights, velocity_lattice(spec))
         p_V = pooled_histogram(values, weights, edges)
         W = transition_rates(log, values, weights, edges)
         diagnostics["objects"] = len(V_starts)

@@ -8,11 +8,12 @@ from scipy.integrate import quad
 
 from granratchet_md.engines import get_engine
 from granratchet_md.geometry import Body
+from granratchet_md.observables import velocity_lattice
 from granratchet_md.results import SUMMARY_KEYS
 from granratchet_md.spec import load_spec
 from theory.collision_integrals import CollisionModel, rates
 from theory.limits import flat_face_eta
-from theory.master import W_BINS, cell_rates, escape_rate, solve, stationary_cells, transition_rate
+from theory.master import cell_rates, escape_rate, solve, stationary_cells, transition_rate
 
 T_G = 0.7
 
@@ -121,13 +122,14 @@ def test_engine_master_result(tmp_path):
     assert abs(gc["eta"] / res.summary["eta"] - 1.0) < 0.05
     assert res.summary["mean_V_err"] is None and res.summary["regime"] is not None
     assert np.sum(res.p_V.density * np.diff(res.p_V.edges)) == pytest.approx(1.0, rel=1e-12)
-    # W on at most W_BINS bins, each a block of the solve's cells: rows V', columns V (per unit V);
-    # sum over V' of P(V') x (the integral of W over V) is omega_c to the block averaging (0.2 %)
+    # W on the simulations' velocity lattice (bins centred on multiples of h, one on V = 0): rows
+    # V', columns V (per unit V); sum over V' of P(V') x (the integral of W over V) is omega_c
     W, edges = res.W, res.p_V.edges
-    assert W.rate.shape == (len(W.edges_from) - 1,) * 2 and len(W.edges_from) - 1 <= W_BINS
-    assert np.isin(W.edges_from, edges).all() and len(W.edges_from) < len(edges)
+    k = W.edges_from / velocity_lattice(spec) - 0.5
+    assert np.allclose(k, np.round(k), atol=1e-9) and np.array_equal(W.edges_from, W.edges_to)
+    assert W.rate.shape == (len(W.edges_from) - 1,) * 2 and W.edges_from[0] < 0.0 < W.edges_from[-1]
     mass = np.concatenate([[0.0], np.cumsum(res.p_V.density * np.diff(edges))])
-    P = np.diff(mass[np.searchsorted(edges, W.edges_from)])
+    P = np.diff(np.interp(W.edges_from, edges, mass))
     escape = (W.rate * np.diff(W.edges_to)[None, :]).sum(axis=1)
     assert np.sum(P * escape) == pytest.approx(res.summary["collision_rate"], rel=0.01)
     res.to_json()

@@ -26,6 +26,7 @@ from numba import njit
 from scipy import sparse
 from scipy.sparse.linalg import spsolve
 
+from granratchet_md.observables import lattice_edges, velocity_lattice
 from granratchet_md.results import Histogram, RunResult, TransitionRates, empty_summary, gas_at_rest
 from granratchet_md.timescales import disk_collision_frequency, timescales
 
@@ -279,7 +280,7 @@ def run(spec, *, seed=None, progress=None, checkpoint=None) -> RunResult:
     T_g = stationary_temperature(spec)
     model = CollisionModel.from_spec(spec, n_theta=16)
     sol = solve(model, T_g)
-    edges, p, Q = sol["edges"], sol["p"], sol["Q"]
+    edges, p = sol["edges"], sol["p"]
     h = np.diff(edges)
     ts = timescales(spec, T_g=T_g, T_r=sol["T_r"])
     summary = empty_summary("master", spec)
@@ -293,21 +294,16 @@ def run(spec, *, seed=None, progress=None, checkpoint=None) -> RunResult:
     V_th = math.sqrt(2.0 * sol["T_r"] / model.M)
     diagnostics.update(mean_V_over_V_th=sol["mean_V"] / V_th, n_cells=len(p))
     return RunResult("master", spec, None, gas_at_rest(summary), p_V=Histogram(edges, p / h),
-                     W=coarse_rates(Q, edges), diagnostics=diagnostics)
+                     W=lattice_rates(model, T_g, spec, sol["mean_V"], sol["T_r"]),
+                     diagnostics=diagnostics)
 
 
-#: W(V|V') is reported on at most this many bins per axis (the solve's grid can be much finer;
-#: the report draws sections of W, a curve of 128 points each, and the file stays ~0.1 MB)
-W_BINS = 128
-
-
-def coarse_rates(Q, edges) -> TransitionRates:
-    """W(V|V') from the cell rates Q[i, j] (jumps j -> i): rate per unit time at V' per unit V,
-    averaged over blocks of cells so that each axis has at most ``W_BINS`` bins."""
-    n = len(edges) - 1
-    k = max(1, math.ceil(n / W_BINS))
-    m = n // k
-    dense = Q.toarray()[: m * k, : m * k]
-    blocks = dense.reshape(m, k, m, k).sum(axis=(1, 3)) / k      # rate from a block (mean over its cells) ...
-    coarse = edges[: m * k + 1: k]
-    return TransitionRates(coarse, coarse, (blocks / np.diff(coarse)[:, None]).T)  # ... into a block, per unit V
+def lattice_rates(model: CollisionModel, T_g: float, spec, mean_V: float, T_r: float) -> TransitionRates:
+    """W(V|V') (1/(time velocity)) on the simulations' velocity lattice
+    (:func:`granratchet_md.observables.velocity_lattice`) over mean_V +- 6 sqrt(T_r/M): the cell
+    rates from the centre of each bin V' into each bin V, per unit V, so that a section of W is
+    binned as the simulations bin theirs (Fig. 2)."""
+    width = 6.0 * math.sqrt(T_r / model.M)
+    edges = lattice_edges(velocity_lattice(spec), mean_V - width, mean_V + width)
+    Q = cell_rates(model, T_g, edges).toarray()          # jumps j -> i
+    return TransitionRates(edges, edges, (Q / np.diff(edges)[:, None]).T)

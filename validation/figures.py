@@ -253,7 +253,8 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
                         bar = ax.errorbar(x[dense], rate[dense], yerr=err[dense], fmt=MARKERS.get(engine, "^"), ms=3,
                                           capsize=1, label=label)
                         ax.plot(x[~dense], rate[~dense], MARKERS.get(engine, "^"), ms=3, mfc="white",
-                                color=bar[0].get_color())   # sparse bins: hollow, no error bar
+                                color=bar[0].get_color(), scaley=False)   # sparse bins: hollow, no error
+                        # bar, and they do not set the scale of the panel
                         sim_x.extend(x[dense])
                     drawn = True
                 title = f"({letter}) eps^2={key[0]:g}, alpha_2={key[1]:g}"

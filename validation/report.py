@@ -243,9 +243,11 @@ def build_report(root, report_dir) -> Path:
     f2 = figures.fig2_W(records, manifests, report_dir / "fig2_W.png")
     figs.append(_figure("Fig. 2", f2, "W(V|V') sections: theory lines, simulation symbols; left column as a "
                         "function of V' (alpha_2 = 0.9), right column as a function of V (alpha_2 = 0.3). "
-                        "Simulation symbols are averages over the engine's own bins (replicas pooled), the "
-                        "theory line is pointwise on its grid: where W has structure narrower than a bin "
-                        "(heavy objects) the two differ by binning alone. No V_th is used."))
+                        "Every engine bins on one velocity lattice (bins centred on the multiples of h = "
+                        "sqrt(T_b/M) min(0.15, 0.5 eps/(1 + eps^2)), a quarter of a collision's kick for heavy "
+                        "objects), so each section is the bin centred on V = 0 (or V' = 0) for all of them; "
+                        "simulation symbols pool replicas, the master line is its cell rates on the same "
+                        "bins. No V_th is used."))
     f3 = figures.fig3_mean_V(records, manifests, report_dir / "fig3_mean_V.png", v_th="caption")
     figs.append(_figure("Fig. 3", f3, "<V>/V_th vs alpha_2 for each eps^2, V_th = sqrt(T_r/M) as in the "
                         "paper's Fig. 3 caption (the text defines V_th = sqrt(2 T_r/M), which gives values "
