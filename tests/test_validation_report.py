@@ -99,6 +99,21 @@ def test_the_heavy_objects_limit_is_fitted_drawn_and_compared(validated):
     assert "master vs dsmc N-&gt;inf" in page   # the pair table (HTML-escaped)
 
 
+def test_the_reproduction_keeps_figures_and_tables_and_no_run_data(validated, tmp_path):
+    from validation.reproduction import write_reproduction
+
+    out, _, _ = validated
+    repro = write_reproduction(out, tmp_path / "repro", command="granratchet validate --preset tiny",
+                               commit="abc1234", wall_seconds=90.0)
+    assert {p.name for p in repro.iterdir()} == {"README.md", "points.md", "fig2_W.png", "fig3_mean_V.png",
+                                                 "fig4_eta.png", "regime_map.png"}
+    assert all(png_ok(p) for p in repro.glob("*.png"))
+    readme = (repro / "README.md").read_text()
+    assert "`granratchet validate --preset tiny` at commit `abc1234`: 2 min wall" in readme
+    rows = [line for line in readme.splitlines() if line.startswith("| fig_dsmc | dsmc |")]
+    assert len(rows) == 1 and "master vs dsmc N->inf" in readme   # worst errors per sweep; the limit's pair
+
+
 def test_report_command_and_bad_input_exit_codes(validated, tmp_path, capsys):
     out, _, _ = validated
     assert main(["report", str(out), "-o", str(tmp_path / "r")]) == 0

@@ -26,8 +26,8 @@ FIGURES = ("fig2_W.png", "fig3_mean_V.png", "fig4_eta.png", "regime_map_0.png", 
 
 
 def worst_errors(records) -> dict:
-    """Per simulation engine: the largest gas-frame error of <V>/sqrt(T_r/M) and of eta, and
-    the share of runs that met their target error."""
+    """Per (sweep, simulation engine): the target error, the largest gas-frame error of
+    <V>/sqrt(T_r/M) and the largest relative error of eta, and how many runs met the target."""
     out = {}
     for r in records:
         s = r.summary
@@ -35,7 +35,8 @@ def worst_errors(records) -> dict:
             continue
         v_err = s["mean_V_gas_err"] / math.sqrt(s["T_r_gas"] / r.spec.object.mass)
         e_err = s["eta_gas_err"] / s["eta_gas"]
-        w = out.setdefault(r.engine, {"V": 0.0, "eta": 0.0, "runs": 0, "met": 0})
+        w = out.setdefault((r.sweep, r.engine), {"target": r.spec.run.target_error, "V": 0.0, "eta": 0.0,
+                                                 "runs": 0, "met": 0})
         w["V"], w["eta"] = max(w["V"], v_err), max(w["eta"], e_err)
         w["runs"] += 1
         w["met"] += bool(s.get("target_reached"))
@@ -59,10 +60,12 @@ def write_reproduction(run_dir, out_dir, *, command: str, commit: str, wall_seco
              "Fig. 4 (`fig4_eta.png`), the regime map (`regime_map.png`); every simulated point in "
              "`points.md`.", "",
              "![Fig. 3](fig3_mean_V.png)", "", "![Fig. 4](fig4_eta.png)", "",
-             "| engine | runs | target met | worst error of <V>/sqrt(T_r/M) | worst relative error of eta |",
-             "|---|---|---|---|---|"]
-    for engine, w in worst.items():
-        lines.append(f"| {engine} | {w['runs']} | {w['met']} | {w['V']:.3f} | {w['eta']:.3f} |")
+             "| sweep | engine | runs | target error | target met | worst error of <V>/sqrt(T_r/M) "
+             "| worst relative error of eta |",
+             "|---|---|---|---|---|---|---|"]
+    for (sweep, engine), w in sorted(worst.items()):
+        target = "-" if w["target"] is None else f"{w['target']:g}"
+        lines.append(f"| {sweep} | {engine} | {w['runs']} | {target} | {w['met']} | {w['V']:.3f} | {w['eta']:.3f} |")
     lines += ["", "Errors in the gas frame (the object's velocity relative to the disks' mean velocity), "
               "one standard error from correlated samples.", "", "## Every engine pair", "",
               format_pair_summary(compare_records(records) + limit_comparisons(records)), ""]
