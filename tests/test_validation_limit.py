@@ -77,3 +77,26 @@ def test_limit_of_a_heavy_object_reaches_the_master_equation(tmp_path, capsys):
     for key, theory in (("eta_gas", master["eta"]), ("T_r_gas", master["T_r"])):
         assert abs(smallest[key] - theory) > 3 * smallest[f"{key}_err"] + 0.05 * theory, key
     assert set(out["chi2"]) >= {"mean_V_gas", "T_r_gas", "eta_gas", "T_g", "collision_rate"}
+
+
+def test_only_systems_an_n_sweep_ran_are_fitted():
+    """Records of one system at several N form a limit only when an N sweep (label gas.n_disks)
+    ran it; a regime map's column (the same system at several N, across regimes) is not fitted,
+    and another system (mass ratio) never joins the group."""
+    from validation.limit import limits_from_records
+    from validation.store import RunRecord
+
+    base = load_spec("triangle")
+
+    def record(spec, label, value):
+        summary = {"mean_V_gas": value, "mean_V_gas_err": 0.01, "eta_gas": 1.0, "eta_gas_err": 0.01}
+        return RunRecord("s", spec.spec_hash, spec.spec_hash, spec.object.mass, spec, label, "dsmc", 0, 1,
+                         summary, 1.0, None)
+
+    column = [record(spec_at(base, n), {"y": n}, 0.1 + 1.0 / n) for n in (100, 200)]
+    assert limits_from_records(column) == []
+    swept = [record(spec_at(base, 100), {"gas.n_disks": 100}, 0.1 + 1.0 / 100), column[1],
+             record(spec_at(base.replace({"object.mass_ratio": 0.5}), 100), {"gas.n_disks": 100}, 5.0)]
+    (lim,) = limits_from_records(swept)
+    assert lim["n_disks"] == [100, 200] and lim["limit"]["mean_V_gas"] == pytest.approx(0.1)
+    assert lim["records"] == [column[1]]

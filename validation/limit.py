@@ -110,9 +110,12 @@ def size_free_key(spec) -> str:
 
 
 def limits_from_records(records) -> list:
-    """The N -> infinity limit of every system stored at two or more N with one engine.
+    """The N -> infinity limit of every system that an N sweep (points labelled ``gas.n_disks``,
+    as validate's ``limit`` sweeps) ran at other N, with one engine, over all its stored N.
 
-    ``records``: :class:`validation.store.RunRecord` objects (replicas at one N are averaged
+    Systems merely met at several N (a regime map's column at fixed tau_b/tau_dd spans regimes
+    (i)-(iii), where a + b/N does not hold) are not fitted. ``records``:
+    :class:`validation.store.RunRecord` objects (replicas at one N are averaged
     first, :func:`validation.compare.combine`). Returns one dict per (system, engine) with the
     keys of :func:`fit_runs` plus ``engine``, ``n_disks``, ``runs`` (the combined summaries per
     N) and ``records`` (those at the largest N: their spec and label stand for the system)."""
@@ -124,7 +127,8 @@ def limits_from_records(records) -> list:
         by_n.setdefault(r.spec.gas.n_disks, []).append(r)
     out = []
     for (_, engine), by_n in groups.items():
-        if len(by_n) < 2:
+        swept = any("gas.n_disks" in r.label for runs in by_n.values() for r in runs)
+        if len(by_n) < 2 or not swept:
             continue
         n_disks = sorted(by_n)
         runs = [_combined(by_n[n], engine) for n in n_disks]
