@@ -27,7 +27,9 @@ FIGURES = ("fig2_W.png", "fig3_mean_V.png", "fig4_eta.png", "regime_map_0.png", 
 
 def worst_errors(records) -> dict:
     """Per (sweep, simulation engine): the target error, the largest gas-frame error of
-    <V>/sqrt(T_r/M) and the largest relative error of eta, and how many runs met the target."""
+    <V>/sqrt(T_r/M) and the largest relative error of eta, how many runs met the target, and
+    ``u_rms``: the rms over the runs of <u>/err(<u>), the gas's mean x-velocity (exactly 0 in
+    the stationary state) in units of its own error: about 1 when the errors are right."""
     out = {}
     for r in records:
         s = r.summary
@@ -36,10 +38,15 @@ def worst_errors(records) -> dict:
         v_err = s["mean_V_gas_err"] / math.sqrt(s["T_r_gas"] / r.spec.object.mass)
         e_err = s["eta_gas_err"] / s["eta_gas"]
         w = out.setdefault((r.sweep, r.engine), {"target": r.spec.run.target_error, "V": 0.0, "eta": 0.0,
-                                                 "runs": 0, "met": 0})
+                                                 "runs": 0, "met": 0, "u_z2": []})
         w["V"], w["eta"] = max(w["V"], v_err), max(w["eta"], e_err)
         w["runs"] += 1
         w["met"] += bool(s.get("target_reached"))
+        if s.get("mean_vx_err"):
+            w["u_z2"].append((s["mean_vx"] / s["mean_vx_err"]) ** 2)
+    for w in out.values():
+        z2 = w.pop("u_z2")
+        w["u_rms"] = math.sqrt(sum(z2) / len(z2)) if z2 else math.nan
     return out
 
 
@@ -61,13 +68,18 @@ def write_reproduction(run_dir, out_dir, *, command: str, commit: str, wall_seco
              "`points.md`.", "",
              "![Fig. 3](fig3_mean_V.png)", "", "![Fig. 4](fig4_eta.png)", "",
              "| sweep | engine | runs | target error | target met | worst error of <V>/sqrt(T_r/M) "
-             "| worst relative error of eta |",
-             "|---|---|---|---|---|---|---|"]
+             "| worst relative error of eta | rms of <u>/err |",
+             "|---|---|---|---|---|---|---|---|"]
     for (sweep, engine), w in sorted(worst.items()):
         target = "-" if w["target"] is None else f"{w['target']:g}"
-        lines.append(f"| {sweep} | {engine} | {w['runs']} | {target} | {w['met']} | {w['V']:.3f} | {w['eta']:.3f} |")
+        lines.append(f"| {sweep} | {engine} | {w['runs']} | {target} | {w['met']} | {w['V']:.3f} | {w['eta']:.3f} "
+                     f"| {w['u_rms']:.2f} |")
     lines += ["", "Errors in the gas frame (the object's velocity relative to the disks' mean velocity), "
-              "one standard error from correlated samples.", "", "## Every engine pair", "",
+              "one standard error from correlated samples. The last column checks them: the gas's mean "
+              "x-velocity u is exactly 0 in the stationary state, so over the runs <u>/err(<u>) has rms 1 "
+              "when the errors are right (chance: +-1/sqrt(2 runs)). Its correlation time is tau_b, the "
+              "longest in the system; no run stops before 100 of them, where blocking underestimates an "
+              "error by about 20 % (tests/test_statistics.py): rms values of 1.1-1.25 are that bias.", "", "## Every engine pair", "",
               format_pair_summary(compare_records(records) + limit_comparisons(records)), ""]
     (out_dir / "README.md").write_text("\n".join(lines))
     return out_dir
