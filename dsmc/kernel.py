@@ -352,8 +352,7 @@ def advance(s, t_target, log, n_log, samples, n_samples):
             sx, sy, sv2 = expected(sums[0], sums[1], sums[2], sums[3], t_sample, t_ref, gamma, par[P_TB_M], nf)
             var_x = unsampled_variance(sums[3], t_sample, t_ref, gamma, par[P_TB_M], nf)
             _sample(s, samples, n_samples, k_sample, t_sample, sx, sy, sv2, counts[1], var_x)
-            n_samples += 1
-            k_sample += 1
+            n_samples, k_sample = n_samples + 1, k_sample + 1
             t_sample = _sample_time(par, k_sample)
             continue
         if t_kick <= t_next and t_kick <= t_target:   # a sample at a kick: grids commensurate with h
@@ -363,8 +362,7 @@ def advance(s, t_target, log, n_log, samples, n_samples):
             t = t_kick
             sums, bounds, t_next = _kick(s, t, sums, t_ref, nf, tie, samples, n_samples, k_sample, counts[1])
             if tie:
-                n_samples += 1
-                k_sample += 1
+                n_samples, k_sample = n_samples + 1, k_sample + 1
                 t_sample = _sample_time(par, k_sample)
             t_kick = (cnt[C_KICK] + 0.5) * kick_h
             continue

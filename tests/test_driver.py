@@ -82,10 +82,11 @@ def test_resume_from_checkpoint_is_bit_identical(tmp_path):
 def test_ctrl_c_stops_between_chunks_and_the_run_can_resume(tmp_path, capsys):
     ck = tmp_path / "run.ck"
     walk = Walk(5, interrupt_at=10.0)
+    before = signal.getsignal(signal.SIGINT)   # SIG_IGN in a background job, the default otherwise
     out = drive(walk, 40.0, chunk_time=1.0, progress=False, checkpoint=ck)
     assert out.interrupted and walk.time == 10.0
     assert "interrupt" in capsys.readouterr().err
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
+    assert signal.getsignal(signal.SIGINT) is before  # handler restored
     drive(walk2 := Walk(0), 40.0, chunk_time=1.0, progress=False, checkpoint=ck)
     straight = Walk(5)
     drive(straight, 40.0, chunk_time=1.0, progress=False)

@@ -97,11 +97,12 @@ def cmd_validate(args) -> int:
     preset = PRESETS[args.preset]
     engines = usable_engines(_requested(args, preset["engines"]))
     writable_dir(args.out, "-o")
-    from .compare import compare_records, format_pair_summary
+    from .compare import format_pair_summary
+    from .limit import every_comparison
     from .store import load_runs
 
     index, outcomes = validate(args.preset, args.out, engines=engines, keep_logs=args.keep_logs, **_sweep_kwargs(args))
-    print(format_pair_summary(compare_records(load_runs(args.out)[0])))
+    print(format_pair_summary(every_comparison(load_runs(args.out)[0])))
     print(index)
     failed = sum(len(o.failed) for o in outcomes)
     print(f"validate: report {index}; {failed} failed runs", file=sys.stderr)

@@ -24,7 +24,7 @@ import numpy as np
 from granratchet_md.engines import is_simulation
 from granratchet_md.spec import SpecError, load_spec
 
-from .compare import combine, compare
+from .compare import combine, compare, compare_records
 from .runner import execute_run, open_executor, warm_up
 
 #: the keys fitted (contract: at least these), then the lab-frame ones for comparison
@@ -168,6 +168,12 @@ def limit_comparisons(records, theory: str = "master") -> list:
                            limit_engine(lim["engine"]), point=ref.physics_key, label=ref.label,
                            object_mass=spec.object.mass, observables=LIMIT_OBSERVABLES, context=context))
     return out
+
+
+def every_comparison(records) -> list:
+    """The report's comparisons of stored runs: every engine pair of
+    :func:`validation.compare.compare_records`, then every limit against master."""
+    return compare_records(records) + limit_comparisons(records)
 
 
 def _combined(records, engine) -> dict:

@@ -20,8 +20,8 @@ from granratchet_md.engines import available_engines, display_rank, is_simulatio
 
 from . import figures, regime_map
 from .causes import AGREES, MEASURED, classify, format_causes
-from .compare import compare_records, estimate_text, format_label, format_table, pair_summary, thresholds_text
-from .limit import limit_comparisons
+from .compare import estimate_text, format_label, format_table, pair_summary, thresholds_text
+from .limit import every_comparison
 from .store import load_runs
 
 STYLE = """
@@ -232,7 +232,7 @@ def build_report(root, report_dir) -> Path:
         raise FileNotFoundError(f"no such run directory: {root}")
     report_dir.mkdir(parents=True, exist_ok=True)
     records, errors, manifests = load_runs(root)
-    comparisons = compare_records(records) + limit_comparisons(records)
+    comparisons = every_comparison(records)
 
     body = [f"<h1>granratchet validation report</h1><p>generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} "
             f"from <code>{_e(root.resolve())}</code>; {len(records)} finished runs, {len(errors)} failed; "

@@ -17,8 +17,8 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from .compare import compare_records, format_pair_summary
-from .limit import limit_comparisons
+from .compare import format_pair_summary
+from .limit import every_comparison
 from .report import build_report
 from .store import load_runs
 
@@ -80,7 +80,7 @@ def write_reproduction(run_dir, out_dir, *, command: str, commit: str, wall_seco
               "when the errors are right (chance: +-1/sqrt(2 runs)). Its correlation time is tau_b, the "
               "longest in the system; no run stops before 100 of them, where blocking underestimates an "
               "error by about 20 % (tests/test_statistics.py): rms values of 1.1-1.25 are that bias.", "", "## Every engine pair", "",
-              format_pair_summary(compare_records(records) + limit_comparisons(records)), ""]
+              format_pair_summary(every_comparison(records)), ""]
     (out_dir / "README.md").write_text("\n".join(lines))
     return out_dir
 
