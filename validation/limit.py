@@ -10,6 +10,10 @@ object's share of the gas's energy balance lowers T_g by O(1/N). Each key is fit
 least squares in x = 1/N with the runs' standard errors; the intercept ``a`` and its error are
 the limit, chi^2 (with N_points - 2 degrees of freedom) says whether the 1/N law describes the
 runs.
+
+The same fit serves stored sweeps (:func:`limits_from_records`): validate's ``limit`` sweeps
+rerun Figs. 3-4 points at other N, and the report compares each limit with master
+(:func:`limit_comparisons`, :func:`every_comparison`).
 """
 
 from __future__ import annotations
