@@ -234,7 +234,7 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
             ax = axes[row, col]
             letter = "abcdef"[2 * row + col]
             candidates = [k for k in by_key if math.isclose(k[0], eps2_target, rel_tol=1e-6)]
-            drawn, sim_x = False, []
+            drawn, sim_x, shown = False, [], []   # shown: (x, top of symbol or line) for the y scale
             if candidates:
                 key = min(candidates, key=lambda k: abs(k[1] - alpha_target))
                 by_engine = {}
@@ -248,6 +248,7 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
                     label = f"{engine} ({fixed_name}={fixed:.3g})"
                     if not is_simulation(engine):
                         ax.plot(x, rate, LINESTYLES.get(engine, "-"), color="k", label=label)
+                        shown.append((x, rate))
                     else:
                         dense = counts >= SPARSE_COUNTS
                         bar = ax.errorbar(x[dense], rate[dense], yerr=err[dense], fmt=MARKERS.get(engine, "^"), ms=3,
@@ -256,6 +257,7 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
                                 color=bar[0].get_color(), scaley=False)   # sparse bins: hollow, no error
                         # bar, and they do not set the scale of the panel
                         sim_x.extend(x[dense])
+                        shown.append((x[dense], rate[dense] + err[dense]))
                     drawn = True
                 title = f"({letter}) eps^2={key[0]:g}, alpha_2={key[1]:g}"
             else:
@@ -264,9 +266,12 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
                 ax.text(0.5, 0.5, "no W(V|V') in the runs", ha="center", transform=ax.transAxes)
             else:
                 ax.legend(fontsize=6)
-            if len(sim_x) > 1:  # the theory grid is wider than what the simulations visit
-                lo, hi = min(sim_x), max(sim_x)
-                ax.set_xlim(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo))
+            if len(sim_x) > 1:  # the theory grid is wider than what the simulations visit: both
+                lo, hi = min(sim_x), max(sim_x)   # axes from what is drawn inside their range
+                lo, hi = lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo)
+                top = max(float(np.max(y[(xs >= lo) & (xs <= hi)], initial=0.0)) for xs, y in shown)
+                ax.set_xlim(lo, hi)
+                ax.set_ylim(-0.03 * top, 1.08 * top)
             ax.set_title(title, fontsize=9)
             ax.set_xlabel("V'" if along == "from" else "V")
             ax.set_ylabel("W(V|V')  [1/(time x velocity)]", fontsize=8)
