@@ -7,6 +7,7 @@ import pytest
 
 from granratchet_md.driver import CheckpointMismatch, load_checkpoint, save_checkpoint
 from granratchet_md.edmd import Stepper, run
+from granratchet_md.edmd import layout as L
 from granratchet_md.edmd.layout import STATE_LAYOUT
 from granratchet_md.edmd.cells import CELL_SIDE_FACTOR
 from granratchet_md.edmd.stepper import OverlapError, bath_epsilon, edmd_parameters
@@ -244,3 +245,18 @@ def test_engine_specific_limits_are_spec_errors():
     big = dict(TRIANGLE, side=50.0)
     with pytest.raises(SpecError, match="object"):
         Stepper(load_spec(spec_dict(n=100, phi=0.02, obj=big)))
+
+
+@pytest.mark.parametrize("who", ["disk", "object"])
+def test_a_non_finite_velocity_stops_the_run_with_an_error(who):
+    """A NaN velocity gives NaN event times, which never come: without the check the run would
+    go on with NaN positions. It raises at the end of the chunk, naming the disk or the object."""
+    spec = load_spec("triangle").replace({"gas.n_disks": 300, "gas.box": [70.0, 70.0], "object.side": 4.0})
+    stepper = Stepper(spec, seed=1)
+    stepper.advance(10.0)
+    if who == "disk":
+        stepper.state.P[5, L.VX] = np.nan
+    else:
+        stepper.state.O[L.OV] = np.inf
+    with pytest.raises(FloatingPointError, match="disk 5" if who == "disk" else "the object"):
+        stepper.advance(20.0)

@@ -55,7 +55,7 @@ INF = np.inf
 #: a disk-object event whose contact lies further than this in time uses the nearest-point normal
 CONTACT_SLACK = 1e-9
 #: status codes of :func:`advance`
-REACHED, LOG_FULL, SAMPLES_FULL, BUDGET = 0, 1, 2, 3
+REACHED, LOG_FULL, SAMPLES_FULL, BUDGET, NONFINITE = 0, 1, 2, 3, 4
 #: below this many calendar entries the state sits in the L2 cache and prefetching only costs
 #: instructions (the state is ~140 bytes per disk, L2 2 MB; docs/edmd.md)
 PREFETCH_MIN_ENTRIES = 8192
@@ -402,8 +402,9 @@ def advance(s, log, samples, t_stop, max_events):
     come after it), whatever the chunking.
 
     Returns REACHED, LOG_FULL / SAMPLES_FULL when a log needs more room (the caller grows it
-    and calls again: the trajectory does not depend on where the kernel stopped), or BUDGET
-    once the event counter reaches ``max_events``.
+    and calls again: the trajectory does not depend on where the kernel stopped), BUDGET
+    once the event counter reaches ``max_events``, or NONFINITE at an ROI update with a
+    non-finite object velocity.
     """
     O, cnt, hkey = s.O, s.cnt, s.hkey
     n = s.P.shape[0]
@@ -433,6 +434,8 @@ def advance(s, log, samples, t_stop, max_events):
         if s.ipar[PREFETCH]:
             _prefetch_next_event(s)
         if i == n:
+            if not abs(O[OV]) < INF:   # NaN or infinite: the ROI update would recur at t for ever
+                return NONFINITE
             _region_update(s, t)
         elif s.P[i, TDISK] == t:
             j = s.Q[i, PART]

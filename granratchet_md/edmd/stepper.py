@@ -11,7 +11,8 @@ from granratchet_md import rng
 from granratchet_md.edmd import layout as L
 from granratchet_md.edmd.cells import cell_grid, morton_order
 from granratchet_md.edmd.collision import GRAZE
-from granratchet_md.edmd.kernel import BUDGET, LOG_FULL, PREFETCH_MIN_ENTRIES, REACHED, SAMPLES_FULL, advance, initialise
+from granratchet_md.edmd.kernel import (BUDGET, LOG_FULL, NONFINITE, PREFETCH_MIN_ENTRIES, REACHED, SAMPLES_FULL,
+                                        advance, initialise)
 from granratchet_md.edmd.placement import maxwell_scale, maxwellian, object_mask, place_disks
 from granratchet_md.geometry import Body
 from granratchet_md.records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE, RowBuffer
@@ -191,7 +192,9 @@ class Stepper:
 
         Position frames (``edmd.frame_interval``) are taken by stopping at their times, which
         leaves the trajectory unchanged; with ``edmd.check_overlap`` the exact overlap check
-        runs at the end and raises :class:`OverlapError`.
+        runs at the end and raises :class:`OverlapError`. A non-finite velocity (of a disk or the
+        object) raises FloatingPointError at the end: events with NaN times never happen, so
+        the run would go on with garbage instead of stopping.
         """
         t_target = float(t_target)
         while self.frame_interval is not None and self.next_frame <= t_target:
@@ -201,6 +204,11 @@ class Stepper:
             self.next_frame += self.frame_interval
         self._run_kernel(t_target)
         self.time = max(self.time, t_target)
+        P, O = self.state.P, self.state.O
+        bad = np.flatnonzero(~np.isfinite(P[:, L.VX]) | ~np.isfinite(P[:, L.VY]))
+        if len(bad) or not math.isfinite(O[L.OV]):
+            who = f"disk {bad[0]}" if len(bad) else "the object"
+            raise FloatingPointError(f"EDMD: a non-finite velocity ({who}) at t = {self.time}")
         if self.spec.edmd.check_overlap:
             gap_dd, gap_obj = self.min_gaps()
             if min(gap_dd, gap_obj) < -OVERLAP_TOLERANCE * self.spec.gas.diameter:
@@ -215,6 +223,8 @@ class Stepper:
             self.log.n, self.samples.n = int(cnt[L.NLOG]), int(cnt[L.NSAMP])
             if status == REACHED or status == BUDGET:
                 return status
+            if status == NONFINITE:
+                raise FloatingPointError(f"EDMD: a non-finite velocity (the object) at t = {self.time}")
             if status == LOG_FULL:
                 self.log.grow()
             elif status == SAMPLES_FULL:
