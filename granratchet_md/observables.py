@@ -68,9 +68,9 @@ def transition_rates(log, values, weights, edges) -> TransitionRates:
     return TransitionRates(np.asarray(edges, float), np.asarray(edges, float), rate, counts, time_at)
 
 
-#: bins of P(V) and W(V|V') per sqrt(T_b/M) at most, and at least per collision kick (below)
-BINS_PER_THERMAL = 1.0 / 0.15
-BINS_PER_KICK = 4.0
+#: the velocity bin is at most these fractions of sqrt(T_b/M) and of one collision's kick
+THERMAL_FRACTION = 0.15
+KICK_FRACTION = 0.25
 #: the most bins one axis of W(V|V') gets (the lattice step grows beyond it)
 MAX_BINS = 400
 
@@ -87,7 +87,7 @@ def velocity_lattice(spec) -> float:
     eps2 = spec.mass_ratio
     kick = 2.0 * eps2 / (1.0 + eps2) * math.sqrt(spec.bath.temperature / spec.gas.mass)
     thermal = math.sqrt(spec.bath.temperature / spec.object.mass)
-    return min(thermal / BINS_PER_THERMAL, kick / BINS_PER_KICK)
+    return min(THERMAL_FRACTION * thermal, KICK_FRACTION * kick)
 
 
 def lattice_edges(h: float, lo: float, hi: float) -> np.ndarray:

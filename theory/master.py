@@ -211,9 +211,9 @@ def _richardson(model, T_g, lo, hi, n_cells):
     levels, grids = [], []
     for k in LEVELS:
         edges = np.linspace(lo, hi, k * n_cells // 2 + 1)
-        p, Q = stationary_cells(model, T_g, edges)
+        p, _ = stationary_cells(model, T_g, edges)
         levels.append(_observables(model, T_g, edges, p))
-        grids.append((edges, p, Q))
+        grids.append((edges, p))
     h = [1.0 / k for k in LEVELS]
     ext, prod = [], []
     for (hc, Xc), (hf, Xf) in zip(zip(h, levels), zip(h[1:], levels[1:])):
@@ -234,7 +234,7 @@ def solve(model: CollisionModel, T_g: float, *, tol: float = 2e-5, n_cells: int 
     O(h^4) Richardson extrapolations, from (n, 2n) and (2n, 3n); the latter is returned, with
     an error estimate from their difference (:func:`_richardson`). n doubles until the
     estimated errors of <V>/V_th and eta are below ``tol``. Returns ``mean_V``, ``T_r``, ``xi``, ``omega_c``
-    (each with ``*_err``), ``eta``, ``edges``/``p``/``Q`` of the finest grid, ``tail_mass``.
+    (each with ``*_err``), ``eta``, ``edges``/``p`` of the finest grid, ``tail_mass``.
     """
     scale = math.sqrt(T_g / model.M)
     kick = math.sqrt(float(np.sum(model.weight * model.object_kick ** 2)) * T_g / model.m)
@@ -251,7 +251,7 @@ def solve(model: CollisionModel, T_g: float, *, tol: float = 2e-5, n_cells: int 
         lo, hi = mean - width * std, mean + width * std
     n_cells = cells(lo, hi, cells_per_kick)
     while True:
-        value, err, (edges, p, Q), levels = _richardson(model, T_g, lo, hi, n_cells)
+        value, err, (edges, p), levels = _richardson(model, T_g, lo, hi, n_cells)
         V_th = math.sqrt(2.0 * value[1] / model.M)
         converged = err[0] / V_th < tol and err[1] / T_g < tol
         if converged or 6 * n_cells > max_cells:
@@ -262,7 +262,7 @@ def solve(model: CollisionModel, T_g: float, *, tol: float = 2e-5, n_cells: int 
     out.update({n + "_err": float(e) for n, e in zip(names, err)})
     out["eta"] = out["T_r"] / T_g
     out["eta_err"] = out["T_r_err"] / T_g
-    out.update(edges=edges, p=p, Q=Q, tail_mass=float(p[0] + p[-1]), levels=levels,
+    out.update(edges=edges, p=p, tail_mass=float(p[0] + p[-1]), levels=levels,
                converged=bool(converged))
     return out
 

@@ -21,7 +21,7 @@ from granratchet_md.engines import available_engines, display_rank, is_simulatio
 from . import figures, regime_map
 from .causes import AGREES, MEASURED, classify, format_causes
 from .compare import estimate_text, format_label, format_table, pair_summary, thresholds_text
-from .limit import every_comparison
+from .limit import every_comparison, size_free_key
 from .store import load_runs
 
 STYLE = """
@@ -177,10 +177,10 @@ def points_markdown(records, comparisons) -> str:
     head = ["eps^2", "alpha_2", "engine", "N", "<V>/V_th gas", "<V>/V_th lab", "eta gas", "eta lab", "window",
             "target", "master <V>/V_th", "master eta", "moments eta", "vs master: verdict (causes)"]
     limits = {(c.point, c.engine_b): c for c in comparisons if c.engine_b.endswith(" N->inf")}
-    theory_at = {}
+    theory_at = {}   # the theory of a system at any N (it does not depend on N)
     for engines in by_point.values():
         r = next(iter(engines.values()))
-        theory_at.setdefault((r.spec.mass_ratio, r.spec.object.restitution_right), {}).update(
+        theory_at.setdefault(size_free_key(r.spec), {}).update(
             {e: engines[e].summary for e in ("master", "moments") if e in engines})
     rows = []
 
@@ -191,7 +191,7 @@ def points_markdown(records, comparisons) -> str:
         return v if v == AGREES else f"{v} ({format_causes(causes, 2)})"
 
     def theory_cells(spec):
-        theory = theory_at.get((spec.mass_ratio, spec.object.restitution_right), {})
+        theory = theory_at.get(size_free_key(spec), {})
         return [_ratio(theory["master"], "", spec.object.mass) if "master" in theory else "-",
                 _value(theory["master"], "eta") if "master" in theory else "-",
                 _value(theory["moments"], "eta") if "moments" in theory else "-"]
@@ -207,9 +207,7 @@ def points_markdown(records, comparisons) -> str:
                          _ratio(s, "_gas", spec.object.mass), _ratio(s, "", spec.object.mass), _value(s, "eta_gas"),
                          _value(s, "eta"), f"{s['duration']:.3g}", target, *theory_cells(spec), verdict_of(c)])
     for (point, engine), c in limits.items():
-        spec = next(r for r in records if r.physics_key == point).spec
-        s = {row.observable: row.b.value for row in c.rows} | {
-            f"{row.observable}_err": row.b.err for row in c.rows}
+        spec, s = next(r for r in records if r.physics_key == point).spec, c.context["b"][0]
         rows.append([f"{spec.mass_ratio:g}", f"{spec.object.restitution_right:g}", engine, "inf",
                      _ratio(s, "_gas", spec.object.mass), "-", _value(s, "eta_gas"), "-", "-", "-",
                      *theory_cells(spec), verdict_of(c)])

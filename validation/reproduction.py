@@ -79,7 +79,7 @@ def write_reproduction(run_dir, out_dir, *, command: str, commit: str, wall_seco
               "x-velocity u is exactly 0 in the stationary state, so over the runs <u>/err(<u>) has rms 1 "
               "when the errors are right (chance: +-1/sqrt(2 runs)). Its correlation time is tau_b, the "
               "longest in the system; no run stops before 100 of them, where blocking underestimates an "
-              "error by about 20 % (tests/test_statistics.py): rms values of 1.1-1.25 are that bias.", "", "## Every engine pair", "",
+              "error by about 20 % (tests/test_statistics.py), so an rms near 1/0.8 = 1.25 is that bias.", "", "## Every engine pair", "",
               format_pair_summary(every_comparison(records)), ""]
     (out_dir / "README.md").write_text("\n".join(lines))
     return out_dir

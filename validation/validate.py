@@ -133,7 +133,7 @@ def limit_sweeps(preset: dict, sweeps) -> list:
     out = []
     for sweep in sweeps:
         engine = sweep.engines[0]
-        if not sweep.name.startswith("fig_") or engine not in spec["engines"]:
+        if engine not in spec["engines"]:
             continue
         points = tuple(Point(label={**p.label, "gas.n_disks": n}, spec=spec_at(p.spec, n))
                        for p in sweep.points if any(math.isclose(p.spec.mass_ratio, e, rel_tol=1e-9)

@@ -204,11 +204,7 @@ class Stepper:
             self.next_frame += self.frame_interval
         self._run_kernel(t_target)
         self.time = max(self.time, t_target)
-        P, O = self.state.P, self.state.O
-        bad = np.flatnonzero(~np.isfinite(P[:, L.VX]) | ~np.isfinite(P[:, L.VY]))
-        if len(bad) or not math.isfinite(O[L.OV]):
-            who = f"disk {bad[0]}" if len(bad) else "the object"
-            raise FloatingPointError(f"EDMD: a non-finite velocity ({who}) at t = {self.time}")
+        self._check_finite()
         if self.spec.edmd.check_overlap:
             gap_dd, gap_obj = self.min_gaps()
             if min(gap_dd, gap_obj) < -OVERLAP_TOLERANCE * self.spec.gas.diameter:
@@ -224,11 +220,19 @@ class Stepper:
             if status == REACHED or status == BUDGET:
                 return status
             if status == NONFINITE:
-                raise FloatingPointError(f"EDMD: a non-finite velocity (the object) at t = {self.time}")
+                self._check_finite()
             if status == LOG_FULL:
                 self.log.grow()
             elif status == SAMPLES_FULL:
                 self.samples.grow()
+
+    def _check_finite(self) -> None:
+        """Raise FloatingPointError naming the first disk (or the object) whose velocity is not finite."""
+        P, O = self.state.P, self.state.O
+        bad = np.flatnonzero(~np.isfinite(P[:, L.VX]) | ~np.isfinite(P[:, L.VY]))
+        if len(bad) or not math.isfinite(O[L.OV]):
+            who = f"disk {bad[0]}" if len(bad) else "the object"
+            raise FloatingPointError(f"EDMD: a non-finite velocity ({who}) at t = {self.time}")
 
     def counters(self) -> dict:
         """Event counts: events, collisions (disk-disk), object_collisions, ... (layout.COUNTER_NAMES)."""
