@@ -30,6 +30,7 @@ import math
 import numpy as np
 
 from .records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE
+from .reductions import column_means, cumulative, mean, power, total
 from .results import Histogram, RunResult, TransitionRates, empty_summary
 from .statistics import block_average, jackknife
 from .timescales import timescales
@@ -41,31 +42,39 @@ def velocity_path(log, t_start: float, t_end: float, V_start: float) -> tuple[np
     return breaks, values
 
 
-def interval_means(breaks, values, grid, power: int) -> np.ndarray:
-    """Exact averages of V(t)^power over the intervals ``[grid[k], grid[k+1]]``."""
-    seg = values ** power * np.diff(breaks)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
+def interval_means(breaks, values, grid, exponent: int) -> np.ndarray:
+    """Exact averages of V(t)^exponent over the intervals ``[grid[k], grid[k+1]]``."""
+    values_p = power(values, exponent)
+    cum = np.concatenate([[0.0], cumulative(values_p * np.diff(breaks))])
     j = np.clip(np.searchsorted(breaks, grid, side="right") - 1, 0, len(values) - 1)
-    integral = cum[j] + values[j] ** power * (grid - breaks[j])
+    integral = cum[j] + values_p[j] * (grid - breaks[j])
     return np.diff(integral) / np.diff(grid)
+
+
+def time_at(values, weights, edges) -> np.ndarray:
+    """Time spent in each bin ``[edges[k], edges[k+1])`` by the values V held for the times
+    ``weights`` (time outside the edges is dropped), added in the log's order."""
+    j = np.searchsorted(edges, values, side="right") - 1
+    inside = (j >= 0) & (j < len(edges) - 1)
+    return np.bincount(j[inside], weights=weights[inside], minlength=len(edges) - 1).astype(float)
 
 
 def pooled_histogram(values, weights, edges) -> Histogram:
     """Time-weighted density P(V) on ``edges`` of the values V held for the times ``weights``
     (time outside the edges is dropped)."""
-    time_at, _ = np.histogram(values, bins=edges, weights=weights)
-    return Histogram(np.asarray(edges, dtype=float), time_at / (np.sum(weights) * np.diff(edges)))
+    time_at_V = time_at(values, weights, edges)
+    return Histogram(np.asarray(edges, dtype=float), time_at_V / (total(weights) * np.diff(edges)))
 
 
 def transition_rates(log, values, weights, edges) -> TransitionRates:
     """Measured W(V|V'): jumps V' -> V per unit time spent at V' per unit V (eq. "trate");
     ``values`` held for the times ``weights``."""
-    time_at, _ = np.histogram(values, bins=edges, weights=weights)
+    time_at_V = time_at(values, weights, edges)
     counts, _, _ = np.histogram2d(log["V_before"], log["V_after"], bins=[edges, edges])
     with np.errstate(invalid="ignore", divide="ignore"):
-        rate = counts / (time_at[:, None] * np.diff(edges)[None, :])
-    rate[time_at == 0.0, :] = 0.0
-    return TransitionRates(np.asarray(edges, float), np.asarray(edges, float), rate, counts, time_at)
+        rate = counts / (time_at_V[:, None] * np.diff(edges)[None, :])
+    rate[time_at_V == 0.0, :] = 0.0
+    return TransitionRates(np.asarray(edges, float), np.asarray(edges, float), rate, counts, time_at_V)
 
 
 #: the velocity bin is at most these fractions of sqrt(T_b/M) and of one collision's kick
@@ -103,12 +112,12 @@ def lattice_edges(h: float, lo: float, hi: float) -> np.ndarray:
 def default_edges(values, weights, h: float, width: float = 6.0) -> np.ndarray:
     """Lattice bins of step ``h`` (:func:`velocity_lattice`) covering mean +- ``width`` standard
     deviations of the time-weighted V."""
-    w = weights / weights.sum()
-    mean = float(np.sum(w * values))
-    std = math.sqrt(max(float(np.sum(w * (values - mean) ** 2)), 0.0))
+    w = weights / total(weights)
+    centre = total(w * values)
+    std = math.sqrt(max(total(w * (values - centre) * (values - centre)), 0.0))
     if std == 0.0:
-        std = max(abs(mean), 1.0) * 1e-3
-    return lattice_edges(h, mean - width * std, mean + width * std)
+        std = max(abs(centre), 1.0) * 1e-3
+    return lattice_edges(h, centre - width * std, centre + width * std)
 
 
 def gas_frame_means(log, grid, u_samples, V_start: float, reaction: float) -> tuple[np.ndarray, np.ndarray]:
@@ -130,8 +139,8 @@ def gas_frame_means(log, grid, u_samples, V_start: float, reaction: float) -> tu
     V = np.where(last >= 0, V_after[np.maximum(last, 0)], V_start)
     dt = np.diff(times)
     a, b = V[:-1] - u_right[:-1], V[:-1] - u_left[1:]
-    cum1 = np.concatenate([[0.0], np.cumsum(dt * 0.5 * (a + b))])
-    cum2 = np.concatenate([[0.0], np.cumsum(dt * (a * a + a * b + b * b) / 3.0)])
+    cum1 = np.concatenate([[0.0], cumulative(dt * 0.5 * (a + b))])
+    cum2 = np.concatenate([[0.0], cumulative(dt * (a * a + a * b + b * b) / 3.0)])
     at = np.flatnonzero(~is_collision)            # the grid points, in grid order
     width = np.diff(grid)
     return np.diff(cum1[at]) / width, np.diff(cum2[at]) / width
@@ -167,7 +176,7 @@ def _object_stats(objects: list, M: float, width, gas_series) -> dict:
         return [o[name][:n] for name in names for o in objects]
 
     def temperature(a, b):
-        return M * np.mean(b - a * a)
+        return M * mean(b - a * a)
 
     def ratio(a, b, c, d, e):
         return temperature(a, b) / (0.5 * (e - c * c - d * d))
@@ -176,15 +185,15 @@ def _object_stats(objects: list, M: float, width, gas_series) -> dict:
         return lambda *means: f(*(np.array(means[g * k:(g + 1) * k]) for g in range(groups)),
                                 *means[groups * k:])
 
-    out = {"mean_V": block_average(np.mean(joint("m1"), axis=0)),
-           "mean_V_gas": block_average(np.mean(joint("w1"), axis=0)),
+    out = {"mean_V": block_average(column_means(joint("m1"))),
+           "mean_V_gas": block_average(column_means(joint("w1"))),
            "T_r": jackknife(split(temperature, 2), *joint("m1", "m2")),
            "T_r_gas": jackknife(split(temperature, 2), *joint("w1", "w2")),
-           "xi": jackknife(split(lambda a, b, c: np.mean(c - 3 * a * b + 2 * a * a * a), 3), *joint("m1", "m2", "m3"))}
+           "xi": jackknife(split(lambda a, b, c: mean(c - 3 * a * b + 2 * a * a * a), 3), *joint("m1", "m2", "m3"))}
     for key, (s1, s2) in (("eta", ("m1", "m2")), ("eta_gas", ("w1", "w2"))):
         out[key] = jackknife(split(ratio, 2), *joint(s1, s2), vx[:n], vy[:n], v2[:n])
     counts = np.sum([o["counts"] for o in objects], axis=0)
-    out["collision_rate"] = (float(np.sum(counts) / (k * np.sum(width))), block_average(counts / (k * width))[1])
+    out["collision_rate"] = (float(np.sum(counts)) / (k * total(width)), block_average(counts / (k * width))[1])
     return out
 
 
@@ -211,7 +220,7 @@ def simulation_result(spec, *, engine: str, seed, log, samples, t_start: float, 
     s = samples[1:] if len(samples) > 1 else samples       # sample at the end of each interval
     vx, vy, v2 = s["sum_vx"] / N, s["sum_vy"] / N, s["sum_v2"] / N
     T_g, T_g_err = jackknife(lambda a, b, c: 0.5 * m * (c - a * a - b * b), vx, vy, v2)
-    summary.update(T_g=T_g, T_g_err=T_g_err, mean_vx=float(np.mean(vx)), mean_vy=float(np.mean(vy)),
+    summary.update(T_g=T_g, T_g_err=T_g_err, mean_vx=mean(vx), mean_vy=mean(vy),
                    mean_vx_err=block_average(vx)[1], mean_vy_err=block_average(vy)[1])
     n_dd = samples["n_dd"][-1] - samples["n_dd"][0]
     summary["disk_collision_rate"] = 2.0 * n_dd / (N * duration)
@@ -232,7 +241,7 @@ def simulation_result(spec, *, engine: str, seed, log, samples, t_start: float, 
         for key, (value, err) in _object_stats(objects, M, np.diff(grid), (vx, vy, v2)).items():
             summary[key], summary[f"{key}_err"] = value, err
         T_r = summary["T_r"]
-        summary["recollision_fraction"] = float(np.mean(log["recollision"])) if len(log) else None
+        summary["recollision_fraction"] = mean(log["recollision"]) if len(log) else None
         series["V"] = objects[0]["values"][np.searchsorted(log["time"][log["object"] == 0], samples["time"],
                                                            side="left")]  # V at each sample
         breaks = [o["breaks"] for o in objects]

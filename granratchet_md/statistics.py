@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 
+from .reductions import mean, row_means, row_sums, variance
+
 #: blocking stops when fewer blocks than this are left
 MIN_BLOCKS = 16
 
@@ -26,7 +28,7 @@ def blocking_levels(x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     block = 1
     while len(x) >= MIN_BLOCKS:
         n = len(x)
-        sem = math.sqrt(np.var(x, ddof=1) / n)
+        sem = math.sqrt(variance(x, ddof=1) / n)
         lengths.append(block)
         sems.append(sem)
         errs.append(sem / math.sqrt(2.0 * (n - 1)))
@@ -51,9 +53,9 @@ def block_average(x) -> tuple[float, float]:
     """
     x = np.asarray(x, dtype=float)
     if len(x) < MIN_BLOCKS:
-        return (float(np.mean(x)) if len(x) else math.nan), math.nan
+        return mean(x), math.nan
     _, sems, errs = blocking_levels(x)
-    return float(np.mean(x)), float(sems[_plateau(sems, errs)])
+    return mean(x), float(sems[_plateau(sems, errs)])
 
 
 def correlation_block(x) -> int:
@@ -73,16 +75,16 @@ def jackknife(f, *series, block: int | None = None) -> tuple[float, float]:
     """
     data = np.array([np.asarray(s, dtype=float) for s in series])
     n = data.shape[1]
-    value = float(f(*data.mean(axis=1)))
+    value = float(f(*row_means(data)))
     if n < MIN_BLOCKS:
         return value, math.nan
     if block is None:
         block = 2 * max(correlation_block(s) for s in data)
     block = max(1, min(block, n // MIN_BLOCKS))
     n_blocks = n // block
-    blocks = data[:, : n_blocks * block].reshape(len(data), n_blocks, block).mean(axis=2)
-    total = blocks.sum(axis=1)
+    blocks = row_means(data[:, : n_blocks * block].reshape(len(data), n_blocks, block))
+    total = row_sums(blocks)
     leave_out = (total[:, None] - blocks) / (n_blocks - 1)
     values = np.array([f(*leave_out[:, i]) for i in range(n_blocks)], dtype=float)
-    sem = math.sqrt((n_blocks - 1) / n_blocks * np.sum((values - values.mean()) ** 2))
+    sem = math.sqrt((n_blocks - 1) * variance(values))
     return value, sem

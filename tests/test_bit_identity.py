@@ -3,9 +3,14 @@
 ``tests/data/bit_identity.json`` holds, for both simulation engines with and without object and
 bath, every summary value (wall time aside) and a sha256 of the collision log, the gas series
 and every array of the final checkpoint. It was written by this file's ``--write`` mode
-(``python -m tests.test_bit_identity --write``) at the commit it records; a change that moves
-any of these numbers by one bit fails here. Rewrite it only for a change that is meant to alter
-trajectories, and say so in the commit.
+(``python -m tests.test_bit_identity --write``) at the commit it records, with the numpy
+version and the SIMD extensions numpy dispatched on that machine; a change that moves any of
+these numbers by one bit fails here, and the message names both environments. Rewrite it only
+for a change that is meant to alter trajectories or summaries, and say so in the commit.
+
+The numbers must not depend on the CPU: the same fingerprints are computed again in a child
+process with every SIMD extension of numpy switched off (``NPY_DISABLE_CPU_FEATURES``), and
+they must equal the stored ones too (summaries add in a fixed order: ``reductions``).
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -25,6 +31,7 @@ from granratchet_md.engines import get_engine
 from granratchet_md.results import SUMMARY_KEYS
 from granratchet_md.spec import load_spec
 
+ROOT = Path(__file__).parent.parent
 DATA = Path(__file__).parent / "data" / "bit_identity.json"
 #: series of the result that refactoring must keep (V is derived differently by design)
 SERIES = ("time", "T_g", "mean_vx", "mean_vy")
@@ -72,6 +79,35 @@ def fingerprint(case: str, engine: str, tmp: Path) -> dict:
     }
 
 
+def simd_features() -> list:
+    """The SIMD extensions beyond its baseline that numpy dispatches to on this CPU now."""
+    try:
+        from numpy._core import _multiarray_umath as umath
+    except ImportError:      # numpy < 2
+        from numpy.core import _multiarray_umath as umath
+    return [f for f in umath.__cpu_dispatch__ if umath.__cpu_features__.get(f)]
+
+
+def environment() -> dict:
+    """What the numbers were computed with: numpy's version and the SIMD extensions it used."""
+    return {"numpy": np.__version__, "simd": simd_features()}
+
+
+def check(stored: dict, key: str, got: dict, env: dict) -> None:
+    """Assert that the fingerprint ``got`` of case ``key`` equals the stored one, naming both
+    environments (numpy version, SIMD extensions) when it does not."""
+    want = stored["cases"][key]
+    where = f"stored with {stored.get('environment')}, computed with {env}"
+    moved = {k: (got["summary"][k], v) for k, v in want["summary"].items() if got["summary"].get(k) != v}
+    assert not moved, f"{key}: summary values (now, stored) {moved}; {where}"
+    for part in ("collision_log", "series", "checkpoint"):
+        assert got[part] == want[part], f"{key}: the {part} hashes differ; {where}"
+
+
+def fingerprints(tmp: Path) -> dict:
+    return {f"{e}/{c}": fingerprint(c, e, tmp) for e in ENGINES for c in CASES}
+
+
 @pytest.fixture(scope="module")
 def stored():
     return json.loads(DATA.read_text())
@@ -80,27 +116,41 @@ def stored():
 @pytest.mark.parametrize("engine", list(ENGINES))
 @pytest.mark.parametrize("case", list(CASES))
 def test_numbers_are_bit_identical_to_the_stored_ones(stored, case, engine, tmp_path):
-    want = stored["cases"][f"{engine}/{case}"]
-    got = fingerprint(case, engine, tmp_path)
-    assert got["summary"] == want["summary"]
-    assert got["collision_log"] == want["collision_log"]
-    assert got["series"] == want["series"]
-    assert got["checkpoint"] == want["checkpoint"]
+    check(stored, f"{engine}/{case}", fingerprint(case, engine, tmp_path), environment())
+
+
+def test_numbers_are_the_same_with_numpys_simd_switched_off(stored, tmp_path):
+    features = simd_features()
+    if not features:
+        pytest.skip("numpy dispatches no SIMD extension on this CPU: the other test already runs without")
+    out = tmp_path / "fingerprints.json"
+    env = {**os.environ, "NPY_DISABLE_CPU_FEATURES": " ".join(features)}
+    child = subprocess.run([sys.executable, "-W", "ignore", "-m", "tests.test_bit_identity", "--fingerprints",
+                            str(out)], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert child.returncode == 0, child.stderr[-2000:]
+    got = json.loads(out.read_text())
+    assert got["environment"]["simd"] == [], f"the child still used {got['environment']['simd']}"
+    for key in stored["cases"]:
+        check(stored, key, got["cases"][key], got["environment"])
 
 
 def write(tmp: Path) -> None:
     commit = subprocess.run(["git", "-C", str(DATA.parent), "rev-parse", "HEAD"], capture_output=True,
                             text=True).stdout.strip()
-    cases = {f"{e}/{c}": fingerprint(c, e, tmp) for e in ENGINES for c in CASES}
     DATA.parent.mkdir(exist_ok=True)
-    DATA.write_text(json.dumps({"written_at_commit": commit, "cases": cases}, indent=1, sort_keys=True) + "\n")
+    DATA.write_text(json.dumps({"written_at_commit": commit, "environment": environment(),
+                                "cases": fingerprints(tmp)}, indent=1, sort_keys=True) + "\n")
 
 
 if __name__ == "__main__":
     import tempfile
 
-    if sys.argv[1:] != ["--write"]:
-        sys.exit("usage: python -m tests.test_bit_identity --write")
+    usage = "usage: python -m tests.test_bit_identity --write | --fingerprints OUT.json"
     with tempfile.TemporaryDirectory() as tmp:
-        write(Path(tmp))
-    print(f"wrote {DATA}")
+        if sys.argv[1:] == ["--write"]:
+            write(Path(tmp))
+            print(f"wrote {DATA}")
+        elif len(sys.argv) == 3 and sys.argv[1] == "--fingerprints":
+            Path(sys.argv[2]).write_text(json.dumps({"environment": environment(), "cases": fingerprints(Path(tmp))}))
+        else:
+            sys.exit(usage)
