@@ -6,7 +6,8 @@ Every disk row holds its velocity at the time it was last touched and
 transition ``v <- a v + sqrt(T_b/m (1 - a^2)) zeta``, ``a = w_i / W(t)`` (:func:`ou`). The gas
 sums ``S1 = sum w_i v_i``, ``S2 = sum w_i^2 |v_i|^2``, ``S0 = sum w_i^2`` give the conditional
 expectations of the gas's moments in O(1) (:func:`expected`) and the variance of the undrawn
-noise (:func:`unsampled_variance`); :func:`resum` recomputes them exactly.
+noise (:func:`unsampled_variance`); :func:`rebase` moves the reference time and recomputes them
+exactly.
 """
 
 from __future__ import annotations
@@ -17,20 +18,20 @@ from numba import njit
 
 from granratchet_md.rng import normal_pair
 
-from .layout import P_GAMMA, P_N, P_TB_M, S_INV_W, S_S0, S_S1X, S_S1Y, S_S2, S_T_REF, S_T_W, S_TIME, S_W_NOW
+from .layout import P_GAMMA, P_TB_M, S_INV_W, S_S0, S_S1X, S_S1Y, S_S2, S_T_REF, S_T_W, S_TIME, S_W_NOW
 
 #: below this Gamma dt the weight is carried by the cubic Taylor factor (error x^4/24 < 1e-17)
 TAYLOR_MAX = 1e-4
 
 
 @njit(cache=True, inline="always")
-def expected(s1x, s1y, s2, s0, t, t_ref, gamma, tb_m, n):
-    """E[sum v_x], E[sum v_y], E[sum |v|^2] at time t from the lazy sums."""
+def expected(sums, t, t_ref, gamma, tb_m, n):
+    """E[sum v_x], E[sum v_y], E[sum |v|^2] at time t from the lazy sums (:class:`layout.Sums`)."""
     if gamma == 0.0:
-        return s1x, s1y, s2
+        return sums.s1x, sums.s1y, sums.s2
     inv_w = math.exp(-gamma * (t - t_ref))
     inv_w2 = inv_w * inv_w
-    return s1x * inv_w, s1y * inv_w, s2 * inv_w2 + 2.0 * tb_m * (n - s0 * inv_w2)
+    return sums.s1x * inv_w, sums.s1y * inv_w, sums.s2 * inv_w2 + 2.0 * tb_m * (n - sums.s0 * inv_w2)
 
 
 @njit(cache=True, inline="always")
@@ -44,14 +45,7 @@ def unsampled_variance(s0, t, t_ref, gamma, tb_m, n):
 
 
 @njit(cache=True, _nrt=False)
-def expected_sums(sc, par, t):
-    """E[sum v_x], E[sum v_y], E[sum |v|^2] at time t given the lazy state."""
-    return expected(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0], t, sc[S_T_REF], par[P_GAMMA],
-                     par[P_TB_M], par[P_N])
-
-
-@njit(cache=True, _nrt=False)
-def resum(gas, sc, par, t):
+def rebase(gas, sc, par, t):
     """Move the OU reference time to t (W(t) = 1) and recompute the gas sums exactly (O(N), no RNG)."""
     gamma = par[P_GAMMA]
     scale = math.exp(-gamma * (t - sc[S_T_REF])) if gamma > 0.0 else 1.0
@@ -107,7 +101,7 @@ def synchronise(gas, sc, par, rs):
         if gas[i, 2] != w_now:
             gas[i, 0], gas[i, 1] = ou(gas[i, 0], gas[i, 1], gas[i, 2] / w_now, par[P_TB_M], rs)
             gas[i, 2] = w_now
-    resum(gas, sc, par, sc[S_T_REF])
+    rebase(gas, sc, par, sc[S_T_REF])
 
 
 @njit(cache=True, _nrt=False)

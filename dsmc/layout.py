@@ -3,7 +3,8 @@
 ``gas`` (N, 3) float64: one row per disk, ``v_x, v_y, w`` with ``w = exp(Gamma (t_i - t_ref))``
 of the time t_i the disk was last touched (:mod:`dsmc.kernel`). ``par`` float64: constants.
 ``sc`` float64: the scalar state (time, next candidate, V, majorants, the lazy gas sums).
-``cnt`` int64: counters, the sample and kick indices, the ring of pre-drawn pairs. ``rng``: the
+``cnt`` int64: counters, the sample and kick indices, the rows of the collision log in use, the
+ring of pre-drawn pairs. ``rng``: the
 xoshiro256** state of the dynamics. ``table``: the body's surface table
 (:attr:`granratchet_md.geometry.Body.surface_table`). ``V`` (K,): the velocities of the K
 objects (``[dsmc] test_objects``), ``V_start`` (K,) theirs at the start of the measured window.
@@ -17,6 +18,23 @@ import numpy as np
 
 #: every array of a DSMC state, handed to the kernels as one container
 State = namedtuple("State", ["gas", "sc", "cnt", "par", "rng", "table", "V", "V_start", "last"])
+
+# ------------------------------------------------------------------ the kernel's registers
+#: the lazy gas sums S1 = sum w v (x, y), S2 = sum w^2 |v|^2, S0 = sum w^2 (:mod:`dsmc.bath`)
+Sums = namedtuple("Sums", ["s1x", "s1y", "s2", "s0"])
+#: the majorants of the disk-disk |g| and of an object's approach speed, and 1 / R
+Bounds = namedtuple("Bounds", ["g_max", "w_max", "inv_rate"])
+#: the OU weight W = exp(Gamma (t_w - t_ref)) of the last candidate and 1 / W
+Weight = namedtuple("Weight", ["w", "inv_w"])
+#: candidates, collisions and bound violations, disk-disk and object
+Counts = namedtuple("Counts", ["cand_dd", "coll_dd", "cand_obj", "coll_obj", "viol_dd", "viol_obj"])
+#: an object candidate: V after it, accepted, above its bound, the contact normal, the disk, and
+#: u, the disks' mean x-velocity just before it
+Hit = namedtuple("Hit", ["V_after", "accepted", "violated", "nx", "ny", "disk", "u"])
+#: the constants of a kernel call, from ``par``: R_dd / g_max, R_obj / w_max, T_b / m,
+#: (1 + alpha_dd) / 2, eps^2, Gamma, bath on, prefetch on, K, reaction, N (float), majorant factor
+Consts = namedtuple("Consts", ["rate_dd", "rate_obj", "tb_m", "half_1pa", "eps2", "gamma", "bath", "prefetch",
+                               "objects", "reaction", "n", "k"])
 
 # ------------------------------------------------------------------ parameter slots (par)
 P_N = 0            # number of disks
@@ -44,8 +62,8 @@ N_PAR = 20
 # ------------------------------------------------------------------ scalar state slots (sc)
 #: version of the state layout below, stored with every checkpoint (another layout is refused):
 #: 2 = 1 / W carried in the state (S_INV_W); 3 = K objects (V, V_start), recollision flags
-#: (last) and the nine-column collision log
-STATE_LAYOUT = 3
+#: (last) and the nine-column collision log; 4 = the log's rows in use in cnt (C_NLOG)
+STATE_LAYOUT = 4
 S_TIME = 0         # current time (all events before it are done)
 S_T_NEXT = 1       # time of the next candidate (drawn, not yet processed)
 S_G_MAX = 2        # disk-disk majorant of |g|
@@ -68,14 +86,15 @@ C_CAND_OBJ = 2     # object candidates
 C_COLL_OBJ = 3     # object-disk collisions
 C_VIOL_DD = 4      # disk-disk candidates above g_max
 C_VIOL_OBJ = 5     # object candidates above w_max
-C_SAMPLE = 6       # index k of the next sample (time t_start + k dt)
-C_REBASES = 7      # recomputations of the gas sums
+C_SAMPLE = 6       # index k of the next sample (time t_start + k dt) = the sample rows in use
+C_REBASES = 7      # rebases: exact recomputations of the gas sums (the OU reference moved)
 C_KICK = 8         # index k of the next split-bath kick (time (k + 1/2) h)
-C_RING_HEAD = 9    # the pairs of the next PREFETCH_DEPTH disk-disk candidates are drawn early,
-C_RING = 10        # so their rows can be prefetched: a ring of (i, j) from C_RING (-1: not drawn)
+C_NLOG = 9         # rows of the collision log in use
+C_RING_HEAD = 10   # the pairs of the next PREFETCH_DEPTH disk-disk candidates are drawn early,
+C_RING = 11        # so their rows can be prefetched: a ring of (i, j) from C_RING (-1: not drawn)
 PREFETCH_DEPTH = 4
 #: prefetch only from this many disks on (24 B each: below, the gas sits in the L1/L2 cache and
-#: the prefetches only cost instructions, -8% at N = 2000; +20% at N = 1e5, measured)
+#: the prefetches only cost instructions; the measured effect is in docs/dsmc.md)
 PREFETCH_MIN_DISKS = 8192
 N_CNT = C_RING + 2 * PREFETCH_DEPTH
 

@@ -1,5 +1,5 @@
 """The DSMC stepper: a spec's initial state as a :class:`layout.State`, advanced by the kernel in
-chunks (the stepper protocol of :mod:`granratchet_md.simulation`)."""
+chunks (the contract of :mod:`granratchet_md.stepper`)."""
 
 from __future__ import annotations
 
@@ -8,19 +8,17 @@ import math
 import numpy as np
 
 from granratchet_md import rng
-from granratchet_md.geometry import Body
-from granratchet_md.records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE, RowBuffer
+from granratchet_md.reductions import column_means, mean
+from granratchet_md.stepper import Stepper as BaseStepper
 
 from . import bath as B
 from . import kernel as K
 from . import layout as L
 
-#: candidates per chunk (about a second of work)
+#: candidates per chunk (a chunk is the unit of progress reports, Ctrl-C and checkpoints)
 CANDIDATES_PER_CHUNK = 2.0e7
 #: the surface table of a gas without object (never sampled: its candidate rate is 0)
 NO_BODY_TABLE = np.array([1.0, 0.0, 1.0, 1.0, 1.0, 0.0, 1.0])
-#: the arrays of the state that a checkpoint holds (the rest is constant for a spec)
-_CHECKPOINT_ARRAYS = ("gas", "sc", "cnt", "rng", "V", "V_start", "last")
 
 
 def henderson_contact(phi: float) -> float:
@@ -88,7 +86,7 @@ def initial_state(spec, seed: int, body, par) -> L.State:
     for k in range(objects):
         s.V[k] = rng.normal(init) * math.sqrt(spec.bath.temperature / spec.object.mass)
     cnt[L.C_RING:] = -1
-    B.resum(s.gas, sc, par, 0.0)
+    B.rebase(s.gas, sc, par, 0.0)
     K.refresh_bounds(sc, par, s.V, 0.0)
     sc[L.S_T_NEXT] = rng.exponential(s.rng) / total_rate(s)
     return s
@@ -99,97 +97,79 @@ def total_rate(s: L.State) -> float:
     return float(s.par[L.P_RATE_DD] * s.sc[L.S_G_MAX] + s.par[L.P_RATE_OBJ] * s.sc[L.S_W_MAX])
 
 
-class Stepper:
-    """DSMC of ``spec`` with ``seed``: a homogeneous gas of N velocities plus the object velocity V
-    (the stepper protocol of :mod:`granratchet_md.simulation`)."""
+class Stepper(BaseStepper):
+    """DSMC of ``spec`` with ``seed``: a homogeneous gas of N velocities plus the velocities V of
+    K objects (the contract of :mod:`granratchet_md.stepper`)."""
 
-    #: version of the checkpoint layout (layout.STATE_LAYOUT)
     STATE_LAYOUT = L.STATE_LAYOUT
+    CHECKPOINT_ARRAYS = ("gas", "sc", "cnt", "rng", "V", "V_start", "last")
+    LOG_FILL, SAMPLE_FILL = L.C_NLOG, L.C_SAMPLE
+    LOG_ROWS, SAMPLE_ROWS = 1 << 16, 1 << 14
 
     def __init__(self, spec, seed: int | None = None):
         """``seed``: of every random stream (None: ``run.seed``)."""
         if spec.gas.n_disks < 2:
             raise ValueError("DSMC needs at least two disks")
-        self.spec, self.seed = spec, spec.run.seed if seed is None else int(seed)
-        self.body = Body.from_spec(spec)
         phi = spec.gas.packing_fraction
         self.chi_dd = henderson_contact(phi) if spec.dsmc.enskog else 1.0
         self.chi_wall = wall_contact(phi) if spec.dsmc.enskog else 1.0
         self.bath_step = spec.dsmc.bath_step if spec.bath.enabled else None
-        self.state = initial_state(spec, self.seed, self.body, constants(spec, self.body, self.chi_dd, self.chi_wall))
-        self.log = RowBuffer(COLLISION_LOG_DTYPE, 1 << 16)
-        self.samples = RowBuffer(SAMPLE_DTYPE, 1 << 14)
+        super().__init__(spec, seed)
 
-    # ------------------------------------------------------------------ stepper protocol
-    @property
-    def time(self) -> float:
-        """Simulation time reached (every candidate before it is done)."""
-        return float(self.state.sc[L.S_TIME])
+    def initial_state(self) -> L.State:
+        return initial_state(self.spec, self.seed, self.body, constants(self.spec, self.body, self.chi_dd,
+                                                                         self.chi_wall))
+
+    def run_kernel(self, t_target: float) -> int:
+        return K.advance(self.state, self.log.array, self.samples.array, t_target)
+
+    def window_start_velocities(self) -> np.ndarray:
+        return self.state.V_start.copy()
 
     def chunk_time(self) -> float:
         """About CANDIDATES_PER_CHUNK candidates (at most the whole run)."""
         t_end = self.spec.run.equilibration + self.spec.run.duration
         return min(t_end, CANDIDATES_PER_CHUNK / total_rate(self.state))
 
-    def advance(self, t_target: float) -> None:
-        """Run the kernel until simulation time ``t_target`` (chunking never changes the trajectory)."""
-        while True:
-            self.log.n, self.samples.n, done = K.advance(self.state, float(t_target), self.log.array, self.log.n,
-                                                         self.samples.array, self.samples.n)
-            if done:
-                return
-            if self.log.n == len(self.log.array):
-                self.log.grow()
-            if self.samples.n == len(self.samples.array):
-                self.samples.grow()
+    def nonfinite_cause(self) -> str:
+        """Names the first disk (or object) whose velocity is not finite."""
+        gas, V = self.state.gas, self.state.V
+        bad = np.flatnonzero(~np.isfinite(gas[:, 0]) | ~np.isfinite(gas[:, 1]))
+        bad_V = np.flatnonzero(~np.isfinite(V))
+        who = f"disk {bad[0]}" if len(bad) else f"object {bad_V[0]}" if len(bad_V) else "a velocity"
+        return (f"DSMC: a non-finite velocity ({who}) made the next candidate time NaN at "
+                f"t = {self.state.sc[L.S_TIME]}")
 
     def counters(self) -> dict:
-        """Event counts: events (candidates), collisions (disk-disk), object_collisions, ..."""
-        c = self.state.cnt
-        return {"events": int(c[L.C_CAND_DD] + c[L.C_CAND_OBJ]), "collisions": int(c[L.C_COLL_DD]),
-                "object_collisions": int(c[L.C_COLL_OBJ]),
+        """Event counts: collisions (disk-disk), object_collisions, bath_kicks (of single disks:
+        N per split-bath kick; 0 with the exact lazy bath, which has none), candidates and
+        bound violations (disk-disk and object), rebases of the lazy bath's sums."""
+        c, n = self.state.cnt, self.spec.gas.n_disks
+        return {"collisions": int(c[L.C_COLL_DD]), "object_collisions": int(c[L.C_COLL_OBJ]),
+                "bath_kicks": n * int(c[L.C_KICK]),
+                "candidates": int(c[L.C_CAND_DD] + c[L.C_CAND_OBJ]),
                 "disk_candidates": int(c[L.C_CAND_DD]), "object_candidates": int(c[L.C_CAND_OBJ]),
                 "disk_violations": int(c[L.C_VIOL_DD]), "object_violations": int(c[L.C_VIOL_OBJ]),
-                "resums": int(c[L.C_REBASES]), "bath_kicks": int(c[L.C_KICK])}
-
-    def get_state(self) -> dict:
-        """Exact copy of the state (numpy arrays), incl. the RNG and the logs."""
-        state = {name: getattr(self.state, name).copy() for name in _CHECKPOINT_ARRAYS}
-        return {**state, "log": self.log.raw(), "samples": self.samples.raw()}
-
-    def set_state(self, state: dict) -> None:
-        """Restore a state from :meth:`get_state` (same spec and seed)."""
-        if state["gas"].shape != self.state.gas.shape:
-            raise ValueError("checkpoint has a different number of disks")
-        for name in _CHECKPOINT_ARRAYS:
-            getattr(self.state, name)[...] = state[name]
-        self.log.restore(state["log"])
-        self.samples.restore(state["samples"])
-
-    def measured(self):
-        """``(log, samples, V_start)`` of the measured window (the kernel records nothing before
-        it); ``V_start`` holds every object's velocity at the window's start."""
-        return self.log.records(), self.samples.records(), self.state.V_start.copy()
+                "rebases": int(c[L.C_REBASES])}
 
     def diagnostics(self) -> dict:
-        """Counters, acceptance, bound violations and the final velocity statistics."""
+        """Counters, the knobs (time scheme, Enskog factors) and the checks: acceptance, bound
+        violations and the final velocity kurtosis."""
         c = self.counters()
         cand_dd, cand_obj = max(c["disk_candidates"], 1), max(c["object_candidates"], 1)
         u = self.velocities()
-        u = u - u.mean(axis=0)
+        u = u - column_means(u)
+        u2 = u * u
         scheme = ("exact: uniformisation + lazy exact Ornstein-Uhlenbeck bath" if self.bath_step is None
                   else f"Strang splitting of the bath, step {self.bath_step}")
-        return {**c, "time_scheme": scheme,
-                "disk_acceptance": c["collisions"] / cand_dd,
-                "object_acceptance": c["object_collisions"] / cand_obj,
-                "disk_violation_fraction": c["disk_violations"] / cand_dd,
-                "object_violation_fraction": c["object_violations"] / cand_obj,
-                "enskog_chi_dd": self.chi_dd, "enskog_chi_wall": self.chi_wall,
-                "final_velocity_kurtosis": float(np.mean(u ** 4) / np.mean(u ** 2) ** 2)}
-
-    def frames(self):
-        """None: DSMC has no positions."""
-        return None
+        return {"counters": c,
+                "knobs": {"time_scheme": scheme, "enskog_chi_dd": self.chi_dd, "enskog_chi_wall": self.chi_wall,
+                          "majorant_factor": self.spec.dsmc.majorant_factor},
+                "checks": {"disk_acceptance": c["collisions"] / cand_dd,
+                           "object_acceptance": c["object_collisions"] / cand_obj,
+                           "disk_violation_fraction": c["disk_violations"] / cand_dd,
+                           "object_violation_fraction": c["object_violations"] / cand_obj,
+                           "final_velocity_kurtosis": mean(u2 * u2) / mean(u2) ** 2}}
 
     # ------------------------------------------------------------------ views (no state change)
     @property

@@ -1,22 +1,25 @@
-"""The chunked run loop shared by the simulation engines.
+"""The chunked run loop of the simulations, and what happens between its chunks.
 
-A *stepper* owns an engine's state (plain numpy arrays) and advances it with numba kernels:
+:func:`drive` advances a stepper (:mod:`granratchet_md.stepper`) to ``t_end`` in chunks of
+``chunk_time`` of simulation time, ending on multiples of it, and does, in this order:
 
-* ``stepper.time``: current simulation time;
-* ``stepper.advance(t_target)``: process everything up to ``t_target`` without altering the
-  state at the stop, so the chunking never changes the trajectory;
-* ``stepper.counters()``: dict with at least ``"events"`` and ``"collisions"``;
-* ``stepper.get_state()`` / ``stepper.set_state(state)``: the exact state (including RNG
-  state and the logs so far) as a dict of numpy arrays.
+1. inside a chunk, for every *timed writer* (one with a ``period``, e.g. :class:`FrameWriter`)
+   due before the chunk's end: advance to its time, let it write (a stop never changes the
+   trajectory, so writers never change the numbers);
+2. advance to the end of the chunk (capped at ``t_end``);
+3. ask the stop rule ``until(stepper) -> (done, note)`` (a target error reached);
+4. let every *chunk writer* (no ``period``, e.g. :class:`ProgressWriter`) write, with the note;
+5. write the checkpoint (:class:`Checkpoint`) when its wall-clock interval has passed or
+   Ctrl-C was pressed;
+6. stop on Ctrl-C, on the stop rule, or at ``t_end``.
 
-:func:`drive` runs, in this order, for each chunk: ``advance`` to the next multiple of
-``chunk_time`` (capped at ``t_end``); report progress (:class:`granratchet_md.progress.Progress`:
-simulation time, collisions/s, ETA; a bar on a terminal, a line every 10 s elsewhere); write the checkpoint if ``checkpoint_every`` wall seconds have passed; stop if Ctrl-C was
-pressed. A first Ctrl-C finishes the current chunk, writes the checkpoint and returns with
-``interrupted=True`` (the caller then builds a partial result); a second one aborts at once.
-Checkpoints are ``.npz`` files written to a temporary name and renamed, so a killed process
-leaves either the previous or the new checkpoint, never a torn one. If ``checkpoint`` exists when
-:func:`drive` starts, the run resumes from it bit-identically.
+At the end every writer closes and the checkpoint is written once more. A first Ctrl-C
+finishes the current chunk, writes the checkpoint and returns with ``interrupted=True`` (the
+caller then builds a partial result); a second one aborts at once. A checkpoint is exact (the
+stepper's declared arrays with the RNG state, its buffers, its time, and the state of every
+writer that keeps one), written to a temporary name and renamed, so a killed process leaves
+either the previous or the new checkpoint, never a torn one; if it exists when :func:`drive`
+starts, the run resumes from it bit-identically.
 """
 
 from __future__ import annotations
@@ -73,25 +76,149 @@ class CheckpointMismatch(ValueError):
     """The checkpoint belongs to another spec, engine, seed or state layout."""
 
 
-def drive(stepper, t_end: float, *, chunk_time: float, progress=None, checkpoint=None,
-          meta: dict | None = None, checkpoint_every: float = 60.0, label: str = "",
-          until=None) -> DriveOutcome:
-    """Advance ``stepper`` to ``t_end`` in chunks; see the module docstring for the order of things.
+# ---------------------------------------------------------------------------------- writers
+class Writer:
+    """Something the loop does between chunks; it reads the stepper and never changes it.
 
-    ``meta`` identifies the run (spec hash, engine, seed, state layout: each engine's
-    ``checkpoint_meta``); a checkpoint whose meta differs is refused with
-    :class:`CheckpointMismatch`. ``until(stepper) -> (done, status)``, if given, is asked after
-    every chunk: ``done`` ends the run there (``DriveOutcome.stopped``), ``status`` joins the
-    progress report (a pure function of the state, so a resumed run stops where it would have).
+    ``period`` None: :meth:`write` after every chunk; a number: at every multiple of it in
+    simulation time (from 0). ``name`` prefixes the entries of :meth:`get_state` in a checkpoint.
     """
-    meta = dict(meta or {})
-    resumed = False
-    if checkpoint is not None and Path(checkpoint).exists():
-        state, saved = load_checkpoint(checkpoint)
-        if saved != meta:
-            raise CheckpointMismatch(f"checkpoint {checkpoint} was written for {saved}, not {meta}")
+
+    period: float | None = None
+    name: str = "writer"
+
+    def start(self, stepper) -> None:
+        """The loop starts (after a resume, at the checkpoint's time)."""
+
+    def write(self, stepper, note: str = "") -> None:
+        """Record or report the stepper's state now (``note``: the stop rule's status)."""
+
+    def close(self, stepper) -> None:
+        """The run is over (or interrupted)."""
+
+    def get_state(self) -> dict:
+        """Arrays a checkpoint must keep for a resumed run to write what this one would have."""
+        return {}
+
+    def set_state(self, state: dict) -> None:
+        """Restore :meth:`get_state`."""
+
+
+class ProgressWriter(Writer):
+    """Progress on stderr after every chunk: simulation time, disk-disk collisions per wall
+    second, the stop rule's note, ETA (:class:`granratchet_md.progress.Progress`)."""
+
+    name = "progress"
+
+    def __init__(self, label: str, t_end: float, enabled=None):
+        self.label, self.t_end, self.enabled = label, t_end, enabled
+        self.report = None
+
+    def start(self, stepper) -> None:
+        self.last_wall, self.last_coll = time.perf_counter(), stepper.counters()["collisions"]
+        self.report = Progress(self.t_end, initial=stepper.time, label=self.label, enabled=self.enabled)
+
+    def write(self, stepper, note: str = "") -> None:
+        now, coll = time.perf_counter(), stepper.counters()["collisions"]
+        status = f"{(coll - self.last_coll) / max(now - self.last_wall, 1e-9):.3g} coll/s"
+        self.report.update(stepper.time, f"{status}, {note}" if note else status)
+        self.last_wall, self.last_coll = now, coll
+
+    def close(self, stepper) -> None:
+        if self.report is not None:
+            self.report.close()
+
+
+class FrameWriter(Writer):
+    """Position frames (``stepper.frame()``) at every multiple of ``period`` up to the end."""
+
+    name = "frames"
+
+    def __init__(self, period: float):
+        self.period = float(period)
+        self.time, self.disks, self.object = [], [], []
+
+    def write(self, stepper, note: str = "") -> None:
+        frame = stepper.frame()
+        self.time.append(stepper.time)
+        self.disks.append(frame["disks"])
+        self.object.append(frame["object"])
+
+    def frames(self) -> dict | None:
+        """``RunResult.frames``: time, disks (k, N, 2), object (k, 2) or None; None without any."""
+        if not self.time:
+            return None
+        has_object = self.object[0] is not None
+        return {"time": np.array(self.time), "disks": np.array(self.disks),
+                "object": np.array(self.object, dtype=float) if has_object else None}
+
+    def get_state(self) -> dict:
+        f = self.frames()
+        if f is None:
+            return {"time": np.zeros(0)}
+        return {"time": f["time"], "disks": f["disks"], **({"object": f["object"]} if f["object"] is not None else {})}
+
+    def set_state(self, state: dict) -> None:
+        self.time = list(state["time"])
+        self.disks = list(state.get("disks", []))
+        self.object = [tuple(p) for p in state["object"]] if "object" in state else [None] * len(self.time)
+
+    def next_time(self) -> float:
+        """The time of the next frame: the first multiple of ``period`` not yet written."""
+        return len(self.time) * self.period
+
+
+class Checkpoint:
+    """An exact checkpoint file: the stepper's state (:meth:`Stepper.get_state`) and the writers'
+    states (entries ``<writer name>.<key>``), with ``meta`` identifying the run (spec hash,
+    engine, seed, state layout); written at most every ``every`` wall seconds by :func:`drive`."""
+
+    def __init__(self, path, meta: dict, every: float = 60.0):
+        self.path, self.meta, self.every = Path(path), dict(meta), float(every)
+        self.last_save = time.perf_counter()
+
+    def resume(self, stepper, writers) -> bool:
+        """Restore the stepper and the writers from the file if it exists (True), refusing one
+        written for another run (:class:`CheckpointMismatch`)."""
+        if not self.path.exists():
+            return False
+        state, saved = load_checkpoint(self.path)
+        if saved != self.meta:
+            raise CheckpointMismatch(f"checkpoint {self.path} was written for {saved}, not {self.meta}")
+        for w in writers:
+            prefix = f"{w.name}."
+            w.set_state({k[len(prefix):]: state.pop(k) for k in list(state) if k.startswith(prefix)})
         stepper.set_state(state)
-        resumed = True
+        return True
+
+    def save(self, stepper, writers) -> None:
+        state = stepper.get_state()
+        for w in writers:
+            state.update({f"{w.name}.{k}": v for k, v in w.get_state().items()})
+        save_checkpoint(self.path, state, self.meta)
+        self.last_save = time.perf_counter()
+
+    def due(self) -> bool:
+        return time.perf_counter() - self.last_save >= self.every
+
+
+# ---------------------------------------------------------------------------------- the loop
+def drive(stepper, t_end: float, *, chunk_time: float, writers=(), checkpoint: Checkpoint | None = None,
+          until=None) -> DriveOutcome:
+    """Advance ``stepper`` to ``t_end`` in chunks; the order of things: the module docstring.
+
+    ``writers``: :class:`Writer` objects (timed ones are due at multiples of their ``period``);
+    ``checkpoint``: a :class:`Checkpoint` (resumed from if its file exists); ``until(stepper) ->
+    (done, note)``, if given, is asked after every chunk: ``done`` ends the run there
+    (``DriveOutcome.stopped``), ``note`` joins the progress report (a pure function of the
+    state at a chunk's end, so a resumed run stops where it would have).
+    """
+    writers = list(writers)
+    timed = [w for w in writers if w.period is not None]
+    chunked = [w for w in writers if w.period is None]
+    resumed = checkpoint is not None and checkpoint.resume(stepper, writers)
+    for w in writers:
+        w.start(stepper)
     stop = threading.Event()
     previous = None
 
@@ -103,30 +230,40 @@ def drive(stepper, t_end: float, *, chunk_time: float, progress=None, checkpoint
 
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGINT, on_sigint)
-    report = Progress(t_end, initial=stepper.time, label=label, enabled=progress)
-    wall0 = last_save = time.perf_counter()
-    last_wall, last_coll = wall0, stepper.counters()["collisions"]
+    wall0 = time.perf_counter()
     stopped = bool(resumed and until is not None and until(stepper)[0])   # a run that had stopped
     try:
         while stepper.time < t_end and not stop.is_set() and not stopped:
             target = min(t_end, (math.floor(stepper.time / chunk_time + 1e-9) + 1) * chunk_time)
+            _write_timed(stepper, timed, target)
             stepper.advance(target)
-            now = time.perf_counter()
-            coll = stepper.counters()["collisions"]
-            status = f"{(coll - last_coll) / max(now - last_wall, 1e-9):.3g} coll/s"
+            note = ""
             if until is not None:
-                stopped, extra = until(stepper)
-                status = f"{status}, {extra}" if extra else status
-            report.update(stepper.time, status)
-            last_wall, last_coll = now, coll
-            if checkpoint is not None and (now - last_save >= checkpoint_every or stop.is_set()):
-                save_checkpoint(checkpoint, stepper.get_state(), meta)
-                last_save = now
+                stopped, note = until(stepper)
+            for w in chunked:
+                w.write(stepper, note)
+            if checkpoint is not None and (checkpoint.due() or stop.is_set()):
+                checkpoint.save(stepper, writers)
+        if stepper.time >= t_end:
+            _write_timed(stepper, timed, t_end, inclusive=True)
     finally:
-        report.close()
+        for w in writers:
+            w.close(stepper)
         if previous is not None:
             signal.signal(signal.SIGINT, previous)
     if checkpoint is not None:
-        save_checkpoint(checkpoint, stepper.get_state(), meta)
+        checkpoint.save(stepper, writers)
     return DriveOutcome(interrupted=stop.is_set(), wall_seconds=time.perf_counter() - wall0, resumed=resumed,
                         stopped=stopped)
+
+
+def _write_timed(stepper, timed, target: float, inclusive: bool = False) -> None:
+    """Advance to every timed writer's times before ``target`` (at or before, ``inclusive``), in
+    time order, and let it write there."""
+    while timed:
+        w = min(timed, key=lambda w: w.next_time())
+        t = w.next_time()
+        if t > target or (t == target and not inclusive):
+            return
+        stepper.advance(t)
+        w.write(stepper)

@@ -26,12 +26,13 @@ objects share one gas, so their values are not independent).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from .records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE
 from .reductions import column_means, cumulative, mean, power, total
-from .results import Histogram, RunResult, TransitionRates, empty_summary
+from .results import Histogram, TransitionRates
 from .statistics import block_average, jackknife
 from .timescales import timescales
 
@@ -197,24 +198,45 @@ def _object_stats(objects: list, M: float, width, gas_series) -> dict:
     return out
 
 
-def simulation_result(spec, *, engine: str, seed, log, samples, t_start: float, t_end: float,
-                      V_start, events: int, wall_seconds: float, diagnostics=None,
-                      frames=None) -> RunResult:
-    """Summary, series, P(V) and W(V|V') of a simulated window ``[t_start, t_end]``.
+@dataclass(frozen=True)
+class Window:
+    """The measured window ``[t_start, t_end]`` and every object's V at ``t_start`` (one value
+    per object: K >= 2 are DSMC test objects, which do not act back on the gas)."""
+
+    t_start: float
+    t_end: float
+    V_start: np.ndarray
+
+    @property
+    def duration(self) -> float:
+        return self.t_end - self.t_start
+
+
+@dataclass
+class Measurement:
+    """What a simulated window gives: the summary's observables (``SUMMARY_KEYS`` that are not
+    about the run itself: engine, events, wall time ...), the series, P(V) and W(V|V')."""
+
+    summary: dict
+    series: dict
+    p_V: Histogram | None
+    W: TransitionRates | None
+
+
+def measure(spec, log, samples, window: Window) -> Measurement:
+    """Summary values with their errors, series, P(V) and W(V|V') of a simulated window.
 
     ``log``: object collisions in the window (``COLLISION_LOG_DTYPE``, time-ordered; empty for a
     gas-only spec); ``samples``: gas samples (``SAMPLE_DTYPE``) at ``t_start + k dt``,
-    ``k = 0..K`` with ``dt = spec.run.sample_interval``; ``V_start``: V at ``t_start`` (one
-    value per object: K >= 2 are DSMC test objects, which do not act back on the gas).
+    ``k = 0..K`` with ``dt = spec.run.sample_interval``. Units: those of the spec (velocities in
+    sqrt(T_b/m) for the defaults; eqs. "rules", "trate" for W).
     """
     log = np.asarray(log, dtype=COLLISION_LOG_DTYPE) if log is not None else np.zeros(0, COLLISION_LOG_DTYPE)
     samples = np.asarray(samples, dtype=SAMPLE_DTYPE)
     gas = spec.gas
     N, m = gas.n_disks, gas.mass
-    duration = t_end - t_start
-    summary = empty_summary(engine, spec)
-    summary.update(duration=duration, events=int(events), wall_seconds=float(wall_seconds))
-    diagnostics = dict(diagnostics or {})
+    t_start, t_end = window.t_start, window.t_end
+    summary = {"duration": window.duration}
 
     # ---------------------------------------------------------------- gas
     s = samples[1:] if len(samples) > 1 else samples       # sample at the end of each interval
@@ -223,7 +245,7 @@ def simulation_result(spec, *, engine: str, seed, log, samples, t_start: float, 
     summary.update(T_g=T_g, T_g_err=T_g_err, mean_vx=mean(vx), mean_vy=mean(vy),
                    mean_vx_err=block_average(vx)[1], mean_vy_err=block_average(vy)[1])
     n_dd = samples["n_dd"][-1] - samples["n_dd"][0]
-    summary["disk_collision_rate"] = 2.0 * n_dd / (N * duration)
+    summary["disk_collision_rate"] = 2.0 * n_dd / (N * window.duration)
     series = {"time": samples["time"], "T_g": 0.5 * m * (samples["sum_v2"] / N - (samples["sum_vx"] ** 2 + samples["sum_vy"] ** 2) / N ** 2),
               "mean_vx": samples["sum_vx"] / N, "mean_vy": samples["sum_vy"] / N}
 
@@ -231,7 +253,7 @@ def simulation_result(spec, *, engine: str, seed, log, samples, t_start: float, 
     T_r = None
     if spec.object is not None:
         M = spec.object.mass
-        V_starts = np.atleast_1d(np.asarray(V_start, dtype=float))
+        V_starts = np.atleast_1d(np.asarray(window.V_start, dtype=float))
         reaction = -(M / m) / N if len(V_starts) == 1 else 0.0
         grid = samples["time"] if len(samples) > 1 else np.array([t_start, t_end])
         u_samples = samples["sum_vx"] / N if len(samples) > 1 else np.zeros(2)
@@ -250,13 +272,10 @@ def simulation_result(spec, *, engine: str, seed, log, samples, t_start: float, 
         edges = default_edges(values, weights, velocity_lattice(spec))
         p_V = pooled_histogram(values, weights, edges)
         W = transition_rates(log, values, weights, edges)
-        diagnostics["objects"] = len(V_starts)
     ts = timescales(spec, T_g=T_g, T_r=T_r) if T_g > 0 else None
     if ts is not None:
         summary.update(tau_dd=ts.tau_dd, tau_b=ts.tau_b, tau_rd0=ts.tau_rd0, tau_dr0=ts.tau_dr0,
                        regime=ts.regime)
         if ts.V_th is not None:
             summary["V_th"] = ts.V_th
-    return RunResult(engine=engine, spec=spec, seed=seed, summary=summary, series=series,
-                     collision_log=log if spec.object is not None else None, p_V=p_V, W=W,
-                     diagnostics=diagnostics, frames=frames)
+    return Measurement(summary=summary, series=series, p_V=p_V, W=W)

@@ -59,24 +59,6 @@ def _row_sums(a, out) -> None:
         out[i] = _total(a[i])
 
 
-@njit(cache=True)
-def _squared_deviations(x, centre) -> float:
-    """Compensated sum of ``(x - centre)^2`` in index order."""
-    s = 0.0
-    c = 0.0
-    for v in x:
-        d = (v - centre) * (v - centre)
-        t = s + d
-        if s >= d:
-            c += (s - t) + d
-        else:
-            c += (d - t) + s
-        s = t
-    if not math.isfinite(s):
-        return s
-    return s + c
-
-
 def _flat(x) -> np.ndarray:
     return np.ascontiguousarray(x, dtype=np.float64).reshape(-1)
 
@@ -97,7 +79,8 @@ def variance(x, ddof: int = 0) -> float:
     x = _flat(x)
     if len(x) <= ddof:
         return math.nan
-    return float(_squared_deviations(x, mean(x))) / (len(x) - ddof)
+    d = x - mean(x)
+    return float(_total(d * d)) / (len(x) - ddof)
 
 
 def cumulative(x) -> np.ndarray:

@@ -40,8 +40,31 @@ SUMMARY_KEYS = (
     "collision_rate_err", "disk_collision_rate", "duration", "events", "wall_seconds",
     "tau_dd", "tau_b", "tau_rd0", "tau_dr0", "regime",
     "mean_V_gas", "mean_V_gas_err", "T_r_gas", "T_r_gas_err", "eta_gas", "eta_gas_err",
-    "recollision_fraction", "target_reached",
+    "recollision_fraction", "target_reached", "candidates",
 )
+#: the counters of a simulation's ``diagnostics["counters"]`` and what each means; a name means
+#: one thing in every engine that reports it (``SHARED_COUNTERS`` in both simulations), and
+#: ``events`` / ``candidates`` are also summary keys (null for the engine without them)
+COUNTERS = {
+    "collisions": "disk-disk collisions since t = 0",
+    "object_collisions": "object-disk collisions since t = 0 (of all K test objects)",
+    "bath_kicks": "bath kicks of single disks since t = 0 (EDMD: every disk once per bath interval; "
+                  "DSMC: N per kick of its split bath, none with its exact lazy bath)",
+    "events": "EDMD: events popped from the calendar (collisions, stale candidates, cell crossings, "
+              "region updates, kicks)",
+    "cell_crossings": "EDMD: cell crossings", "invalidated": "EDMD: stale disk-disk candidates popped",
+    "tc_activations": "EDMD: collisions made elastic by the TC guard",
+    "region_updates": "EDMD: moves of the object's region of interest",
+    "clock_shifts": "EDMD: shifts of the internal clock",
+    "candidates": "DSMC: candidate events of the uniformised process (disk-disk and object, accepted or not)",
+    "disk_candidates": "DSMC: disk-disk candidates", "object_candidates": "DSMC: object candidates",
+    "disk_violations": "DSMC: disk-disk candidates above their majorant",
+    "object_violations": "DSMC: object candidates above their majorant",
+    "rebases": "DSMC: rebases of the lazy bath (its sums recomputed, the OU reference moved)",
+}
+SHARED_COUNTERS = ("collisions", "object_collisions", "bath_kicks")
+#: the keys of a simulation's diagnostics, the same in both engines
+DIAGNOSTICS_KEYS = ("counters", "knobs", "checks", "interrupted", "resumed", "warnings")
 #: the gas-frame keys and the lab-frame keys they equal for a gas at rest (theory engines)
 GAS_FRAME_KEYS = {"mean_V_gas": "mean_V", "T_r_gas": "T_r", "eta_gas": "eta"}
 

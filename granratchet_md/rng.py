@@ -10,12 +10,11 @@ Normal and exponential deviates come from 256-layer ziggurats (Marsaglia & Tsang
 Softw. 5 (2000)): one 64-bit draw gives the layer (low 8 bits) and a uniform (high 53 bits);
 98.5% (normal) and 97.8% (exponential) of the draws return after one multiplication and one
 comparison, the rest go to the wedge or tail (exact rejection), so the distributions are exact
-up to the 53-bit resolution. Measured: 2.7 ns per normal against 6.5 ns for Marsaglia's polar
-method, and no logarithm on the critical path of an event loop (-log(1 - U) made the DSMC
-candidate loop 1.2x slower with the bath, 1.4x without). Draw functions are compiled with
-``_nrt=False`` (no reference counting of the state array on every call) and inlined: callers
-must be ``_nrt=False`` too, or every draw pays two atomic reference-count updates (16 ns
-instead of 2.7 ns, measured).
+up to the 53-bit resolution, with no logarithm on the critical path of an event loop (a draw
+costs less than half of Marsaglia's polar method's; the measured figures are in docs/dsmc.md).
+Draw functions are compiled with ``_nrt=False`` (no reference counting of the state array on
+every call) and inlined: callers must be ``_nrt=False`` too, or every draw pays two atomic
+reference-count updates, several times the cost of the draw itself.
 """
 
 from __future__ import annotations

@@ -1,38 +1,29 @@
 """The one run path of every simulation engine (EDMD, DSMC): spec to RunResult.
 
-An engine contributes a *stepper* class; this module does everything else, the same way for
-both. :func:`run` does, in this order:
+An engine contributes a stepper class (the contract of :mod:`granratchet_md.stepper`); this
+module does everything else, the same way for both. :func:`run` does, in this order:
 
-1. load the spec (preset, path, dict or Spec) and resolve the seed (``run.seed`` unless given);
-2. build the stepper ``Stepper(spec, seed)``: the initial state, every random number from the
-   seed (streams ``rng.STREAM_INIT`` and ``rng.STREAM_DYNAMICS``);
+1. load the spec (preset, path, dict or Spec);
+2. build the stepper ``Stepper(spec, seed)``: the seed resolved (``run.seed`` unless given), the
+   initial state, every random number from the seed (streams ``rng.STREAM_INIT`` and
+   ``rng.STREAM_DYNAMICS``);
 3. drive it to ``t_end = run.equilibration + run.duration`` in chunks of
-   ``stepper.chunk_time()`` (:func:`granratchet_md.driver.drive`: progress, checkpoints that
-   carry :func:`checkpoint_meta`, resume, Ctrl-C);
+   ``stepper.chunk_time()`` (:func:`granratchet_md.driver.drive`) with its writers: progress on
+   stderr, position frames (``[edmd] frame_interval``, engines with positions), and the exact
+   checkpoint (carrying :func:`checkpoint_meta`; resumed if it exists; Ctrl-C);
 4. cut the measured window ``[t_start, t_stop]``: ``t_start = run.equilibration``, ``t_stop``
-   the last gas sample reached (``t_end`` unless interrupted);
-5. compute the result from the window's collision log and gas samples
-   (:func:`granratchet_md.observables.simulation_result`), with the stepper's diagnostics;
-6. warn (:class:`NotConvergedWarning`, also listed in ``diagnostics["warnings"]``) when the
+   the last gas sample reached (``t_end`` unless interrupted or stopped);
+5. measure the window: summary values and errors, series, P(V) and W(V|V') as pure functions of
+   its collision log and gas samples (:func:`granratchet_md.observables.measure`);
+6. assemble the :class:`RunResult`: the measurement, the run's own keys (engine, spec hash,
+   events or candidates, wall time), the stepper's diagnostics and the frames;
+7. warn (:class:`NotConvergedWarning`, also listed in ``diagnostics["warnings"]``) when the
    window is shorter than ``CONVERGED_RELAXATIONS`` relaxation times of the object
    (:func:`granratchet_md.timescales.object_relaxation_time`).
 
 With ``[run] target_error`` (:class:`TargetError`) ``duration`` is the maximum: step 3 also asks,
 after each chunk, whether the window's errors have reached the target, and stops there; the
 summary's ``target_reached`` says whether they did (None without a target).
-
-A stepper exposes its state, its measured window and its diagnostics, nothing else:
-
-* ``STATE_LAYOUT``: version of its checkpoint layout (a checkpoint of another is refused);
-* ``time``, ``advance(t)``, ``counters()``, ``get_state()``, ``set_state(state)``: the driver's
-  protocol (``counters()["collisions"]`` counts disk-disk collisions in every engine);
-* ``chunk_time()``: simulation time of a chunk (about a second of work);
-* ``measured()``: ``(log, samples, V_start)`` from ``t_start`` on: the object's collisions
-  (``records.COLLISION_LOG_DTYPE``), the gas samples (``records.SAMPLE_DTYPE``, at
-  ``t_start + k run.sample_interval``) and V at ``t_start``;
-* ``diagnostics()``: a JSON-able dict of engine facts (counters, knobs, checks); it must not
-  change the state;
-* ``frames()``: position frames (``RunResult.frames``) or None.
 """
 
 from __future__ import annotations
@@ -40,8 +31,9 @@ from __future__ import annotations
 import math
 import warnings
 
-from .driver import RunInterrupted, drive
-from .observables import simulation_result
+from .driver import Checkpoint, FrameWriter, ProgressWriter, RunInterrupted, drive
+from .observables import Window, measure
+from .results import RunResult, empty_summary
 from .spec import load_spec
 from .timescales import object_relaxation_time, stationary_gas_temperature, timescales
 
@@ -75,18 +67,21 @@ def convergence_warnings(spec, summary: dict) -> list:
             f"{CONVERGED_RELAXATIONS * tau:.2g} is advised"]
 
 
-def window_result(engine, spec, seed, stepper, t_stop, diagnostics=None, wall_seconds=0.0):
-    """The result of the measured window up to the last gas sample at or before ``t_stop``
-    (None while the window holds fewer than two samples)."""
+def measured_window(spec, stepper, t_stop: float):
+    """``(log, samples, Window)`` of the measured window up to the last gas sample at or before
+    ``t_stop`` (None while the window holds fewer than two samples)."""
     log, samples, V_start = stepper.measured()
     samples = samples[samples["time"] <= t_stop]
     if len(samples) < 2:
         return None
     t_stop = float(samples["time"][-1])   # an interrupted or stopped run ends at its last sample
-    return simulation_result(spec, engine=engine, seed=seed, log=log[log["time"] <= t_stop], samples=samples,
-                             t_start=spec.run.equilibration, t_end=t_stop, V_start=V_start,
-                             events=stepper.counters()["events"], wall_seconds=wall_seconds,
-                             diagnostics=diagnostics or {}, frames=stepper.frames())
+    return log[log["time"] <= t_stop], samples, Window(spec.run.equilibration, t_stop, V_start)
+
+
+def measure_window(spec, stepper, t_stop: float):
+    """The :class:`observables.Measurement` of the window up to ``t_stop`` (None: < 2 samples)."""
+    window = measured_window(spec, stepper, t_stop)
+    return None if window is None else measure(spec, *window)
 
 
 def target_errors(spec, summary: dict) -> list:
@@ -115,10 +110,10 @@ class TargetError:
 
     GROWTH = 1.1
 
-    def __init__(self, engine: str, spec, seed: int, chunk_time: float):
+    def __init__(self, spec, chunk_time: float):
         """``chunk_time``: the engine's; chunks are cut to at most one check step, (GROWTH - 1)
         times the minimum window, so the run stops within one step of the target."""
-        self.engine, self.spec, self.seed = engine, spec, seed
+        self.spec = spec
         self.target = spec.run.target_error
         self.minimum = CONVERGED_RELAXATIONS * predicted_relaxation_time(spec)
         self.chunk_time = min(chunk_time, (self.GROWTH - 1.0) * self.minimum)
@@ -144,14 +139,12 @@ class TargetError:
         window = stepper.time - self.spec.run.equilibration
         if not self._due(window):
             return False, f"target {self.target:g} (checked from t = {self.spec.run.equilibration + self.minimum:.4g})"
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", NotConvergedWarning)
-            result = window_result(self.engine, self.spec, self.seed, stepper, stepper.time)
-        if result is None:
+        measurement = measure_window(self.spec, stepper, stepper.time)
+        if measurement is None:
             return False, ""
-        errors = [e for e in target_errors(self.spec, result.summary) if e is not None]
+        errors = [e for e in target_errors(self.spec, measurement.summary) if e is not None]
         worst = max(errors) if errors else math.inf
-        return self.reached(result.summary), f"error {worst:.3g} / target {self.target:g}"
+        return self.reached(measurement.summary), f"error {worst:.3g} / target {self.target:g}"
 
 
 def predicted_relaxation_time(spec) -> float:
@@ -167,34 +160,46 @@ def predicted_relaxation_time(spec) -> float:
 def run(engine: str, stepper_class, spec, *, seed: int | None = None, progress=None, checkpoint=None):
     """Run the simulation ``engine`` with ``stepper_class`` on ``spec`` -> RunResult (module docstring).
 
-    ``progress``: None or True (report on stderr), False (silent); ``checkpoint``: a path,
-    resumed if it exists and rewritten between chunks. An interrupted run (Ctrl-C) returns the
-    partial window; :class:`driver.RunInterrupted` if that holds fewer than two samples.
+    ``seed``: of every random stream (None: ``run.seed``); ``progress``: None or True (report on
+    stderr), False (silent); ``checkpoint``: a path, resumed if it exists and rewritten between
+    chunks. An interrupted run (Ctrl-C) returns the partial window; :class:`driver.RunInterrupted`
+    if that holds fewer than two samples.
     """
     spec = load_spec(spec)
-    seed = spec.run.seed if seed is None else int(seed)
     stepper = stepper_class(spec, seed)
     t_start = spec.run.equilibration
     t_end = t_start + spec.run.duration
     chunk_time, target = stepper.chunk_time(), None
     if spec.run.target_error:
-        target = TargetError(engine, spec, seed, chunk_time)
+        target = TargetError(spec, chunk_time)
         chunk_time = target.chunk_time     # chunks no longer than a check step
-    outcome = drive(stepper, t_end, chunk_time=chunk_time, progress=progress, checkpoint=checkpoint,
-                    meta=checkpoint_meta(engine, spec, seed, stepper.STATE_LAYOUT), label=engine, until=target)
+    frames = FrameWriter(spec.edmd.frame_interval) if stepper.HAS_POSITIONS and spec.edmd.frame_interval else None
+    writers = [ProgressWriter(engine, t_end, enabled=progress)] + ([frames] if frames else [])
+    saver = None if checkpoint is None else Checkpoint(
+        checkpoint, checkpoint_meta(engine, spec, stepper.seed, stepper.STATE_LAYOUT))
+    outcome = drive(stepper, t_end, chunk_time=chunk_time, writers=writers, checkpoint=saver, until=target)
     t_stop = min(stepper.time, t_end)
     if t_stop <= t_start:
         raise RunInterrupted(f"interrupted at t = {t_stop:.6g}, before the measurement started (t = {t_start:.6g})")
-    diagnostics = {**stepper.diagnostics(), "interrupted": outcome.interrupted, "resumed": outcome.resumed}
-    result = window_result(engine, spec, seed, stepper, t_stop, diagnostics, outcome.wall_seconds)
-    if result is None:
+    window = measured_window(spec, stepper, t_stop)
+    if window is None:
         if outcome.interrupted:
             raise RunInterrupted(f"interrupted at t = {t_stop:.6g}, before the measured window had two samples")
         raise RuntimeError(f"{engine} run stopped before the measured window had two samples")
+    measurement = measure(spec, *window)
+    summary = {**empty_summary(engine, spec), **measurement.summary}
+    counters = stepper.counters()
+    summary.update(events=counters.get("events"), candidates=counters.get("candidates"),
+                   wall_seconds=float(outcome.wall_seconds))
     if target is not None:
-        result.summary["target_reached"] = target.reached(result.summary)
-    messages = convergence_warnings(spec, result.summary)
-    result.diagnostics["warnings"] = messages
+        summary["target_reached"] = target.reached(summary)
+    diagnostics = {**stepper.diagnostics(), "interrupted": outcome.interrupted, "resumed": outcome.resumed}
+    if spec.object is not None:
+        diagnostics["objects"] = len(window[2].V_start)
+    diagnostics["warnings"] = messages = convergence_warnings(spec, summary)
     for message in messages:
         warnings.warn(message, NotConvergedWarning, stacklevel=3)
-    return result
+    log = window[0]
+    return RunResult(engine=engine, spec=spec, seed=stepper.seed, summary=summary, series=measurement.series,
+                     collision_log=log if spec.object is not None else None, p_V=measurement.p_V,
+                     W=measurement.W, diagnostics=diagnostics, frames=frames.frames() if frames else None)

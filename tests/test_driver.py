@@ -1,5 +1,6 @@
-"""The chunked driver: chunking never changes a trajectory, checkpoints resume bit-identically,
-Ctrl-C stops cleanly between chunks."""
+"""The chunked driver: chunking never changes a trajectory, neither do writers (timed or per
+chunk), checkpoints resume bit-identically with the writers' state, Ctrl-C stops cleanly between
+chunks."""
 
 import signal
 import threading
@@ -9,7 +10,7 @@ import pytest
 from numba import njit
 
 from granratchet_md import rng
-from granratchet_md.driver import CheckpointMismatch, drive, load_checkpoint
+from granratchet_md.driver import Checkpoint, CheckpointMismatch, FrameWriter, Writer, drive, load_checkpoint
 
 
 @njit(cache=True)
@@ -46,6 +47,9 @@ class Walk:
     def counters(self):
         return {"events": self.n, "collisions": self.n}
 
+    def frame(self):
+        return {"disks": self.x.reshape(1, 1).copy(), "object": None}
+
     def get_state(self):
         return {"x": self.x.copy(), "t_next": self.t_next.copy(), "rng": self.state.copy(),
                 "time": np.array(self.time), "n": np.array(self.n)}
@@ -55,39 +59,56 @@ class Walk:
         self.time, self.n = float(s["time"]), int(s["n"])
 
 
-def test_chunking_does_not_change_the_trajectory():
+class Times(Writer):
+    """A chunk writer that records the times it was called at."""
+
+    def __init__(self):
+        self.seen = []
+
+    def write(self, stepper, note=""):
+        self.seen.append(stepper.time)
+
+
+def test_chunking_and_writers_do_not_change_the_trajectory():
     a, b = Walk(1), Walk(1)
-    drive(a, 50.0, chunk_time=1.0, progress=False)
-    drive(b, 50.0, chunk_time=7.3, progress=False)
+    frames, chunks = FrameWriter(3.0), Times()
+    drive(a, 50.0, chunk_time=1.0)
+    drive(b, 50.0, chunk_time=7.3, writers=[frames, chunks])
     assert a.x[0] == b.x[0] and a.n == b.n and a.time == b.time == 50.0
+    assert chunks.seen == [7.3 * k for k in range(1, 7)] + [50.0]       # after every chunk
+    assert frames.time == [3.0 * k for k in range(17)]                 # every multiple of 3 up to 50
+    c = Walk(1)
+    drive(c, 3.0 * 7, chunk_time=100.0)                                # the walk at the frame's time
+    assert frames.frames()["disks"][7, 0, 0] == c.x[0] and frames.frames()["object"] is None
 
 
-def test_resume_from_checkpoint_is_bit_identical(tmp_path):
+def test_resume_from_checkpoint_is_bit_identical_with_the_writers_state(tmp_path):
     ck = tmp_path / "run.ck"
     meta = {"spec_hash": "abc", "engine": "walk", "seed": 1}
-    first = Walk(1)
-    drive(first, 20.0, chunk_time=2.0, progress=False, checkpoint=ck, meta=meta)
-    resumed = Walk(99)  # different seed: everything must come from the checkpoint
-    out = drive(resumed, 50.0, chunk_time=2.0, progress=False, checkpoint=ck, meta=meta)
-    straight = Walk(1)
-    drive(straight, 50.0, chunk_time=2.0, progress=False)
+    first, frames = Walk(1), FrameWriter(4.0)
+    drive(first, 20.0, chunk_time=2.0, checkpoint=Checkpoint(ck, meta), writers=[frames])
+    resumed, more = Walk(99), FrameWriter(4.0)   # different seed: everything must come from the checkpoint
+    out = drive(resumed, 50.0, chunk_time=2.0, checkpoint=Checkpoint(ck, meta), writers=[more])
+    straight, all_frames = Walk(1), FrameWriter(4.0)
+    drive(straight, 50.0, chunk_time=2.0, writers=[all_frames])
     assert out.resumed and resumed.x[0] == straight.x[0] and resumed.n == straight.n
     assert np.array_equal(resumed.state, straight.state)
+    assert np.array_equal(more.frames()["disks"], all_frames.frames()["disks"]) and len(more.time) == 13
     state, saved = load_checkpoint(ck)
-    assert saved == meta and float(state["time"]) == 50.0
+    assert saved == meta and float(state["time"]) == 50.0 and "frames.time" in state
     with pytest.raises(CheckpointMismatch):
-        drive(Walk(1), 60.0, chunk_time=2.0, progress=False, checkpoint=ck, meta={**meta, "seed": 2})
+        drive(Walk(1), 60.0, chunk_time=2.0, checkpoint=Checkpoint(ck, {**meta, "seed": 2}))
 
 
 def test_ctrl_c_stops_between_chunks_and_the_run_can_resume(tmp_path, capsys):
     ck = tmp_path / "run.ck"
     walk = Walk(5, interrupt_at=10.0)
     before = signal.getsignal(signal.SIGINT)   # SIG_IGN in a background job, the default otherwise
-    out = drive(walk, 40.0, chunk_time=1.0, progress=False, checkpoint=ck)
+    out = drive(walk, 40.0, chunk_time=1.0, checkpoint=Checkpoint(ck, {}))
     assert out.interrupted and walk.time == 10.0
     assert "interrupt" in capsys.readouterr().err
     assert signal.getsignal(signal.SIGINT) is before  # handler restored
-    drive(walk2 := Walk(0), 40.0, chunk_time=1.0, progress=False, checkpoint=ck)
+    drive(walk2 := Walk(0), 40.0, chunk_time=1.0, checkpoint=Checkpoint(ck, {}))
     straight = Walk(5)
-    drive(straight, 40.0, chunk_time=1.0, progress=False)
+    drive(straight, 40.0, chunk_time=1.0)
     assert walk2.x[0] == straight.x[0]

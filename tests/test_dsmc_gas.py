@@ -153,10 +153,11 @@ def test_ou_transition_at_round_off_decay_is_the_identity(a):
 
 def test_a_non_finite_velocity_stops_the_kernel_with_an_error():
     """A NaN velocity makes the next candidate time NaN, which precedes no sample or chunk end:
-    the kernel raises instead of looping for ever (run in a child process, so a hang fails)."""
+    the kernel returns NONFINITE instead of looping for ever and the stepper raises, naming the
+    disk (run in a child process, so a hang fails)."""
     code = ("import numpy as np; from tests.test_dsmc_gas import gas_spec; from dsmc.stepper import Stepper\n"
             "s = Stepper(gas_spec(0.9, 137.5, n=200), 1); s.state.gas[:, 0] = np.nan\n"
             "try:\n    s.advance(100.0)\nexcept FloatingPointError as e:\n    print('raised:', e)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.startswith("raised: DSMC: the next candidate time is NaN")
+    assert out.stdout.startswith("raised: DSMC: a non-finite velocity (disk 0) made the next candidate time NaN")

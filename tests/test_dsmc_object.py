@@ -65,7 +65,7 @@ def test_everything_elastic_gives_no_drift_and_equipartition():
     predicted, rel_err = equilibrium_rate(spec, s)
     assert rel_err < 0.01 / 3
     assert abs(s["collision_rate"] / predicted - 1.0) < 3 * rel_err, (s["collision_rate"], predicted, rel_err)
-    assert result.diagnostics["object_violations"] <= 1e-4 * result.diagnostics["object_candidates"]
+    assert result.diagnostics["counters"]["object_violations"] <= 1e-4 * result.diagnostics["counters"]["object_candidates"]
 
 
 @pytest.mark.parametrize("eps2", [0.1])

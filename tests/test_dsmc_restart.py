@@ -119,4 +119,4 @@ def test_carried_ou_weight_agrees_with_its_exponential():
         sc, gamma = stepper.state.sc, stepper.state.par[K.P_GAMMA]
         direct = np.exp(gamma * (sc[K.S_T_W] - sc[K.S_T_REF]))
         assert abs(sc[K.S_W_NOW] / direct - 1.0) < 1e-12
-    assert stepper.counters()["resums"] >= 1 and stepper.counters()["events"] > 8e5
+    assert stepper.counters()["rebases"] >= 1 and stepper.counters()["candidates"] > 8e5

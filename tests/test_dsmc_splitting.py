@@ -20,7 +20,8 @@ def stationary_T(h):
     spec = gas_spec(0.7, 137.5, duration=1.2e5).replace("dsmc.bath_step", h)
     stepper, samples = run_gas(spec)
     if h != "auto":
-        assert stepper.counters()["bath_kicks"] == int((spec.run.equilibration + spec.run.duration) / h + 0.5)
+        kicks = int((spec.run.equilibration + spec.run.duration) / h + 0.5)   # of the whole gas
+        assert stepper.counters()["bath_kicks"] == spec.gas.n_disks * kicks      # of single disks
     return gas_temperature(spec, samples)
 
 
@@ -59,4 +60,4 @@ def test_split_bath_chunking_and_restart_are_exact():
     other.set_state(many.get_state())
     for key, value in one.get_state().items():
         np.testing.assert_array_equal(value, other.get_state()[key], err_msg=key)
-    assert one.counters()["bath_kicks"] == int(250.0 / 1.3 + 0.5)
+    assert one.counters()["bath_kicks"] == spec.gas.n_disks * int(250.0 / 1.3 + 0.5)

@@ -40,7 +40,7 @@ def _gas_T_g(fraction, tau_b=50.0, seed=4, duration=1.2e5):
         "run": {"duration": duration, "equilibration": 250.0, "sample_interval": 5.0, "seed": seed},
         "edmd": edmd})
     res = run(spec, progress=False)
-    return res.summary["T_g"], res.summary["T_g_err"], res.diagnostics["bath_interval"] / tau_b
+    return res.summary["T_g"], res.summary["T_g_err"], res.diagnostics["knobs"]["bath_interval"] / tau_b
 
 
 STEPS = (0.1, 0.15, 0.2)

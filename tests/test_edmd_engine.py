@@ -1,6 +1,9 @@
 """EDMD engine invariants: no overlap ever, exact conservation, restart and seed determinism."""
 
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +15,8 @@ from granratchet_md.edmd.layout import STATE_LAYOUT
 from granratchet_md.edmd.cells import CELL_SIDE_FACTOR
 from granratchet_md.edmd.stepper import OverlapError, bath_epsilon, edmd_parameters
 from granratchet_md.spec import load_spec
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def spec_dict(n=300, phi=0.08, alpha_dd=1.0, tau_b="inf", obj=None, duration=200.0, **edmd):
@@ -138,7 +143,6 @@ def test_chunking_and_restart_are_bit_identical():
         for key in ref:
             np.testing.assert_array_equal(state[key], ref[key], err_msg=key)
     assert one.counters()["bath_kicks"] > 0 and one.counters()["object_collisions"] > 0
-    assert len(ref["frames_time"]) == 9
 
 
 def test_bath_kicks_every_disk_once_per_interval():
@@ -159,6 +163,10 @@ def test_same_seed_same_numbers_and_seed_matters():
     np.testing.assert_array_equal(a.collision_log, b.collision_log)
     assert a.summary["T_g"] != c.summary["T_g"]
     assert a.frames is not None and a.frames["disks"].shape[1:] == (spec.gas.n_disks, 2)
+    np.testing.assert_array_equal(a.frames["time"], 7.0 * np.arange(9))   # 0, 7, ..., 56
+    plain = run(spec.replace("edmd.frame_interval", None), progress=False)   # frames change nothing
+    assert plain.frames is None and plain.summary["T_g"] == a.summary["T_g"]
+    np.testing.assert_array_equal(plain.collision_log, a.collision_log)
 
 
 def test_checkpoint_resume_gives_the_same_result(tmp_path):
@@ -211,7 +219,7 @@ def test_run_summary_is_consistent():
     def omega(T):
         return 2.0 * n * gas.diameter * math.sqrt(math.pi * T / gas.mass) * g
 
-    d = res.diagnostics
+    d = {**res.diagnostics["knobs"], **res.diagnostics["checks"]}
     p_obj = -d["energy_ledger"]["object_collisions"] / (8050.0 * gas.n_disks)   # > 0: a sink
     assert p_obj > 0
     gamma, a = spec.bath.gamma, gas.restitution
@@ -250,13 +258,17 @@ def test_engine_specific_limits_are_spec_errors():
 @pytest.mark.parametrize("who", ["disk", "object"])
 def test_a_non_finite_velocity_stops_the_run_with_an_error(who):
     """A NaN velocity gives NaN event times, which never come: without the check the run would
-    go on with NaN positions. It raises at the end of the chunk, naming the disk or the object."""
-    spec = load_spec("triangle").replace({"gas.n_disks": 300, "gas.box": [70.0, 70.0], "object.side": 4.0})
-    stepper = Stepper(spec, seed=1)
-    stepper.advance(10.0)
-    if who == "disk":
-        stepper.state.P[5, L.VX] = np.nan
-    else:
-        stepper.state.O[L.OV] = np.inf
-    with pytest.raises(FloatingPointError, match="disk 5" if who == "disk" else "the object"):
-        stepper.advance(20.0)
+    go on with NaN positions; an infinite object velocity would make the ROI update recur at
+    the same time for ever. It raises at the end of the chunk (or at that update), naming the
+    disk or the object. Run in a child process with a timeout, so a regression fails instead of
+    hanging the suite."""
+    bad = "s.state.P[5, L.VX] = np.nan" if who == "disk" else "s.state.O[L.OV] = np.inf"
+    code = ("import numpy as np\nfrom granratchet_md.edmd import Stepper, layout as L\n"
+            "from granratchet_md.spec import load_spec\n"
+            "spec = load_spec('triangle').replace({'gas.n_disks': 300, 'gas.box': [70.0, 70.0], 'object.side': 4.0})\n"
+            f"s = Stepper(spec, seed=1)\ns.advance(10.0)\n{bad}\n"
+            "try:\n    s.advance(20.0)\nexcept FloatingPointError as e:\n    print('raised:', e)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.startswith("raised: EDMD: a non-finite velocity"), out.stdout
+    assert ("disk 5" if who == "disk" else "the object") in out.stdout

@@ -6,6 +6,7 @@ import pytest
 
 from granratchet_md.edmd import layout as L
 from granratchet_md.edmd.stepper import Stepper as EdmdStepper
+from dsmc.stepper import Stepper as DsmcStepper
 from granratchet_md.engines import get_engine
 from granratchet_md.observables import gas_frame_means
 from granratchet_md.records import COLLISION_LOG_DTYPE
@@ -61,12 +62,13 @@ def test_edmd_u_is_the_exact_mean_x_velocity():
     assert stepper.counters()["object_collisions"] > 50 and stepper.counters()["bath_kicks"] > 1000
 
 
-@pytest.mark.parametrize("engine, duration", [("dsmc", 4e5), ("edmd", 5e5)])
+@pytest.mark.parametrize("engine, duration", [("dsmc", 1.2e6), ("edmd", 5e5)])
 def test_equilibrium_gas_frame_temperature_carries_the_centre_of_mass_noise(engine, duration):
     """Everything elastic, bath on: the stationary state is canonical, so V and u are independent
     Maxwellians and T_r = T_b in the lab while T_r_gas = M Var(V - u) = T_b (1 + M/(N m)) (here
     1.5: a 1/N effect of the gas's centre-of-mass motion, docs/derivations.md). For DSMC this
-    holds only because the undrawn bath noise of its lazily updated disks is added."""
+    holds only because the undrawn bath noise of its lazily updated disks is added (0.105 here:
+    the run is long enough for that to be 6 errors)."""
     spec = load_spec({"gas": {"n_disks": 100, "packing_fraction": 0.02, "restitution": 1.0},
                       "bath": {"relaxation_time": 20.0},
                       "object": {"shape": "triangle", "side": 4.0, "mass_ratio": 0.02, "restitution_right": 1.0},
@@ -77,6 +79,11 @@ def test_equilibrium_gas_frame_temperature_carries_the_centre_of_mass_noise(engi
     assert abs(s["T_r_gas"] - expected) < 3 * s["T_r_gas_err"], (s["T_r_gas"], s["T_r_gas_err"])
     assert abs(s["T_r"] - 1.0) < 3 * s["T_r_err"], (s["T_r"], s["T_r_err"])
     assert abs(s["mean_V_gas"]) < 3 * s["mean_V_gas_err"]
+    if engine == "dsmc":   # the undrawn noise's share of T_r_gas is resolved: without it, >= 6 errors low
+        stepper = DsmcStepper(spec, spec.run.seed)
+        stepper.advance(spec.run.equilibration + spec.run.duration)
+        undrawn = spec.object.mass * np.mean(stepper.measured()[1]["var_vx"]) / spec.gas.n_disks ** 2
+        assert undrawn > 6 * s["T_r_gas_err"], (undrawn, s["T_r_gas_err"])
 
 
 def test_dsmc_recollision_flags_are_exact_without_disk_collisions():
@@ -108,3 +115,74 @@ def test_edmd_single_disk_recollides_every_time():
     result = get_engine("edmd")(spec, progress=False)
     rec = result.collision_log["recollision"]
     assert len(rec) > 20 and rec[0] == 0 and np.all(rec[1:] == 1) and np.all(result.collision_log["disk"] == 0)
+
+
+def _scripted_piston(with_partner: bool):
+    """A heavy piston (its left face at x = 19.5 for disk centres) and disk A at x = 16.5 moving
+    at +1: A hits the piston at t = 3 and bounces back at -1. With the partner B (x = 8, moving at
+    +0.5) A meets B head-on at t = 9 (x = 13.5) and takes B's +0.5, so it hits the piston again
+    at t = 21, its previous collision being with B. Alone, A wraps round the periodic box and
+    hits the piston's right face at t = 42, its previous collision being with the piston."""
+    from granratchet_md.edmd.kernel import initialise
+
+    spec = load_spec({"gas": {"n_disks": 2 if with_partner else 1, "box": [40.0, 40.0], "restitution": 1.0},
+                      "bath": {"relaxation_time": "inf"},
+                      "object": {"shape": "piston", "side": 4.0, "mass_ratio": 1e-6},
+                      "run": {"duration": 30.0 if with_partner else 50.0, "equilibration": 0.0,
+                              "sample_interval": 1.0},
+                      "edmd": {"cell_size": 4.0}})
+    stepper = EdmdStepper(spec, 1, object_position=(20.0, 20.0))
+    P, O = stepper.state.P, stepper.state.O
+    P[:, :] = 0.0
+    P[0, [L.X, L.Y, L.VX, L.VY]] = 16.5, 20.0, 1.0, 0.0
+    if with_partner:
+        P[1, [L.X, L.Y, L.VX, L.VY]] = 8.0, 20.0, 0.5, 0.0
+    stepper.state.R[:, L.TLAST] = -np.inf
+    O[L.OV] = 0.0
+    initialise(stepper.state, 0.0)
+    return stepper
+
+
+@pytest.mark.parametrize("with_partner", [False, True])
+def test_edmd_a_disk_disk_collision_clears_the_recollision_flag(with_partner):
+    stepper = _scripted_piston(with_partner)
+    stepper.advance(stepper.spec.run.duration)
+    log = stepper.measured()[0]
+    assert np.all(log["disk"] == 0)
+    if with_partner:
+        assert stepper.counters()["collisions"] == 1
+        np.testing.assert_allclose(log["time"], [3.0, 21.0], atol=1e-3)   # the piston creeps at ~2e-6
+        assert log["recollision"].tolist() == [0, 0]      # A's previous collision was with B
+    else:
+        np.testing.assert_allclose(log["time"], [3.0, 42.0], atol=1e-3)
+        assert log["recollision"].tolist() == [0, 1]      # A's previous collision was the piston
+
+
+def test_dsmc_a_disk_disk_collision_clears_the_recollision_flag():
+    """Two disks and an object, everything elastic: any disk-disk collision involves both disks,
+    and the gas samples (every 0.5) count them. For each object collision whose disk hit the
+    object before, the samples around the two collisions tell whether a disk-disk collision came
+    in between (then it is not a recollision) or none did (then it is); undecided pairs (a
+    disk-disk collision within a sample interval of either end) are skipped."""
+    spec = load_spec({"gas": {"n_disks": 2, "box": [20.0, 20.0], "restitution": 1.0},
+                      "bath": {"relaxation_time": "inf"},
+                      "object": {"shape": "triangle", "side": 4.0, "mass_ratio": 0.5},
+                      "run": {"duration": 2.0e4, "equilibration": 0.0, "sample_interval": 0.5, "seed": 3}})
+    stepper = DsmcStepper(spec, 3)
+    stepper.advance(spec.run.duration)
+    log, samples, _ = stepper.measured()
+    t_s, n_dd = samples["time"], samples["n_dd"]
+    checked = {0: 0, 1: 0}
+    for k in range(len(log)):
+        earlier = np.flatnonzero(log["disk"][:k] == log["disk"][k])
+        if not len(earlier):
+            assert log["recollision"][k] == 0      # the disk's first object collision
+            continue
+        t0, t1 = log["time"][earlier[-1]], log["time"][k]
+        outer = n_dd[np.searchsorted(t_s, t1, side="left")] - n_dd[np.searchsorted(t_s, t0, side="right") - 1]
+        inner = n_dd[np.searchsorted(t_s, t1, side="right") - 1] - n_dd[np.searchsorted(t_s, t0, side="left")]
+        if outer == 0 or inner > 0:
+            expected = int(outer == 0)
+            assert log["recollision"][k] == expected, (k, t0, t1, outer, inner)
+            checked[expected] += 1
+    assert checked[0] > 30 and checked[1] > 30, checked

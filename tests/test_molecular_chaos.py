@@ -39,7 +39,7 @@ def test_dsmc_test_objects_cost_about_one_object():
     events = {}
     for k in (1, 16):
         spec = load_spec(base).replace("dsmc.test_objects", k)
-        events[k] = get_engine("dsmc")(spec, progress=False).summary["events"]
+        events[k] = get_engine("dsmc")(spec, progress=False).summary["candidates"]
     assert 1.0 < events[16] / events[1] < 1.25, events
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from granratchet_md.observables import simulation_result
+from granratchet_md.observables import Window, measure
 from granratchet_md.records import SAMPLE_DTYPE
 from granratchet_md.records import COLLISION_LOG_DTYPE
 from granratchet_md.spec import Spec
@@ -31,8 +31,7 @@ def synthetic(n_jumps=400, seed=0):
 def test_time_averages_are_exact_integrals():
     spec = Spec.from_dict(small_dict())
     log, V, times, samples = synthetic()
-    r = simulation_result(spec, engine="dsmc", seed=1, log=log, samples=samples, t_start=10.0,
-                          t_end=110.0, V_start=V[0], events=0, wall_seconds=0.0)
+    r = measure(spec, log, samples, Window(10.0, 110.0, V[0]))
     dt = np.diff(np.concatenate([[10.0], times, [110.0]]))
     exact = [np.sum(dt * V ** p) / 100.0 for p in (1, 2, 3)]
     s = r.summary
@@ -56,14 +55,12 @@ def test_inconsistent_logs_are_refused():
     log, V, _, samples = synthetic()
     log["V_before"][5] += 0.1
     with pytest.raises(ValueError, match="inconsistent"):
-        simulation_result(spec, engine="dsmc", seed=1, log=log, samples=samples, t_start=10.0,
-                          t_end=110.0, V_start=V[0], events=0, wall_seconds=0.0)
+        measure(spec, log, samples, Window(10.0, 110.0, V[0]))
 
 
 def test_gas_only_result_has_null_object_keys():
     spec = Spec.from_dict(small_dict(object=None))
     _, _, _, samples = synthetic()
-    r = simulation_result(spec, engine="dsmc", seed=1, log=None, samples=samples, t_start=10.0,
-                          t_end=110.0, V_start=0.0, events=0, wall_seconds=0.0)
-    assert r.summary["mean_V"] is None and r.summary["tau_dr0"] is None and r.summary["regime"] is None
-    assert r.summary["T_g"] > 0 and r.collision_log is None
+    r = measure(spec, None, samples, Window(10.0, 110.0, 0.0))
+    assert "mean_V" not in r.summary and r.summary.get("tau_dr0") is None and r.summary["regime"] is None
+    assert r.summary["T_g"] > 0 and r.p_V is None and r.W is None

@@ -69,7 +69,7 @@ def test_prefetch_on_and_off_give_bit_identical_states(engine):
     if engine == "edmd":
         assert c["bath_kicks"] > 1e5 and c["region_updates"] > 0
     else:
-        assert on.state.par[DL.P_GAMMA] > 0.0 and c["resums"] >= 0
+        assert on.state.par[DL.P_GAMMA] > 0.0 and c["rebases"] >= 0
 
 
 def test_prefetch_threshold():

@@ -5,18 +5,12 @@ layout is refused."""
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
-import re
-import select
 import signal
-import struct
 import subprocess
 import sys
-import termios
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -96,16 +90,37 @@ def test_dsmc_checkpoint_of_another_state_layout_is_refused(tmp_path):
 
 
 # ------------------------------------------------------------------ a real Ctrl-C
-#: chunks of the CLI runs (a chunk is ~0.5 s of EDMD work and ~1 s of DSMC work here); the
-#: interrupt is sent once the progress bar shows the first chunk done (so the measured window
-#: holds samples) and lands at most one chunk later, leaving several chunks to resume
+#: chunks of the CLI runs: the interrupt lands in the first, leaving the rest to resume
 CLI_CHUNKS = {"edmd": 6, "dsmc": 6}
 #: only guards against a hung process; the test waits on events, not on this clock
 SAFETY_TIMEOUT = 300.0
+#: the child: the real ``granratchet run`` command, with one more chunk writer that, after the
+#: first chunk, says so on stderr and waits until the parent has delivered Ctrl-C (so the signal
+#: lands at a known place whatever the machine's speed)
+PAUSING_CLI = """
+import sys, time
+from pathlib import Path
+import granratchet_md.simulation as simulation
+from granratchet_md.cli import main
+from granratchet_md.driver import Writer
+
+class PauseAfterTheFirstChunk(Writer):
+    chunks = 0
+    def write(self, stepper, note=""):
+        self.chunks += 1
+        if self.chunks == 1:
+            print(f"PAUSED at t={stepper.time!r}", file=sys.stderr, flush=True)
+            while not Path(sys.argv[1]).exists():
+                time.sleep(0.01)
+
+drive = simulation.drive
+simulation.drive = lambda *a, writers=(), **k: drive(*a, writers=[*writers, PauseAfterTheFirstChunk()], **k)
+sys.exit(main(sys.argv[2:]))
+"""
 
 
 def cli_spec(engine, tmp_path):
-    """A spec file whose run takes several seconds (a weak bath: few kick events per chunk)."""
+    """A spec file whose run takes CLI_CHUNKS chunks (a weak bath: few kick events per chunk)."""
     _, Stepper = ENGINES[engine]
     spec = object_bath_spec(engine, **{"bath.relaxation_time": 500.0, "run.equilibration": 10.0,
                                        "run.sample_interval": 10.0})
@@ -118,7 +133,7 @@ def cli_spec(engine, tmp_path):
 
 
 def cli_command(spec_path, engine, checkpoint, out):
-    return [sys.executable, "-m", "granratchet_md.cli", "run", str(spec_path), "--engine", engine, "--json",
+    return ["-m", "granratchet_md.cli", "run", str(spec_path), "--engine", engine, "--json",
             "--checkpoint", str(checkpoint), "--out", str(out)]
 
 
@@ -126,50 +141,32 @@ def cli_env():
     return dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
 
 
-def run_and_interrupt(cmd, t_signal: float):
-    """Start ``cmd`` with stderr on a pseudo-terminal (so progress is a bar, redrawn every chunk),
-    wait until the bar shows simulation time >= ``t_signal`` (the driver and its SIGINT handler
-    are then running), send SIGINT, and collect (status, stdout, stderr, the time shown)."""
-    master, slave = os.openpty()
-    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 160, 0, 0))
-    proc = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=slave,
-                            env=cli_env(), cwd=REPO)
-    os.close(slave)
+def run_and_interrupt(args, go: Path):
+    """Start the pausing CLI with ``args``, wait until it has finished its first chunk, send
+    SIGINT, wait until its handler has answered, let it go on; collect (status, stdout, stderr,
+    the time of the pause)."""
+    proc = subprocess.Popen([sys.executable, "-c", PAUSING_CLI, str(go), *args[2:]], stdin=subprocess.DEVNULL,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=cli_env(), cwd=REPO)
     stdout = []
     reader = threading.Thread(target=lambda: stdout.append(proc.stdout.read()), daemon=True)
     reader.start()
-    err, shown, signalled = b"", None, False
-    deadline = time.monotonic() + SAFETY_TIMEOUT
+    err, paused = [], None
     try:
-        while time.monotonic() < deadline:
-            ready, _, _ = select.select([master], [], [], 0.5)
-            if ready:
-                try:
-                    chunk = os.read(master, 65536)
-                except OSError:          # EIO: the child closed the terminal
-                    chunk = b""
-                if not chunk and proc.poll() is not None:
-                    break
-                err += chunk
-                if not signalled:
-                    times = [float(x) for x in re.findall(rb"t=([0-9.eE+-]+)/", err)]
-                    if times and times[-1] >= t_signal:
-                        assert proc.poll() is None, "the run finished before the interrupt could be sent"
-                        shown = times[-1]
-                        proc.send_signal(signal.SIGINT)
-                        signalled = True
-            elif proc.poll() is not None:
-                break
-        else:
-            raise AssertionError(f"no progress past t = {t_signal} (stderr so far: {err[-500:]!r})")
+        for line in iter(proc.stderr.readline, b""):
+            err.append(line)
+            if line.startswith(b"PAUSED at t="):
+                paused = float(line.split(b"=")[1])
+                proc.send_signal(signal.SIGINT)
+            elif line.startswith(b"interrupt: finishing the current chunk"):
+                go.touch()
         status = proc.wait(timeout=SAFETY_TIMEOUT)
         reader.join(timeout=SAFETY_TIMEOUT)
     finally:
         if proc.poll() is None:
             proc.kill()
-        os.close(master)
-    assert signalled, f"the run ended before the progress bar reached t = {t_signal}: {err[-500:]!r}"
-    return status, stdout[0].decode(), err.decode(errors="replace"), shown
+    text = b"".join(err).decode(errors="replace")
+    assert paused is not None, f"the run never paused after its first chunk: {text[-2000:]}"
+    return status, stdout[0].decode(), text, paused
 
 
 @pytest.mark.parametrize("engine", list(ENGINES))
@@ -178,7 +175,7 @@ def test_sigint_into_a_real_run_then_rerun_resumes_bit_identically(engine, tmp_p
     t_end = spec.run.equilibration + spec.run.duration
     ck, out = tmp_path / "run.ckpt.npz", tmp_path / "run.h5"
     cmd = cli_command(spec_path, engine, ck, out)
-    status, stdout, stderr, shown = run_and_interrupt(cmd, t_signal=min(chunk, t_end / 2))
+    status, stdout, stderr, paused = run_and_interrupt(cmd, tmp_path / "go")
 
     # Ctrl-C: the chunk is finished, the partial result printed (one JSON object) and written
     assert status == 130, stderr[-2000:]
@@ -188,15 +185,14 @@ def test_sigint_into_a_real_run_then_rerun_resumes_bit_identically(engine, tmp_p
     assert ck.exists() and out.exists()
     state, meta = load_checkpoint(ck)
     assert meta == checkpoint_meta(engine, spec, spec.run.seed, ENGINES[engine][1].STATE_LAYOUT)
-    t_ck = float(state["time"] if engine == "edmd" else state["sc"][0])
-    # stopped mid-run at the end of a chunk at or after the one shown (the bar rounds t to 4 digits)
-    assert shown * (1 - 1e-3) <= t_ck < t_end - chunk / 2
-    assert abs(t_ck / chunk - round(t_ck / chunk)) < 1e-9
+    t_ck = float(state["time"])
+    # stopped at the end of the first chunk, where it paused, far from the end of the run
+    assert t_ck == paused == chunk < t_end - chunk / 2
     assert spec.run.equilibration < partial["duration"] + spec.run.equilibration <= t_ck
 
     # the same command again: resumes and finishes
-    again = subprocess.run(cmd, stdin=subprocess.DEVNULL, capture_output=True, text=True, env=cli_env(),
-                           cwd=REPO, timeout=SAFETY_TIMEOUT)
+    again = subprocess.run([sys.executable, *cmd], stdin=subprocess.DEVNULL, capture_output=True, text=True,
+                           env=cli_env(), cwd=REPO, timeout=SAFETY_TIMEOUT)
     assert again.returncode == 0, again.stderr[-2000:]
     resumed = json.loads(again.stdout)
     assert resumed["diagnostics"]["resumed"] is True and resumed["diagnostics"]["interrupted"] is False
@@ -208,7 +204,8 @@ def test_sigint_into_a_real_run_then_rerun_resumes_bit_identically(engine, tmp_p
     for key in SAME:
         assert resumed[key] == reference[key], key
     assert resumed["seed"] == reference["seed"]
-    assert partial["events"] < reference["events"]
+    work = "events" if engine == "edmd" else "candidates"
+    assert partial[work] < reference[work]
     stored = RunResult.read_h5md(out)
     np.testing.assert_array_equal(stored.collision_log, scratch.collision_log)
     assert len(scratch.collision_log) > 1000

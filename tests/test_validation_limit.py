@@ -77,6 +77,15 @@ def test_limit_of_a_heavy_object_reaches_the_master_equation(tmp_path, capsys):
     for key, theory in (("eta_gas", master["eta"]), ("T_r_gas", master["T_r"])):
         assert abs(smallest[key] - theory) > 3 * smallest[f"{key}_err"] + 0.05 * theory, key
     assert set(out["chi2"]) >= {"mean_V_gas", "T_r_gas", "eta_gas", "T_g", "collision_rate"}
+    # the three N lie on a line in 1/N (chi^2 of 1 dof below its 99.7 % point) ...
+    for key, chi2 in out["chi2"].items():
+        assert chi2 is not None and chi2 < 9.0, (key, chi2)
+    # ... whose slopes have the signs of their finite-N terms: the object's energy sink, shared
+    # by N disks, cools the gas (T_g below T_b by ~1/N); the gas's centre-of-mass noise, of
+    # variance T_g/(N m), adds to the object's gas-frame temperature
+    slope = {k: (out["slope"][k], out["slope"][f"{k}_err"]) for k in ("T_g", "T_r_gas", "eta_gas")}
+    assert slope["T_g"][0] < -3 * slope["T_g"][1], slope
+    assert slope["T_r_gas"][0] > 3 * slope["T_r_gas"][1] and slope["eta_gas"][0] > 3 * slope["eta_gas"][1], slope
 
 
 def test_only_systems_an_n_sweep_ran_are_fitted():

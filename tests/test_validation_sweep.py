@@ -200,14 +200,19 @@ def test_dask_worker_sigkilled_midway_the_sweep_completes_every_run_once(tmp_pat
     with ThreadPoolExecutor(max_workers=1) as driver, Client(dask_cluster, timeout=SAFETY_TIMEOUT) as client:
         before = client.run(os.getpid)                    # worker address -> pid
 
+        def executing():   # worker address -> the keys of the tasks it is running now
+            return client.run(lambda dask_worker: [str(ts.key) for ts in dask_worker.state.executing])
+
         def busy_worker():
-            return next((w for w, keys in client.processing().items() if keys), None)
+            return next((w for w, keys in executing().items() if keys), None)
 
         part = driver.submit(run_sweep, sweep, out, scheduler=dask_cluster, progress=False)
         wait_for(lambda: part.done() or (finished_runs(out) and busy_worker()), "a run stored, another running")
         assert not part.done(), "the sweep ended before the kill"
         victim = busy_worker()
-        os.kill(before[victim], signal.SIGKILL)
+        running = executing()[victim]                     # the worker is executing a task ...
+        os.kill(before[victim], signal.SIGKILL)           # ... when it is killed
+        assert running, "the victim was not executing a task"
         outcome = part.result(timeout=SAFETY_TIMEOUT)
         assert before[victim] not in client.run(os.getpid).values()   # that process is gone
     assert outcome.ok and len(outcome.executed) == 8 and not outcome.skipped

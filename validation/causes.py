@@ -73,7 +73,7 @@ def _mean(summaries, key):
 
 
 def _kurtosis(summaries):
-    values = [s.get("diagnostics", {}).get("final_velocity_kurtosis") for s in summaries]
+    values = [s.get("diagnostics", {}).get("checks", {}).get("final_velocity_kurtosis") for s in summaries]
     values = [v for v in values if v is not None]
     return sum(values) / len(values) if values else None
 

@@ -6,12 +6,12 @@ exactly one entry (its earliest pending event, ``inf`` if none), so the heap nev
 shrinks: an event is handled at the top and the particle's new key is set with
 :func:`heap_update`. Every key change is followed at once by its sift (updating two keys before
 sifting either corrupts the heap). Children of position ``p`` are ``4p+1 .. 4p+4``: half the
-depth of a binary heap with the four keys in one cache line (1.4x faster sift-downs, measured).
+depth of a binary heap with the four keys in one cache line (what it gains: docs/edmd.md).
 With ``prefetch`` set (the kernel sets it for heaps of at least ``kernel.PREFETCH_MIN_ENTRIES``)
 a sift-down prefetches the grandchildren of every node it passes (at large N the heap's lower
 levels are cache misses). Kernels are compiled with
-``_nrt=False``: they take arrays but never allocate, and without the runtime's atomic reference
-counting on every array argument the event loop runs 2.6x faster.
+``_nrt=False``: they take arrays but never allocate, so the runtime's atomic reference counting
+of every array argument is left out (its cost: docs/edmd.md).
 """
 
 from __future__ import annotations

@@ -43,21 +43,20 @@ from granratchet_md.edmd.layout import (ALPHA_DD, ALPHA_L, ALPHA_R, BATH_A, BATH
                                         NCY, NEXT, NLOG, NROI, NSAMP, OBJC, OT, OV, OX, OXREF, OY, PART,
                                         PCNT, PLUS_X, PLUS_Y, PREFETCH, R_E, ROIEV, SAMPLE_DT, SHIFT,
                                         SHIFTS, T, TC, TCACT, TCELL, TDISK, TKICK, TLAST, TOBJ, TOFF,
-                                        TSAMP, V_MIN, VX, VY, WX, WY, X, Y)
+                                        TSAMP, T_START, V_MIN, V_START, VX, VY, WX, WY, X, Y)
 from granratchet_md.edmd.predict import (cell_index, key, move, object_at, predict_all, predict_cell,
                                          predict_disks, predict_object, region_time, scan_cell,
                                          set_region, store_partner, update, wrap)
 from granratchet_md.prefetch import prefetch_row
 from granratchet_md.records import (LOG_DISK, LOG_NX, LOG_NY, LOG_OBJECT, LOG_RECOLLISION, LOG_TIME, LOG_U,
                                     LOG_V_AFTER, LOG_V_BEFORE)
+from granratchet_md.stepper import LOG_FULL, NONFINITE, REACHED, SAMPLES_FULL
 
 INF = np.inf
 #: a disk-object event whose contact lies further than this in time uses the nearest-point normal
 CONTACT_SLACK = 1e-9
-#: status codes of :func:`advance`
-REACHED, LOG_FULL, SAMPLES_FULL, BUDGET, NONFINITE = 0, 1, 2, 3, 4
-#: below this many calendar entries the state sits in the L2 cache and prefetching only costs
-#: instructions (the state is ~140 bytes per disk, L2 2 MB; docs/edmd.md)
+#: below this many calendar entries the state (~140 bytes per disk) sits in a typical L2 cache
+#: and prefetching only costs instructions (measured: docs/edmd.md)
 PREFETCH_MIN_ENTRIES = 8192
 
 
@@ -200,18 +199,19 @@ def _object_collision(s, i, t, log):
         P[i, VY] -= g * ny
         O[OV] = v_before + par[EPS2] * g * nx
         O[E_OBJ] += P[i, VX] ** 2 + P[i, VY] ** 2 + O[OV] ** 2 / par[EPS2] - e0
-        k = cnt[NLOG]
-        log[k, LOG_TIME] = t + O[TOFF]
-        log[k, LOG_V_BEFORE] = v_before
-        log[k, LOG_V_AFTER] = O[OV]
-        log[k, LOG_NX] = nx
-        log[k, LOG_NY] = ny
-        log[k, LOG_DISK] = i
-        log[k, LOG_U] = O[SUMVX] / n
-        log[k, LOG_OBJECT] = 0.0
-        log[k, LOG_RECOLLISION] = R[i, LASTOBJ]
+        if t + O[TOFF] >= par[T_START]:   # the measured window
+            k = cnt[NLOG]
+            log[k, LOG_TIME] = t + O[TOFF]
+            log[k, LOG_V_BEFORE] = v_before
+            log[k, LOG_V_AFTER] = O[OV]
+            log[k, LOG_NX] = nx
+            log[k, LOG_NY] = ny
+            log[k, LOG_DISK] = i
+            log[k, LOG_U] = O[SUMVX] / n
+            log[k, LOG_OBJECT] = 0.0
+            log[k, LOG_RECOLLISION] = R[i, LASTOBJ]
+            cnt[NLOG] = k + 1
         O[SUMVX] += P[i, VX] - vx_before
-        cnt[NLOG] = k + 1
         cnt[OBJC] += 1
         R[i, TLAST] = t
         R[i, LASTOBJ] = 1.0
@@ -372,7 +372,8 @@ def _shift_clock(s):
 
 @njit(cache=True, _nrt=False)
 def _sample(s, samples):
-    """Gas sums at time O[TSAMP]: velocities are constant between events."""
+    """Gas sums at time O[TSAMP]: velocities are constant between events; the first sample
+    (the window's start) also records the object's velocity."""
     P, cnt = s.P, s.cnt
     sx = 0.0
     sy = 0.0
@@ -384,6 +385,8 @@ def _sample(s, samples):
         sy += vy
         s2 += vx * vx + vy * vy
     k = cnt[NSAMP]
+    if k == 0:
+        s.O[V_START] = s.O[OV]
     samples[k, 0] = s.O[TSAMP] + s.O[TOFF]
     samples[k, 1] = sx
     samples[k, 2] = sy
@@ -395,16 +398,16 @@ def _sample(s, samples):
 
 
 @njit(cache=True, _nrt=False)
-def advance(s, log, samples, t_stop, max_events):
+def advance(s, log, samples, t_stop):
     """Process every event before absolute time ``t_stop`` and every sample up to it.
 
     A sample at time ts is taken when no event before ts is pending (events at exactly ts
-    come after it), whatever the chunking.
+    come after it), whatever the chunking. Object collisions are logged from ``par[T_START]`` on.
 
-    Returns REACHED, LOG_FULL / SAMPLES_FULL when a log needs more room (the caller grows it
-    and calls again: the trajectory does not depend on where the kernel stopped), BUDGET
-    once the event counter reaches ``max_events``, or NONFINITE at an ROI update with a
-    non-finite object velocity.
+    Returns a status of :mod:`granratchet_md.stepper`: REACHED, LOG_FULL / SAMPLES_FULL when a
+    buffer needs more room (the caller grows it and calls again: the trajectory does not depend
+    on where the kernel stopped; the rows in use are ``cnt[NLOG]``, ``cnt[NSAMP]``), or
+    NONFINITE at an ROI update with a non-finite object velocity.
     """
     O, cnt, hkey = s.O, s.cnt, s.hkey
     n = s.P.shape[0]
@@ -424,8 +427,6 @@ def advance(s, log, samples, t_stop, max_events):
             return REACHED
         if cnt[NLOG] >= log.shape[0]:
             return LOG_FULL
-        if cnt[EVENTS] >= max_events:
-            return BUDGET
         cnt[EVENTS] += 1
         if O[TKICK] < hkey[0]:
             _bath_kick(s, t)

@@ -32,14 +32,15 @@ Q_COLS = 8
 # O entries: object position/velocity at its clock OT, ROI reference, next sample, clock offset,
 # the energy ledger in units of m/2 (change of kinetic energy by disk-disk collisions, by
 # object collisions (disk + object) and by bath kicks), the start of the current bath-kick
-# round, the time of the next kick (inf without a bath), and the sum of the disks' x-velocities
-# (kept by kicks and object collisions, which change it, and set exactly at every sample)
-OX, OY, OV, OT, OXREF, TSAMP, TOFF, E_DD, E_OBJ, E_BATH, KROUND, TKICK, SUMVX = range(13)
-O_LEN = 13
-# par entries
+# round, the time of the next kick (inf without a bath), the sum of the disks' x-velocities
+# (kept by kicks and object collisions, which change it, and set exactly at every sample), and
+# the object's velocity at the start of the measured window (recorded with the first sample)
+OX, OY, OV, OT, OXREF, TSAMP, TOFF, E_DD, E_OBJ, E_BATH, KROUND, TKICK, SUMVX, V_START = range(14)
+O_LEN = 14
+# par entries (T_START: the start of the measured window, from which collisions are logged)
 (LX, LY, WX, WY, SIGMA2, ALPHA_DD, EPS2, TC, BATH_DT, BATH_A, BATH_B, MARGIN, R_E,
- ALPHA_L, ALPHA_R, EXT_XMIN, EXT_XMAX, EXT_YMIN, EXT_YMAX, SAMPLE_DT, V_MIN, KICK_STEP) = range(22)
-PAR_LEN = 22
+ ALPHA_L, ALPHA_R, EXT_XMIN, EXT_XMAX, EXT_YMIN, EXT_YMAX, SAMPLE_DT, V_MIN, KICK_STEP, T_START) = range(23)
+PAR_LEN = 23
 # ipar entries (PREFETCH: software prefetch on, set from the state size, see kernel.py;
 # DECORRELATE: the control experiment [edmd] decorrelate)
 NCX, NCY, HAS_OBJ, HAS_BATH, PREFETCH, DECORRELATE = range(6)
@@ -56,5 +57,6 @@ PLUS_X, MINUS_X, PLUS_Y, MINUS_Y = range(4)
 SHIFT = 1024.0
 #: version of this layout, stored with every checkpoint (a checkpoint of another layout is
 #: refused): 2 = bath kicks on the round-robin schedule (O[KROUND], O[TKICK], cnt[KNEXT]);
-#: 3 = R[LASTOBJ], O[SUMVX] and the nine-column collision log
-STATE_LAYOUT = 3
+#: 3 = R[LASTOBJ], O[SUMVX] and the nine-column collision log; 4 = the log holds the measured
+#: window only, O[V_START], frames kept by the driver's writer
+STATE_LAYOUT = 4

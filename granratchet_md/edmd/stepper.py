@@ -1,5 +1,5 @@
 """The EDMD stepper: a spec's initial state as a :class:`layout.State`, advanced by the kernel in
-chunks (the stepper protocol of :mod:`granratchet_md.simulation`)."""
+chunks (the contract of :mod:`granratchet_md.stepper`)."""
 
 from __future__ import annotations
 
@@ -11,12 +11,11 @@ from granratchet_md import rng
 from granratchet_md.edmd import layout as L
 from granratchet_md.edmd.cells import cell_grid, morton_order
 from granratchet_md.edmd.collision import GRAZE
-from granratchet_md.edmd.kernel import (BUDGET, LOG_FULL, NONFINITE, PREFETCH_MIN_ENTRIES, REACHED, SAMPLES_FULL,
-                                        advance, initialise)
+from granratchet_md.edmd.kernel import PREFETCH_MIN_ENTRIES, advance, initialise
 from granratchet_md.edmd.placement import maxwell_scale, maxwellian, object_mask, place_disks
-from granratchet_md.geometry import Body
-from granratchet_md.records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE, RowBuffer
+from granratchet_md.reductions import total
 from granratchet_md.spec import SpecError
+from granratchet_md.stepper import Stepper as BaseStepper
 from granratchet_md.timescales import stationary_gas_temperature, timescales
 
 #: default bath interval dt = min(sqrt(epsilon tau_b tau_dd), BATH_CAP tau_b), with epsilon set by
@@ -32,11 +31,9 @@ BATH_CAP = 0.05
 TC_FRACTION = 1e-5
 #: a gap below -OVERLAP_TOLERANCE * sigma is an overlap (round-off is ~1e-13)
 OVERLAP_TOLERANCE = 1e-9
-#: a chunk of the driver holds about this many disk-disk collisions
+#: a chunk of the driver (the unit of progress reports, Ctrl-C and checkpoints) holds about this
+#: many disk-disk collisions
 CHUNK_COLLISIONS = 5e5
-#: the arrays of the state that a checkpoint holds (the rest is constant for a spec)
-_CHECKPOINT_ARRAYS = ("P", "R", "Q", "head", "O", "cnt", "hkey", "hid", "hpos", "roi_flag", "roi_list",
-                      "rng_state")
 
 
 class OverlapError(RuntimeError):
@@ -85,6 +82,7 @@ def _constants(spec, knobs: dict, body) -> tuple[np.ndarray, np.ndarray]:
     par[L.ALPHA_DD] = gas.restitution
     par[L.TC] = knobs["tc"]
     par[L.SAMPLE_DT] = spec.run.sample_interval
+    par[L.T_START] = spec.run.equilibration
     par[L.V_MIN] = GRAZE * maxwell_scale(bath.temperature, gas.mass)
     par[L.MARGIN] = max(knobs["cell_size"])
     ipar[L.NCX], ipar[L.NCY] = knobs["ncx"], knobs["ncy"]
@@ -154,159 +152,90 @@ def initial_state(spec, seed: int, knobs: dict, body, object_position=None) -> L
     return s
 
 
-class Stepper:
-    """Exact event-driven dynamics of a spec, advanced in chunks (the stepper protocol of
-    :mod:`granratchet_md.simulation`).
+class Stepper(BaseStepper):
+    """Exact event-driven dynamics of a spec, advanced in chunks (the contract of
+    :mod:`granratchet_md.stepper`).
 
-    ``time`` is the simulation time reached; ``advance(t)`` runs every event before ``t``.
-    The state (``get_state``) holds every array including the heap, the RNG and the logs, so a
+    The checkpoint holds every array of the dynamics, the heap and the RNG included, so a
     restored stepper continues bit-identically.
     """
 
-    #: version of the checkpoint layout (layout.STATE_LAYOUT)
     STATE_LAYOUT = L.STATE_LAYOUT
+    CHECKPOINT_ARRAYS = ("P", "R", "Q", "head", "O", "cnt", "hkey", "hid", "hpos", "roi_flag", "roi_list",
+                         "rng_state")
+    LOG_FILL, SAMPLE_FILL = L.NLOG, L.NSAMP
+    HAS_POSITIONS = True
 
     def __init__(self, spec, seed: int | None = None, object_position=None):
         """``seed``: of every random stream (None: ``run.seed``); ``object_position``: initial
         (X, Y) of the object (default: the box centre)."""
-        self.spec, self.seed = spec, spec.run.seed if seed is None else int(seed)
-        self.body = Body.from_spec(spec)
+        self.object_position = object_position
         self.knobs = edmd_parameters(spec)
-        self.state = initial_state(spec, self.seed, self.knobs, self.body, object_position)
-        self.log = RowBuffer(COLLISION_LOG_DTYPE)
-        self.samples = RowBuffer(SAMPLE_DTYPE)
-        self.V0 = float(self.state.O[L.OV])
-        self.time = 0.0
-        self.frame_interval = spec.edmd.frame_interval
-        self.frame_list = {"time": [], "disks": [], "object": []}
-        self.next_frame = 0.0
+        super().__init__(spec, seed)
 
-    # ------------------------------------------------------------------ stepper protocol
+    def initial_state(self) -> L.State:
+        return initial_state(self.spec, self.seed, self.knobs, self.body, self.object_position)
+
+    def run_kernel(self, t_target: float) -> int:
+        return advance(self.state, self.log.array, self.samples.array, t_target)
+
+    def window_start_velocities(self) -> np.ndarray:
+        return self.state.O[L.V_START: L.V_START + 1].copy()
+
     def chunk_time(self) -> float:
         """About CHUNK_COLLISIONS disk-disk collisions (at least one sample interval)."""
         rate = self.spec.gas.n_disks / (2.0 * self.knobs["tau_dd"])
         return max(self.spec.run.sample_interval, CHUNK_COLLISIONS / rate)
 
-    def advance(self, t_target: float) -> None:
-        """Run every event before simulation time ``t_target`` (state at the stop untouched).
-
-        Position frames (``edmd.frame_interval``) are taken by stopping at their times, which
-        leaves the trajectory unchanged; with ``edmd.check_overlap`` the exact overlap check
-        runs at the end and raises :class:`OverlapError`. A non-finite velocity (of a disk or the
-        object) raises FloatingPointError at the end: events with NaN times never happen, so
-        the run would go on with garbage instead of stopping.
-        """
-        t_target = float(t_target)
-        while self.frame_interval is not None and self.next_frame <= t_target:
-            self._run_kernel(self.next_frame)
-            self.time = max(self.time, self.next_frame)
-            self._take_frame()
-            self.next_frame += self.frame_interval
-        self._run_kernel(t_target)
-        self.time = max(self.time, t_target)
-        self._check_finite()
+    def check(self) -> None:
+        """A non-finite velocity (of a disk or the object) raises FloatingPointError: events
+        with NaN times never happen, so the run would go on with garbage instead of stopping;
+        with ``edmd.check_overlap`` the exact overlap check raises :class:`OverlapError`."""
+        cause = self._nonfinite()
+        if cause:
+            raise FloatingPointError(cause)
         if self.spec.edmd.check_overlap:
             gap_dd, gap_obj = self.min_gaps()
             if min(gap_dd, gap_obj) < -OVERLAP_TOLERANCE * self.spec.gas.diameter:
                 raise OverlapError(f"overlap at t = {self.time}: min disk-disk gap {gap_dd:.3g}, "
                                    f"min disk-object gap {gap_obj:.3g}")
 
-    def _run_kernel(self, t_target: float, max_events: int = 2 ** 62) -> int:
-        """Kernel calls until ``t_target`` (or the event budget) is reached; returns the status."""
-        cnt = self.state.cnt
-        while True:
-            status = advance(self.state, self.log.array, self.samples.array, t_target, max_events)
-            self.log.n, self.samples.n = int(cnt[L.NLOG]), int(cnt[L.NSAMP])
-            if status == REACHED or status == BUDGET:
-                return status
-            if status == NONFINITE:
-                self._check_finite()
-            if status == LOG_FULL:
-                self.log.grow()
-            elif status == SAMPLES_FULL:
-                self.samples.grow()
+    def nonfinite_cause(self) -> str:
+        return self._nonfinite() or f"EDMD: a non-finite velocity at t = {self.time}"
 
-    def _check_finite(self) -> None:
-        """Raise FloatingPointError naming the first disk (or the object) whose velocity is not finite."""
+    def _nonfinite(self) -> str:
+        """The error naming the first disk (or the object) whose velocity is not finite; ''."""
         P, O = self.state.P, self.state.O
         bad = np.flatnonzero(~np.isfinite(P[:, L.VX]) | ~np.isfinite(P[:, L.VY]))
         if len(bad) or not math.isfinite(O[L.OV]):
             who = f"disk {bad[0]}" if len(bad) else "the object"
-            raise FloatingPointError(f"EDMD: a non-finite velocity ({who}) at t = {self.time}")
+            return f"EDMD: a non-finite velocity ({who}) at t = {self.time}"
+        return ""
 
     def counters(self) -> dict:
-        """Event counts: events, collisions (disk-disk), object_collisions, ... (layout.COUNTER_NAMES)."""
+        """Event counts (layout.COUNTER_NAMES): events (popped from the calendar), collisions
+        (disk-disk), object_collisions, bath_kicks (of single disks), ..."""
         return {name: int(self.state.cnt[i]) for i, name in enumerate(L.COUNTER_NAMES)}
 
-    def get_state(self) -> dict:
-        """Exact copy of the full state (numpy arrays), incl. heap, RNG, logs and frames."""
-        state = {name: getattr(self.state, name).copy() for name in _CHECKPOINT_ARRAYS}
-        state["log"] = self.log.raw()
-        state["samples"] = self.samples.raw()
-        state["time"] = np.array(self.time)
-        state["next_frame"] = np.array(self.next_frame)
-        n = self.spec.gas.n_disks
-        state["frames_time"] = np.array(self.frame_list["time"], dtype=float)
-        state["frames_disks"] = np.array(self.frame_list["disks"], dtype=float).reshape(-1, n, 2)
-        state["frames_object"] = np.array(self.frame_list["object"], dtype=float).reshape(-1, 2)
-        return state
-
-    def set_state(self, state: dict) -> None:
-        """Restore a state from :meth:`get_state` (same spec and seed)."""
-        for name in _CHECKPOINT_ARRAYS:
-            getattr(self.state, name)[...] = state[name]
-        self.log.restore(state["log"])
-        self.samples.restore(state["samples"])
-        self.time = float(state["time"])
-        self.next_frame = float(state["next_frame"])
-        self.frame_list = {"time": list(state["frames_time"]), "disks": list(state["frames_disks"]),
-                           "object": [tuple(p) for p in state["frames_object"]]}
-
-    def measured(self):
-        """``(log, samples, V_start)`` from ``run.equilibration`` on (V_start: V at that time)."""
-        t_start = self.spec.run.equilibration
-        log = self.log.records()
-        before = log["time"] < t_start
-        V_start = float(log["V_after"][before][-1]) if before.any() else self.V0
-        samples = self.samples.records()
-        return log[~before], samples[samples["time"] >= t_start], V_start
-
     def diagnostics(self) -> dict:
-        """Counters, the resolved knobs, the exact overlap check and the energy ledger."""
+        """Counters, the resolved knobs, and the checks: the exact overlap check and the energy ledger."""
         gap_dd, gap_obj = self.min_gaps()
         k = self.knobs
-        return {"counters": self.counters(), "bath_interval": k["bath_interval"], "tc": k["tc"],
-                "cell_size": list(k["cell_size"]), "min_gap_disks": gap_dd,
-                "min_gap_object": gap_obj if math.isfinite(gap_obj) else None,
-                "kinetic_energy": self.kinetic_energy(), "energy_ledger": self.energy_ledger()}
+        return {"counters": self.counters(),
+                "knobs": {"bath_interval": k["bath_interval"], "tc": k["tc"], "cell_size": list(k["cell_size"])},
+                "checks": {"min_gap_disks": gap_dd, "min_gap_object": gap_obj if math.isfinite(gap_obj) else None,
+                           "kinetic_energy": self.kinetic_energy(), "energy_ledger": self.energy_ledger()}}
 
-    def frames(self) -> dict | None:
-        """Position frames taken so far (``RunResult.frames``), None without any."""
-        f = self.frame_list
-        if not f["time"]:
-            return None
-        return {"time": np.array(f["time"]), "disks": np.array(f["disks"]),
-                "object": np.array(f["object"]) if self.body is not None else None}
-
-    def _take_frame(self) -> None:
-        self.frame_list["time"].append(self.time)
-        self.frame_list["disks"].append(self.positions())
+    def frame(self) -> dict:
+        """Disk centres and the object's (X, Y) now (``RunResult.frames``)."""
         X, Y, _ = self.object_state()
-        self.frame_list["object"].append((X, Y))
+        return {"disks": self.positions(), "object": (X, Y) if self.body is not None else None}
 
     # ------------------------------------------------------------------ views (no state change)
-    def collision_log(self) -> np.ndarray:
-        """Object collisions so far (``COLLISION_LOG_DTYPE``: time, V_before, V_after, normal)."""
-        return self.log.records()
-
-    def gas_samples(self) -> np.ndarray:
-        """Gas samples so far (``SAMPLE_DTYPE``: time, sum_vx, sum_vy, sum_v2, n_dd)."""
-        return self.samples.records()
-
     def kinetic_energy(self) -> float:
         """Kinetic energy of disks and object (units of T_b)."""
         P, O = self.state.P, self.state.O
-        e = 0.5 * self.spec.gas.mass * float(np.sum(P[:, L.VX] ** 2 + P[:, L.VY] ** 2))
+        e = 0.5 * self.spec.gas.mass * total(P[:, L.VX] * P[:, L.VX] + P[:, L.VY] * P[:, L.VY])
         if self.body is not None:
             e += 0.5 * self.spec.object.mass * O[L.OV] ** 2
         return e
@@ -319,7 +248,7 @@ class Stepper:
 
     def momentum_x(self) -> float:
         """x-momentum of disks plus object."""
-        p = self.spec.gas.mass * float(np.sum(self.state.P[:, L.VX]))
+        p = self.spec.gas.mass * total(self.state.P[:, L.VX])
         if self.body is not None:
             p += self.spec.object.mass * self.state.O[L.OV]
         return p
