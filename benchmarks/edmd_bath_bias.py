@@ -28,7 +28,7 @@ def measure(factor: float, duration: float, equilibration: float, seed: int) -> 
     spec = dataclasses.replace(spec, run=dataclasses.replace(
         spec.run, equilibration=equilibration, duration=duration, sample_interval=5.0))
     res = run(spec, seed=seed, progress=False)
-    row = {"factor": factor, "bath_interval": res.diagnostics["bath_interval"]}
+    row = {"factor": factor, "bath_interval": res.diagnostics["knobs"]["bath_interval"]}
     for key in OBSERVABLES:
         row[key], row[key + "_err"] = res.summary[key], res.summary[key + "_err"]
     return row

@@ -1,11 +1,14 @@
 """EDMD throughput: disk-disk collisions/s and events/s on one core.
 
 Cases (issue 5): N = 2000 at phi = 0.05, elastic, no object, no bath ("plain"); the same with
-the triangle, the bath and alpha_dd = 0.9 ("triangle_bath"); plain at N = 1e3, 1e4, 1e5
-("plain_N*"; any ``plain_N<n>`` is accepted). ``bath_N<n>``: the gas of "triangle_bath" (bath,
-alpha_dd = 0.9) without the object at N = n. Each case is compiled and warmed up first, then
-timed over a fixed number of collisions; the median of ``--repeat`` timings is reported, and the
-same-run ratios of the targets (triangle_bath / plain, cost per collision N = 1e5 / 1e3).
+the triangle, the bath and alpha_dd = 0.9 ("triangle_bath", the default kicks: round-robin plus
+near-object kicks); plain at N = 1e3, 1e4, 1e5 ("plain_N*"; any ``plain_N<n>`` is accepted).
+``bath_N<n>``: the gas of "triangle_bath" (bath, alpha_dd = 0.9) without the object at N = n.
+The bath's cost (issue 19): "triangle_bath_round_robin" (the round-robin kicks alone, the former
+default) and "triangle_bath_fine" (every disk kicked at the near-object interval). Each case is
+compiled and warmed up first, then timed over a fixed number of collisions; every repeat is
+printed with ``--json``, the table shows medians, and the same-run ratios of the targets
+(triangle_bath / plain, cost per collision N = 1e5 / 1e3, the bath schemes' cost per unit time).
 
 ``--latency`` adds the state size of the case (the arrays every event touches) and the
 latency of a dependent memory load in a random working set of that size (pointer chase over
@@ -52,13 +55,17 @@ def case_spec(case: str, cell_size=None, phi=0.05, bath_factor=1.0):
     n = _size(case) or 2000
     d = {"gas": {"n_disks": n, "packing_fraction": phi, "restitution": 1.0},
          "bath": {"relaxation_time": "inf"}, "run": {"equilibration": 0.0, "duration": 1.0}}
-    if case == "triangle_bath" or case.startswith("bath_N"):
+    if case.startswith("triangle_bath") or case.startswith("bath_N"):
         d["gas"]["restitution"] = 0.9
         d["bath"]["relaxation_time"] = 137.5
-    if case == "triangle_bath":
+    if case.startswith("triangle_bath"):
         d["object"] = {"shape": "triangle", "side": 10.0, "mass_ratio": 0.01,
                        "restitution_left": 1.0, "restitution_right": 0.5}
     d["edmd"] = {} if cell_size is None else {"cell_size": cell_size}
+    if case == "triangle_bath_round_robin":
+        d["edmd"]["near_interval"] = "inf"
+    elif case == "triangle_bath_fine":
+        d["edmd"].update(bath_interval=edmd_parameters(load_spec(d))["near_interval"], near_interval="inf")
     spec = load_spec(d)
     if spec.bath.enabled and bath_factor != 1.0:
         d["edmd"]["bath_interval"] = bath_factor * edmd_parameters(spec)["bath_interval"]
@@ -104,7 +111,7 @@ def measure(case: str, collisions: float, repeat: int, cell_size=None, phi=0.05,
         walls.append(wall)
         cps.append((c1["collisions"] - c0["collisions"]) / wall)
         eps.append((c1["events"] - c0["events"]) / wall)
-    row = {"case": case, "n_disks": spec.gas.n_disks,
+    row = {"case": case, "n_disks": spec.gas.n_disks, "repeats_collisions_per_s": cps,
             "packing_fraction": round(spec.gas.packing_fraction, 6),
             "collisions_per_s": statistics.median(cps), "events_per_s": statistics.median(eps),
             "events_per_collision": statistics.median(eps) / statistics.median(cps),
@@ -118,7 +125,8 @@ def measure(case: str, collisions: float, repeat: int, cell_size=None, phi=0.05,
     return row
 
 
-CASES = ["plain", "triangle_bath", "plain_N1000", "plain_N10000", "plain_N100000"]
+CASES = ["plain", "triangle_bath", "triangle_bath_round_robin", "triangle_bath_fine", "plain_N1000",
+         "plain_N10000", "plain_N100000"]
 
 
 def main(argv=None):
@@ -146,18 +154,21 @@ def main(argv=None):
                 print(json.dumps(row), flush=True)
     if not args.json:
         extra = f"{'state MB':>10}{'load ns':>9}" if args.latency else ""
-        print(f"{'case':<15}{'N':>8}{'phi':>7}{'cell':>7}{'coll/s':>12}{'events/s':>12}{'ev/coll':>8}"
-              f"{'kick/coll':>10}{'wall s':>8}" + extra)
+        print(f"{'case':<26}{'N':>8}{'phi':>7}{'cell':>7}{'coll/s':>12}{'events/s':>12}{'ev/coll':>8}"
+              f"{'kick/coll':>10}{'wall s':>8}" + extra + "  coll/s of every repeat")
         for r in rows:
             extra = f"{r['state_bytes'] / 2**20:>10.2f}{r['load_latency_ns']:>9.1f}" if args.latency else ""
-            print(f"{r['case']:<15}{r['n_disks']:>8}{r['packing_fraction']:>7.3f}{r['cell_size']:>7.3f}"
+            print(f"{r['case']:<26}{r['n_disks']:>8}{r['packing_fraction']:>7.3f}{r['cell_size']:>7.3f}"
                   f"{r['collisions_per_s']:>12.4g}{r['events_per_s']:>12.4g}"
                   f"{r['events_per_collision']:>8.2f}{r['kicks_per_collision']:>10.2f}{r['wall_seconds']:>8.2f}"
-                  + extra)
+                  + extra + "  " + " ".join(f"{c:.4g}" for c in r["repeats_collisions_per_s"]))
         rate = {r["case"]: r["collisions_per_s"] for r in rows if args.cell_size == [None]}
         if "plain" in rate and "triangle_bath" in rate:
             print(f"triangle_bath / plain: {rate['triangle_bath'] / rate['plain']:.3f} "
                   f"(targets 0.8 M and 1.0 M coll/s)")
+        for other in ("triangle_bath_round_robin", "triangle_bath_fine"):
+            if other in rate and "triangle_bath" in rate:   # same physics: collisions per unit time alike
+                print(f"wall time per collision, triangle_bath / {other}: {rate[other] / rate['triangle_bath']:.3f}")
         if "plain_N1000" in rate and "plain_N100000" in rate:
             print(f"cost per collision N = 1e5 / 1e3: {rate['plain_N1000'] / rate['plain_N100000']:.2f}x "
                   f"(target <= 1.25x)")

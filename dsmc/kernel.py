@@ -58,8 +58,8 @@ from numba import njit
 
 from granratchet_md.geometry import sample_surface
 from granratchet_md.prefetch import prefetch_row
-from granratchet_md.records import (LOG_DISK, LOG_NX, LOG_NY, LOG_OBJECT, LOG_RECOLLISION, LOG_TIME, LOG_U,
-                                    LOG_V_AFTER, LOG_V_BEFORE)
+from granratchet_md.records import (LOG_APPROACH, LOG_DISK, LOG_NX, LOG_NY, LOG_OBJECT, LOG_RECOLLISION,
+                                    LOG_TIME, LOG_U, LOG_V_AFTER, LOG_V_BEFORE)
 from granratchet_md.rng import exponential, next_uint64, normal, uniform
 from granratchet_md.stepper import LOG_FULL, NONFINITE, REACHED, SAMPLES_FULL
 
@@ -233,7 +233,7 @@ def _object_candidate(s, c, sums, V, w_max, weight):
     s1y += w_now * vy
     s2 += w_now * w_now * (vx * vx + vy * vy)
     s0 += w_now * w_now
-    return Sums(s1x, s1y, s2, s0), Hit(V_after, accepted, violated, sin_t, -cos_t, j, u_gas)
+    return Sums(s1x, s1y, s2, s0), Hit(V_after, accepted, violated, sin_t, -cos_t, j, u_gas, -w)
 
 
 @njit(cache=True, _nrt=False, inline="always")
@@ -249,6 +249,7 @@ def _log_collision(s, log, t, obj, V, hit):
     log[k, LOG_U] = hit.u
     log[k, LOG_OBJECT] = obj
     log[k, LOG_RECOLLISION] = 1.0 if s.last[hit.disk] == obj + 1 else 0.0
+    log[k, LOG_APPROACH] = hit.approach
     s.cnt[C_NLOG] = k + 1
 
 

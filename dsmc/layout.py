@@ -28,9 +28,9 @@ Bounds = namedtuple("Bounds", ["g_max", "w_max", "inv_rate"])
 Weight = namedtuple("Weight", ["w", "inv_w"])
 #: candidates, collisions and bound violations, disk-disk and object
 Counts = namedtuple("Counts", ["cand_dd", "coll_dd", "cand_obj", "coll_obj", "viol_dd", "viol_obj"])
-#: an object candidate: V after it, accepted, above its bound, the contact normal, the disk, and
-#: u, the disks' mean x-velocity just before it
-Hit = namedtuple("Hit", ["V_after", "accepted", "violated", "nx", "ny", "disk", "u"])
+#: an object candidate: V after it, accepted, above its bound, the contact normal, the disk, u
+#: (the disks' mean x-velocity just before it) and the disk's approach speed -(v - V x).n
+Hit = namedtuple("Hit", ["V_after", "accepted", "violated", "nx", "ny", "disk", "u", "approach"])
 #: the constants of a kernel call, from ``par``: R_dd / g_max, R_obj / w_max, T_b / m,
 #: (1 + alpha_dd) / 2, eps^2, Gamma, bath on, prefetch on, K, reaction, N (float), majorant factor
 Consts = namedtuple("Consts", ["rate_dd", "rate_obj", "tb_m", "half_1pa", "eps2", "gamma", "bath", "prefetch",

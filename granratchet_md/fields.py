@@ -103,6 +103,13 @@ def auto_or_positive(name, x):
     return positive(name, x)
 
 
+def auto_or_positive_or_inf(name, x):
+    """``"auto"`` (stored as None: the engine derives it), a positive number, or ``"inf"`` (off)."""
+    if x is None or (isinstance(x, str) and x == "auto"):
+        return None
+    return positive_or_inf(name, x)
+
+
 def auto_or_non_negative(name, x):
     """``"auto"`` (stored as None) or a number >= 0."""
     if x is None or (isinstance(x, str) and x == "auto"):

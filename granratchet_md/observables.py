@@ -78,6 +78,14 @@ def transition_rates(log, values, weights, edges) -> TransitionRates:
     return TransitionRates(np.asarray(edges, float), np.asarray(edges, float), rate, counts, time_at_V)
 
 
+def collision_cut(spec) -> float:
+    """The approach speed below which an object collision is left out of ``collision_rate`` and
+    ``recollision_fraction``: ``run.collision_cut sqrt(T_b/m)`` (velocity units). A disk resting
+    on a strongly inelastic face under random forcing collapses onto it with ever smaller
+    collisions, whose count has no limit as the bath's kicks get finer (docs/edmd.md)."""
+    return spec.run.collision_cut * math.sqrt(spec.bath.temperature / spec.gas.mass)
+
+
 #: the velocity bin is at most these fractions of sqrt(T_b/M) and of one collision's kick
 THERMAL_FRACTION = 0.15
 KICK_FRACTION = 0.25
@@ -147,8 +155,9 @@ def gas_frame_means(log, grid, u_samples, V_start: float, reaction: float) -> tu
     return np.diff(cum1[at]) / width, np.diff(cum2[at]) / width
 
 
-def _object_series(log, grid, t_start, t_end, V_start, u_samples, u_variance, reaction):
-    """The interval series of one object: means of V, V^2, V^3, W, W^2 and collision counts.
+def _object_series(log, grid, t_start, t_end, V_start, u_samples, u_variance, reaction, cut):
+    """The interval series of one object: means of V, V^2, V^3, W, W^2 and collision counts
+    (``counts``: approach speed above ``cut``; ``counts_all``: every collision).
 
     ``u_variance``: Var(u) given the engine's state at the grid times (DSMC's u is the
     conditional expectation given its lazy bath; the undrawn noise adds to <W^2>)."""
@@ -158,8 +167,12 @@ def _object_series(log, grid, t_start, t_end, V_start, u_samples, u_variance, re
     m1, m2, m3 = (interval_means(breaks, values, grid, p) for p in (1, 2, 3))
     w1, w2 = gas_frame_means(log, grid, u_samples, V_start, reaction)
     w2 = w2 + 0.5 * (u_variance[:-1] + u_variance[1:])
-    counts = np.diff(np.searchsorted(log["time"], grid, side="right"))
-    return {"m1": m1, "m2": m2, "m3": m3, "w1": w1, "w2": w2, "counts": counts, "breaks": breaks,
+    counts_all = np.diff(np.searchsorted(log["time"], grid, side="right"))
+    kept = log["approach_speed"] > cut
+    counts = np.diff(np.searchsorted(log["time"][kept], grid, side="right"))
+    recollisions = np.diff(np.searchsorted(log["time"][kept & (log["recollision"] == 1)], grid, side="right"))
+    return {"m1": m1, "m2": m2, "m3": m3, "w1": w1, "w2": w2, "counts": counts, "counts_all": counts_all,
+            "recollisions": recollisions, "breaks": breaks,
             "values": values}
 
 
@@ -193,8 +206,13 @@ def _object_stats(objects: list, M: float, width, gas_series) -> dict:
            "xi": jackknife(split(lambda a, b, c: mean(c - 3 * a * b + 2 * a * a * a), 3), *joint("m1", "m2", "m3"))}
     for key, (s1, s2) in (("eta", ("m1", "m2")), ("eta_gas", ("w1", "w2"))):
         out[key] = jackknife(split(ratio, 2), *joint(s1, s2), vx[:n], vy[:n], v2[:n])
+    for key, name in (("collision_rate", "counts"), ("collision_rate_all", "counts_all")):
+        counts = np.sum([o[name] for o in objects], axis=0)
+        out[key] = (float(np.sum(counts)) / (k * total(width)), block_average(counts / (k * width))[1])
     counts = np.sum([o["counts"] for o in objects], axis=0)
-    out["collision_rate"] = (float(np.sum(counts)) / (k * total(width)), block_average(counts / (k * width))[1])
+    if counts.sum():
+        out["recollision_fraction"] = jackknife(lambda r, c: r / c, np.sum([o["recollisions"] for o in objects], axis=0),
+                                                counts)
     return out
 
 
@@ -258,12 +276,15 @@ def measure(spec, log, samples, window: Window) -> Measurement:
         grid = samples["time"] if len(samples) > 1 else np.array([t_start, t_end])
         u_samples = samples["sum_vx"] / N if len(samples) > 1 else np.zeros(2)
         u_variance = samples["var_vx"] / N ** 2 if len(samples) > 1 else np.zeros(2)
+        cut = collision_cut(spec)
         objects = [_object_series(log[log["object"] == k], grid, t_start, t_end, V_starts[k], u_samples,
-                                  u_variance, reaction) for k in range(len(V_starts))]
+                                  u_variance, reaction, cut) for k in range(len(V_starts))]
         for key, (value, err) in _object_stats(objects, M, np.diff(grid), (vx, vy, v2)).items():
             summary[key], summary[f"{key}_err"] = value, err
         T_r = summary["T_r"]
-        summary["recollision_fraction"] = mean(log["recollision"]) if len(log) else None
+        summary.setdefault("recollision_fraction", None)
+        summary["recollision_fraction_all"] = mean(log["recollision"]) if len(log) else None
+        summary["collision_cut"] = cut
         series["V"] = objects[0]["values"][np.searchsorted(log["time"][log["object"] == 0], samples["time"],
                                                            side="left")]  # V at each sample
         breaks = [o["breaks"] for o in objects]

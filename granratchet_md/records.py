@@ -12,14 +12,15 @@ from numpy.lib.recfunctions import unstructured_to_structured
 
 #: one row per object-disk collision: time, the object's velocity before and after, the
 #: contact normal (outward from the object), the disk's index, u = the disks' mean x-velocity
-#: just before the collision, the object's index (test objects; 0 for one object), and whether
-#: the disk's previous collision was with this object (1) or not (0: with a disk, or none)
+#: just before the collision, the object's index (test objects; 0 for one object), whether
+#: the disk's previous collision was with this object (1) or not (0: with a disk, or none), and
+#: the approach speed -(v - V e_x).n > 0 of the disk towards the surface just before it
 COLLISION_LOG_DTYPE = np.dtype([("time", "f8"), ("V_before", "f8"), ("V_after", "f8"),
                                 ("normal_x", "f8"), ("normal_y", "f8"), ("disk", "i8"), ("u", "f8"),
-                                ("object", "i8"), ("recollision", "i8")])
+                                ("object", "i8"), ("recollision", "i8"), ("approach_speed", "f8")])
 #: the columns of a log row, as kernels write them
 (LOG_TIME, LOG_V_BEFORE, LOG_V_AFTER, LOG_NX, LOG_NY, LOG_DISK, LOG_U, LOG_OBJECT,
- LOG_RECOLLISION) = range(9)
+ LOG_RECOLLISION, LOG_APPROACH) = range(10)
 #: gas sample at one time: velocity sums over disks, the cumulative disk-disk collision count,
 #: and the variance of sum_vx given the engine's state (DSMC's sums are conditional expectations
 #: given its lazily updated bath: the noise not yet drawn; 0 in EDMD, which knows every velocity)

@@ -9,7 +9,8 @@ the transition rate W(V|V'). :meth:`RunResult.write_h5md` stores it as an H5MD 1
 /particles/gas|object/    optional position frames (EDMD): box, position/{step, time, value}
 /observables/<series>/    {step, time, value} for every time series
 /observables/collision_log/{step, time, value}: value columns V_before, V_after, normal_x, normal_y,
-                          disk, u, object, recollision (named in the value's "columns" attribute)
+                          disk, u, object, recollision, approach_speed (named in the value's
+                          "columns" attribute)
 /parameters/              spec (resolved TOML), spec_hash, engine, seed, package_version
 /granratchet/             summary and diagnostics (JSON), P_V/{edges, density},
                           W/{edges_from, edges_to, rate, counts, time_at}
@@ -41,6 +42,8 @@ SUMMARY_KEYS = (
     "tau_dd", "tau_b", "tau_rd0", "tau_dr0", "regime",
     "mean_V_gas", "mean_V_gas_err", "T_r_gas", "T_r_gas_err", "eta_gas", "eta_gas_err",
     "recollision_fraction", "target_reached", "candidates",
+    "collision_rate_all", "collision_rate_all_err", "recollision_fraction_err", "recollision_fraction_all",
+    "collision_cut",
 )
 #: the counters of a simulation's ``diagnostics["counters"]`` and what each means; a name means
 #: one thing in every engine that reports it (``SHARED_COUNTERS`` in both simulations), and
@@ -48,8 +51,10 @@ SUMMARY_KEYS = (
 COUNTERS = {
     "collisions": "disk-disk collisions since t = 0",
     "object_collisions": "object-disk collisions since t = 0 (of all K test objects)",
-    "bath_kicks": "bath kicks of single disks since t = 0 (EDMD: every disk once per bath interval; "
-                  "DSMC: N per kick of its split bath, none with its exact lazy bath)",
+    "bath_kicks": "bath kicks of single disks since t = 0 (EDMD: every disk once per bath interval, "
+                  "and the near-object kicks; DSMC: N per kick of its split bath, none with its exact "
+                  "lazy bath)",
+    "near_kicks": "EDMD: kicks of the disks near the object at its finer interval (among bath_kicks)",
     "events": "EDMD: events popped from the calendar (collisions, stale candidates, cell crossings, "
               "region updates, kicks)",
     "cell_crossings": "EDMD: cell crossings", "invalidated": "EDMD: stale disk-disk candidates popped",
@@ -234,6 +239,9 @@ class RunResult:
                 columns = [_str(c) for c in obs["collision_log/value"].attrs["columns"]]
                 for k, name in enumerate(columns):
                     log[name] = value[:, k]
+                for name in set(LOG_VALUE_COLUMNS) - set(columns):   # a file of an older log layout
+                    if log.dtype[name].kind == "f":
+                        log[name] = np.nan
             gr = f["granratchet"]
             p_V = Histogram(gr["P_V/edges"][()], gr["P_V/density"][()]) if "P_V" in gr else None
             W = None

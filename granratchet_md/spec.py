@@ -27,7 +27,7 @@ from typing import Any
 
 import tomli_w
 
-from .fields import (SpecError, apex, auto_or_non_negative, auto_or_positive, boolean, box_pair,
+from .fields import (SpecError, apex, auto_or_non_negative, auto_or_positive, auto_or_positive_or_inf, boolean, box_pair,
                      majorant_bound, non_negative, optional_positive, positive, positive_int, positive_or_inf, restitution,
                      schema_field, seed_int, shape_name, suggest, vertex_list)
 from .presets import preset_description, preset_names, preset_text
@@ -109,6 +109,9 @@ class RunSpec:
     target_error: float | None = schema_field(optional_positive, None, "stop at the first chunk where the errors "
                                               "of <V>/sqrt(T_r/M) and eta are below this; duration is then "
                                               "the maximum", optional=True)
+    collision_cut: float = schema_field(non_negative, 0.05, "collision_rate and recollision_fraction count the "
+                                        "object collisions approaching faster than this, in units of "
+                                        "sqrt(T_b/m) (the _all keys count every one)")
 
 
 @dataclass(frozen=True)
@@ -116,6 +119,10 @@ class EdmdSpec:
     """``[edmd]``: knobs of the event-driven engine (owned by granratchet_md.edmd)."""
 
     bath_interval: float | None = schema_field(auto_or_positive, None, 'time between OU bath kicks ("auto")')
+    near_interval: float | None = schema_field(auto_or_positive_or_inf, None, 'time between OU kicks of the disks '
+                                               'near the object ("auto"; "inf": none besides bath_interval)')
+    near_margin: float | None = schema_field(auto_or_positive, None, 'how far beyond the object the near-object '
+                                             'kicks reach, in units of sigma ("auto")')
     tc: float | None = schema_field(auto_or_non_negative, None, 'TC-model time t_c of the collapse guard ("auto")')
     cell_size: float | None = schema_field(auto_or_positive, None, 'cell side ("auto": from the density)')
     check_overlap: bool = schema_field(boolean, False, "exact overlap check after every chunk")

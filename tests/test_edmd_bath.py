@@ -75,3 +75,51 @@ def test_bath_interval_convergence():
     c2 = b20 / 0.2 ** 2                 # the bias rule of the default interval: at most 0.1 % of T_g
     assert c2 * f0 ** 2 < 1e-3 * t0, (c2 * f0 ** 2, t0)
     assert c * f0 ** p < 1e-3 * t0, (c * f0 ** p, t0)
+
+
+def _run(spec):
+    return run(spec, progress=False).summary
+
+
+def _halving(near_interval, duration=5.0e4):
+    """The object's observables at the given kicks and with both kick intervals halved, on the
+    system of the independent check (benchmarks/edmd_bath_convergence.py, case heavy_0.3:
+    N = 200 elastic disks, box 60, tau_b = 100, the paper's triangle, eps^2 = 0.1, alpha_2 = 0.3),
+    the two runs side by side on two processes."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from benchmarks.edmd_bath_convergence import case_spec
+    from granratchet_md.edmd.stepper import edmd_parameters
+
+    spec = case_spec("heavy_0.3", duration, seed=1).replace("edmd.near_interval", near_interval)
+    knobs = edmd_parameters(spec)
+    half = spec.replace({"edmd.bath_interval": 0.5 * knobs["bath_interval"], "run.seed": 2,
+                         "edmd.near_interval": 0.5 * knobs["near_interval"] if knobs["near_interval"] else "inf"})
+    with ProcessPoolExecutor(2) as pool:
+        return tuple(pool.map(_run, (spec, half)))
+
+
+OBJECT_KEYS = ("eta_gas", "mean_V_gas", "T_r_gas", "collision_rate", "recollision_fraction")
+
+
+def test_halving_the_default_kick_intervals_moves_no_object_observable():
+    """At the default kicks (round-robin interval from the T_g bias rule, 2.85 here; near-object
+    kicks every 1e-3 tau_b within 3 sigma of the object), halving both intervals moves every
+    object observable by less than 3 combined standard errors (independent seeds, 5e4 time units
+    each: about 0.5 % on the collision rate, 2 % on the recollision fraction; longer runs of
+    benchmarks/edmd_bath_convergence.py resolve what halving moves: docs/edmd.md)."""
+    default, half = _halving(None)
+    for key in OBJECT_KEYS:
+        err = math.hypot(default[f"{key}_err"], half[f"{key}_err"])
+        assert abs(default[key] - half[key]) < 3 * err, (key, default[key], half[key], err)
+
+
+def test_the_round_robin_kicks_alone_are_not_converged_for_the_object():
+    """The control: without the near-object kicks (the former default), the same halving moves
+    the object's recollision fraction beyond 3 combined standard errors (here by 15 %), so the
+    test above fails on the former default (on T_g alone its interval is converged:
+    test_bath_interval_convergence)."""
+    default, half = _halving("inf")
+    err = math.hypot(default["recollision_fraction_err"], half["recollision_fraction_err"])
+    assert half["recollision_fraction"] - default["recollision_fraction"] > 3 * err, \
+        (default["recollision_fraction"], half["recollision_fraction"], err)

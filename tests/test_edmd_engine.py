@@ -146,8 +146,9 @@ def test_chunking_and_restart_are_bit_identical():
 
 
 def test_bath_kicks_every_disk_once_per_interval():
-    """Disk i is kicked at (k + (i + 1/2) / N) dt: after time t, #kicks = #{m >= 0: (m + 1/2) dt/N < t}."""
-    spec = _bath_object_spec()
+    """Disk i is kicked at (k + (i + 1/2) / N) dt: after time t, #kicks = #{m >= 0: (m + 1/2) dt/N < t}
+    (the round-robin schedule alone: no near-object kicks)."""
+    spec = _bath_object_spec().replace("edmd.near_interval", "inf")
     stepper = Stepper(spec)
     step = stepper.knobs["bath_interval"] / spec.gas.n_disks
     for t in (0.3, 1.2345, 7.77, 20.0):

@@ -100,8 +100,10 @@ def test_elastic_piston_has_the_molecular_chaos_eta():
 
 def test_inelastic_piston_departs_from_molecular_chaos():
     """alpha = 0.5, eps^2 = 0.1, tau_b = 10: DSMC gives eta = (1 + alpha)/(2 + eps^2 (1 - alpha))
-    (tests/test_dsmc_object.py), EDMD does not: measured -5.1 % (-5.8 standard errors) here,
-    -8.3 % at tau_b = 100 and +4.7 %, +14 % at tau_b = 3, 1 (the sign follows the bath).
+    (tests/test_dsmc_object.py), EDMD does not: measured -4.0 % (-5.8 standard errors, 3e5 time
+    units, seed 2; the same with the near-object kick interval halved), and -8.0 % at
+    tau_b = 100 (1e5, seed 1). The round-robin kicks alone (``near_interval = "inf"``) overstate
+    it: -5.2 % and -8.8 %.
 
     EDMD has positions: a disk that leaves the piston slowly (alpha = 0.5) stays near it and comes
     back, before any disk-disk collision, in ~50 % of all collisions (30 % when elastic, counted
@@ -112,7 +114,7 @@ def test_inelastic_piston_departs_from_molecular_chaos():
     """
     import dsmc
 
-    spec = piston_spec(0.5)
+    spec = piston_spec(0.5, duration=2.0e5)
     target = piston_eta(0.5, 0.1)
     e = run(spec, progress=False).summary
     d = dsmc.run(spec, progress=False).summary

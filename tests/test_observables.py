@@ -1,5 +1,7 @@
 """Observables from a collision log are exact integrals of the piecewise-constant V(t)."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -19,6 +21,8 @@ def synthetic(n_jumps=400, seed=0):
     log = np.zeros(n_jumps, COLLISION_LOG_DTYPE)
     log["time"], log["V_before"], log["V_after"] = times, V[:-1], V[1:]
     log["normal_x"] = 1.0
+    log["approach_speed"] = rngen.uniform(0.0, 0.5, n_jumps)
+    log["recollision"] = rngen.integers(0, 2, n_jumps)
     samples = np.zeros(101, SAMPLE_DTYPE)
     samples["time"] = np.linspace(10.0, 110.0, 101)
     samples["sum_vx"] = rngen.normal(0, 1, 101)
@@ -39,7 +43,13 @@ def test_time_averages_are_exact_integrals():
     M = spec.object.mass
     assert s["T_r"] == pytest.approx(M * (exact[1] - exact[0] ** 2), rel=1e-12)
     assert s["xi"] == pytest.approx(exact[2] - 3 * exact[0] * exact[1] + 2 * exact[0] ** 3, rel=1e-10)
-    assert s["collision_rate"] == pytest.approx(400 / 100.0)
+    assert s["collision_rate_all"] == pytest.approx(400 / 100.0)
+    cut = spec.run.collision_cut * math.sqrt(spec.bath.temperature / spec.gas.mass)
+    kept = log["approach_speed"] > cut
+    assert 0 < 400 - kept.sum() and s["collision_rate"] == pytest.approx(kept.sum() / 100.0)
+    assert s["collision_cut"] == cut
+    assert s["recollision_fraction_all"] == np.mean(log["recollision"])
+    assert s["recollision_fraction"] == pytest.approx(np.mean(log["recollision"][kept]), rel=1e-12)
     assert s["disk_collision_rate"] == pytest.approx(2 * 4000 / (100 * 100.0))
     assert s["eta"] == pytest.approx(s["T_r"] / s["T_g"], rel=1e-12)
     assert s["mean_V_err"] > 0 and s["T_r_err"] > 0 and s["eta_err"] > 0

@@ -74,7 +74,7 @@ def test_file_is_h5md_conformant_for_pyh5md(tmp_path, triangle_spec):
         assert list(f["h5md"].attrs["version"]) == [1, 1]
         assert f["h5md/creator"].attrs["name"] == "granratchet"
         log = pyh5md.element(f["observables"], "collision_log")
-        assert log.value.shape == (50, 8)   # every log column but the time, named in "columns"
+        assert log.value.shape == (50, 9)   # every log column but the time, named in "columns"
         T_g = pyh5md.element(f["observables"], "T_g")
         assert T_g.value.shape == (11,) and np.array_equal(T_g.time[()], np.arange(11.0))
         V = pyh5md.element(f["observables"], "V")

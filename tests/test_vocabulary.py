@@ -12,7 +12,7 @@ SPEC = {"gas": {"n_disks": 200, "packing_fraction": 0.03, "restitution": 0.9},
         "bath": {"relaxation_time": 30.0},
         "object": {"shape": "triangle", "side": 4.0, "mass_ratio": 0.5, "restitution_right": 0.5},
         "run": {"duration": 600.0, "equilibration": 0.0, "sample_interval": 2.0, "seed": 2},
-        "edmd": {"bath_interval": 0.4}, "dsmc": {"bath_step": 0.4}}
+        "edmd": {"bath_interval": 0.4, "near_interval": "inf"}, "dsmc": {"bath_step": 0.4}}
 OWN = {"edmd": "events", "dsmc": "candidates"}
 
 

@@ -33,12 +33,13 @@ from numba import njit
 
 from granratchet_md import rng
 from granratchet_md.edmd.calendar import heap_build
-from granratchet_md.edmd.cells import cell_insert, cell_remove
+from granratchet_md.edmd.cells import cell_insert, cell_remove, region_cells
 from granratchet_md.edmd.decorrelation import decorrelate
 from granratchet_md.edmd.collision import contact_normal, object_impulse, object_time, surface_alpha
 from granratchet_md.edmd.layout import (ALPHA_DD, ALPHA_L, ALPHA_R, BATH_A, BATH_B, BATH_DT, CDIR, CNT,
                                         CROSS, CX, CY, DD, DECORRELATE, E_BATH, E_DD, E_OBJ, EPS2, EVENTS,
-                                        HAS_OBJ, LASTOBJ, SUMVX,
+                                        EXT_XMAX, EXT_XMIN, EXT_YMAX, EXT_YMIN, HAS_OBJ, LASTOBJ, NEAR_A, NEAR_B, NEAR_DT, NEAR_MARGIN,
+                                        NEARKICK, NNEAR, SUMVX, TNEAR,
                                         INVALID, KICK, KICK_STEP, KNEXT, KROUND, LX, LY, MINUS_X, NCX,
                                         NCY, NEXT, NLOG, NROI, NSAMP, OBJC, OT, OV, OX, OXREF, OY, PART,
                                         PCNT, PLUS_X, PLUS_Y, PREFETCH, R_E, ROIEV, SAMPLE_DT, SHIFT,
@@ -48,8 +49,8 @@ from granratchet_md.edmd.predict import (cell_index, key, move, object_at, predi
                                          predict_disks, predict_object, region_time, scan_cell,
                                          set_region, store_partner, update, wrap)
 from granratchet_md.prefetch import prefetch_row
-from granratchet_md.records import (LOG_DISK, LOG_NX, LOG_NY, LOG_OBJECT, LOG_RECOLLISION, LOG_TIME, LOG_U,
-                                    LOG_V_AFTER, LOG_V_BEFORE)
+from granratchet_md.records import (LOG_APPROACH, LOG_DISK, LOG_NX, LOG_NY, LOG_OBJECT, LOG_RECOLLISION,
+                                    LOG_TIME, LOG_U, LOG_V_AFTER, LOG_V_BEFORE)
 from granratchet_md.stepper import LOG_FULL, NONFINITE, REACHED, SAMPLES_FULL
 
 INF = np.inf
@@ -103,6 +104,7 @@ def initialise(s, t):
         set_region(s)
         for a in range(s.cnt[NROI]):
             s.roi_flag[s.roi_list[a]] = 1
+        _near_region(s)
     keys = np.empty(n + 1)
     for i in range(n):
         predict_all(s, i, t)
@@ -195,6 +197,7 @@ def _object_collision(s, i, t, log):
         g *= 0.5 * (1.0 + alpha)
         e0 = P[i, VX] ** 2 + P[i, VY] ** 2 + v_before ** 2 / par[EPS2]
         vx_before = P[i, VX]
+        approach = -((vx_before - v_before) * nx + P[i, VY] * ny)
         P[i, VX] -= g * nx
         P[i, VY] -= g * ny
         O[OV] = v_before + par[EPS2] * g * nx
@@ -210,6 +213,7 @@ def _object_collision(s, i, t, log):
             log[k, LOG_U] = O[SUMVX] / n
             log[k, LOG_OBJECT] = 0.0
             log[k, LOG_RECOLLISION] = R[i, LASTOBJ]
+            log[k, LOG_APPROACH] = approach
             cnt[NLOG] = k + 1
         O[SUMVX] += P[i, VX] - vx_before
         cnt[OBJC] += 1
@@ -287,6 +291,26 @@ def _cell_crossing(s, i, t):
     update(s, i, key(P, i))
 
 
+@njit(cache=True, _nrt=False, inline="always")
+def _kick_disk(s, i, t, a, b):
+    """Eq. "bath": the exact Ornstein-Uhlenbeck transition v <- a v + b zeta of disk i at time t
+    (a = exp(-Gamma dt), b = sqrt(T_b/m (1 - a^2)) for the time dt since its last kick), then its
+    events are predicted anew."""
+    P, O = s.P, s.O
+    move(P, i, t)
+    z1, z2 = rng.normal_pair(s.rng_state)
+    e0 = P[i, VX] ** 2 + P[i, VY] ** 2
+    vx_before = P[i, VX]
+    P[i, VX] = a * P[i, VX] + b * z1
+    P[i, VY] = a * P[i, VY] + b * z2
+    O[E_BATH] += P[i, VX] ** 2 + P[i, VY] ** 2 - e0
+    O[SUMVX] += P[i, VX] - vx_before
+    s.Q[i, CNT] += 1
+    s.cnt[KICK] += 1
+    predict_all(s, i, t)
+    update(s, i, key(P, i))
+
+
 @njit(cache=True, _nrt=False)
 def _bath_kick(s, t):
     """Eq. "bath" over one interval: exact Ornstein-Uhlenbeck update of the velocity of the
@@ -294,22 +318,13 @@ def _bath_kick(s, t):
 
     Kicks run round-robin over the disks (disk i at ``KROUND + (i + 1/2) KICK_STEP`` in each
     round of length BATH_DT), a fixed schedule outside the heap: in Morton order, so
-    consecutive kicks touch neighbouring memory.
+    consecutive kicks touch neighbouring memory. A disk that is in the near-object region at its
+    time is left to the region's sweeps (:func:`_near_sweep`).
     """
     P, O, par, cnt = s.P, s.O, s.par, s.cnt
     i = cnt[KNEXT]
-    move(P, i, t)
-    z1, z2 = rng.normal_pair(s.rng_state)
-    e0 = P[i, VX] ** 2 + P[i, VY] ** 2
-    vx_before = P[i, VX]
-    P[i, VX] = par[BATH_A] * P[i, VX] + par[BATH_B] * z1
-    P[i, VY] = par[BATH_A] * P[i, VY] + par[BATH_B] * z2
-    O[E_BATH] += P[i, VX] ** 2 + P[i, VY] ** 2 - e0
-    O[SUMVX] += P[i, VX] - vx_before
-    s.Q[i, CNT] += 1
-    cnt[KICK] += 1
-    predict_all(s, i, t)
-    update(s, i, key(P, i))
+    if not s.near_flag[s.Q[i, CX] + s.ipar[NCX] * s.Q[i, CY]]:
+        _kick_disk(s, i, t, par[BATH_A], par[BATH_B])
     i += 1
     if i == P.shape[0]:
         i = 0
@@ -318,6 +333,43 @@ def _bath_kick(s, t):
     O[TKICK] = O[KROUND] + (i + 0.5) * par[KICK_STEP]
     if s.ipar[PREFETCH]:   # the next kick's disk is known exactly
         _prefetch_disk(s, i)
+
+
+@njit(cache=True, _nrt=False)
+def _near_sweep(s, t):
+    """Eq. "bath" over NEAR_DT for every disk of the near-object region (``[edmd]
+    near_interval``, ``near_margin``): the disks the object has just slowed feel the bath in small
+    steps, the rest of the gas keeps the round-robin interval, and a disk's round-robin kick is
+    skipped while it is in the region. Which disks are kicked, and with which transition,
+    depends only on positions and the clock, never on velocities: every kick preserves the
+    Maxwellian at T_b, so an elastic equilibrium stays exactly canonical."""
+    cnt = s.cnt
+    for a_cell in range(cnt[NNEAR]):
+        k = s.head[s.near_list[a_cell]]
+        while k >= 0:
+            following = s.Q[k, NEXT]      # kicks never move a disk to another cell
+            _kick_disk(s, k, t, s.par[NEAR_A], s.par[NEAR_B])
+            cnt[NEARKICK] += 1
+            k = following
+    s.O[TNEAR] += s.par[NEAR_DT]
+
+
+@njit(cache=True, _nrt=False)
+def _near_region(s):
+    """The cells meeting the object's contact extent widened by NEAR_MARGIN around O[OXREF]
+    (with the ROI): ``near_list``, ``near_flag``, ``cnt[NNEAR]``."""
+    O, par, ipar, cnt = s.O, s.par, s.ipar, s.cnt
+    for a in range(cnt[NNEAR]):
+        s.near_flag[s.near_list[a]] = 0
+    if par[NEAR_DT] <= 0.0:
+        cnt[NNEAR] = 0
+        return
+    d = par[NEAR_MARGIN]
+    cnt[NNEAR] = region_cells(O[OXREF] + par[EXT_XMIN] - d, O[OXREF] + par[EXT_XMAX] + d,
+                              O[OY] + par[EXT_YMIN] - d, O[OY] + par[EXT_YMAX] + d,
+                              par[WX], par[WY], ipar[NCX], ipar[NCY], s.near_list)
+    for a in range(cnt[NNEAR]):
+        s.near_flag[s.near_list[a]] = 1
 
 
 @njit(cache=True, _nrt=False)
@@ -350,6 +402,7 @@ def _region_update(s, t):
             update(s, k, key(P, k))
             k = s.Q[k, NEXT]
     s.cnt[ROIEV] += 1
+    _near_region(s)
     update(s, n, region_time(O, t, par))
 
 
@@ -367,6 +420,7 @@ def _shift_clock(s):
     O[TSAMP] -= SHIFT
     O[KROUND] -= SHIFT
     O[TKICK] -= SHIFT
+    O[TNEAR] -= SHIFT
     O[TOFF] += SHIFT
 
 
@@ -412,11 +466,13 @@ def advance(s, log, samples, t_stop):
     O, cnt, hkey = s.O, s.cnt, s.hkey
     n = s.P.shape[0]
     while True:
-        t = min(hkey[0], O[TKICK])   # a kick and a heap event at the same time: the event first
+        t_bath = min(O[TKICK], O[TNEAR])
+        t = min(hkey[0], t_bath)   # a kick and a heap event at the same time: the event first
         if t > 2.0 * SHIFT and t < INF:
             _shift_clock(s)
             cnt[SHIFTS] += 1
-            t = min(hkey[0], O[TKICK])
+            t_bath = min(O[TKICK], O[TNEAR])
+            t = min(hkey[0], t_bath)
         t_target = t_stop - O[TOFF]
         while O[TSAMP] <= t and O[TSAMP] <= t_target:
             if cnt[NSAMP] >= samples.shape[0]:
@@ -428,8 +484,11 @@ def advance(s, log, samples, t_stop):
         if cnt[NLOG] >= log.shape[0]:
             return LOG_FULL
         cnt[EVENTS] += 1
-        if O[TKICK] < hkey[0]:
-            _bath_kick(s, t)
+        if t_bath < hkey[0]:
+            if O[TNEAR] < O[TKICK]:
+                _near_sweep(s, t)
+            else:
+                _bath_kick(s, t)
             continue
         i = s.hid[0]
         if s.ipar[PREFETCH]:

@@ -9,8 +9,9 @@ times, ``inf`` = none). ``R`` (N, R_COLS) float64: the rarely read time of the l
 partner and the partner's counter at prediction, cell-crossing direction, cell-list links.
 ``O`` float64: the object and the run's clocks. ``par`` float64 / ``ipar`` int64: constants.
 ``cnt`` int64: counters and fill levels. The heap (``hkey``, ``hid``, ``hpos``), the cells
-(``head``, ``roi_flag``, ``roi_list``, ``scratch``), the body (``verts``, ``normals``,
-``lengths``) and the bath's random stream ``rng_state`` complete the state.
+(``head``, ``roi_flag``, ``roi_list``, ``scratch``; the near-object region of the bath,
+``near_flag``, ``near_list``), the body (``verts``, ``normals``, ``lengths``) and the bath's
+random stream ``rng_state`` complete the state.
 """
 
 from collections import namedtuple
@@ -18,7 +19,8 @@ from collections import namedtuple
 #: every array of an EDMD state, handed to the kernels as one container (numba reads a
 #: namedtuple of arrays field by field, and caches kernels taking it: it pickles by reference)
 State = namedtuple("State", ["P", "R", "Q", "head", "O", "par", "ipar", "cnt", "hkey", "hid", "hpos",
-                             "roi_flag", "roi_list", "scratch", "verts", "normals", "lengths", "rng_state"])
+                             "roi_flag", "roi_list", "scratch", "near_flag", "near_list", "verts", "normals",
+                             "lengths", "rng_state"])
 
 # P columns
 X, Y, VX, VY, T, TCELL, TDISK, TOBJ = range(8)
@@ -34,23 +36,32 @@ Q_COLS = 8
 # object collisions (disk + object) and by bath kicks), the start of the current bath-kick
 # round, the time of the next kick (inf without a bath), the sum of the disks' x-velocities
 # (kept by kicks and object collisions, which change it, and set exactly at every sample), and
-# the object's velocity at the start of the measured window (recorded with the first sample)
-OX, OY, OV, OT, OXREF, TSAMP, TOFF, E_DD, E_OBJ, E_BATH, KROUND, TKICK, SUMVX, V_START = range(14)
-O_LEN = 14
-# par entries (T_START: the start of the measured window, from which collisions are logged)
+# the object's velocity at the start of the measured window (recorded with the first sample),
+# and the time of the next sweep of near-object kicks (inf: none)
+OX, OY, OV, OT, OXREF, TSAMP, TOFF, E_DD, E_OBJ, E_BATH, KROUND, TKICK, SUMVX, V_START, TNEAR = range(15)
+O_LEN = 15
+# par entries (T_START: the start of the measured window, from which collisions are logged;
+# NEAR_DT, NEAR_A, NEAR_B: interval and OU constants of the near-object kick sweeps; NEAR_MARGIN:
+# how far beyond the object's contact extent the near-object region reaches)
 (LX, LY, WX, WY, SIGMA2, ALPHA_DD, EPS2, TC, BATH_DT, BATH_A, BATH_B, MARGIN, R_E,
- ALPHA_L, ALPHA_R, EXT_XMIN, EXT_XMAX, EXT_YMIN, EXT_YMAX, SAMPLE_DT, V_MIN, KICK_STEP, T_START) = range(23)
-PAR_LEN = 23
+ ALPHA_L, ALPHA_R, EXT_XMIN, EXT_XMAX, EXT_YMIN, EXT_YMAX, SAMPLE_DT, V_MIN, KICK_STEP, T_START,
+ NEAR_DT, NEAR_A, NEAR_B, NEAR_MARGIN) = range(27)
+PAR_LEN = 27
 # ipar entries (PREFETCH: software prefetch on, set from the state size, see kernel.py;
 # DECORRELATE: the control experiment [edmd] decorrelate)
 NCX, NCY, HAS_OBJ, HAS_BATH, PREFETCH, DECORRELATE = range(6)
 IPAR_LEN = 6
 # cnt entries
 # (KNEXT: the disk kicked next; disk i is kicked at KROUND + (i + 1/2) KICK_STEP)
-(EVENTS, DD, OBJC, CROSS, KICK, INVALID, TCACT, ROIEV, SHIFTS, NLOG, NSAMP, NROI, KNEXT) = range(13)
-CNT_LEN = 13
-COUNTER_NAMES = ("events", "collisions", "object_collisions", "cell_crossings", "bath_kicks",
-                 "invalidated", "tc_activations", "region_updates", "clock_shifts")
+# (NEARKICK: the kicks of near-object sweeps, also counted in KICK; NNEAR: cells of the
+# near-object region)
+(EVENTS, DD, OBJC, CROSS, KICK, INVALID, TCACT, ROIEV, SHIFTS, NLOG, NSAMP, NROI, KNEXT, NEARKICK,
+ NNEAR) = range(15)
+CNT_LEN = 15
+#: the counters a stepper reports, by name (granratchet_md.results.COUNTERS says what each counts)
+COUNTER_SLOTS = {"events": EVENTS, "collisions": DD, "object_collisions": OBJC, "cell_crossings": CROSS,
+                 "bath_kicks": KICK, "near_kicks": NEARKICK, "invalidated": INVALID, "tc_activations": TCACT,
+                 "region_updates": ROIEV, "clock_shifts": SHIFTS}
 # crossing directions
 PLUS_X, MINUS_X, PLUS_Y, MINUS_Y = range(4)
 #: the clock is shifted back by SHIFT when the next event lies beyond 2 SHIFT (exact: Sterbenz)
@@ -58,5 +69,6 @@ SHIFT = 1024.0
 #: version of this layout, stored with every checkpoint (a checkpoint of another layout is
 #: refused): 2 = bath kicks on the round-robin schedule (O[KROUND], O[TKICK], cnt[KNEXT]);
 #: 3 = R[LASTOBJ], O[SUMVX] and the nine-column collision log; 4 = the log holds the measured
-#: window only, O[V_START], frames kept by the driver's writer
-STATE_LAYOUT = 4
+#: window only, O[V_START], frames kept by the driver's writer; 5 = near-object kicks
+#: (near_flag, near_list, O[TNEAR], cnt[NEARKICK], cnt[NNEAR]) and the ten-column collision log
+STATE_LAYOUT = 5

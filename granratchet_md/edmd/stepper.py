@@ -27,6 +27,15 @@ BATH_BIAS = 1e-3
 BIAS_COEFFICIENT = 0.05
 BATH_EPSILON = 1.6e-2
 BATH_CAP = 0.05
+#: default near-object kick interval in units of tau_b: a kick changes a velocity by about
+#: sqrt(2 dt/tau_b) = 0.045 thermal velocities, below the default collision cut (0.05), so the
+#: collisions whose count the kicks' size decides come mostly below the cut (docs/edmd.md, "The
+#: bath near the object": halving it moves a heavy object's recollision fraction by 1.7 %, its
+#: collision rate by 0.1 %; 2.5e-4 tau_b converges both, at four times the near-object kicks)
+NEAR_FRACTION = 1e-3
+#: default reach of the near-object region beyond the object's contact extent, in sigma (3, 6, 10
+#: and 20 give the same object statistics within their errors: docs/edmd.md)
+NEAR_MARGIN = 3.0
 #: default TC-model time t_c in units of tau_dd
 TC_FRACTION = 1e-5
 #: a gap below -OVERLAP_TOLERANCE * sigma is an overlap (round-off is ~1e-13)
@@ -44,21 +53,30 @@ def edmd_parameters(spec) -> dict:
     """Resolved ``[edmd]`` knobs: bath_interval, tc, cell grid (the "auto" defaults filled in).
 
     ``bath_interval = min(sqrt(epsilon tau_b tau_dd), BATH_CAP tau_b)`` with epsilon from the
-    bias rule (:func:`bath_epsilon`) and ``tc = TC_FRACTION tau_dd``, tau_dd at T_g = T_b; the
+    bias rule (:func:`bath_epsilon`); ``near_interval = NEAR_FRACTION tau_b`` within
+    ``near_margin = NEAR_MARGIN`` sigma of an object with an inelastic face (none for an elastic
+    object: it leaves no slowed disks, and elastic stationary states are exact for any kicks);
+    ``tc = TC_FRACTION tau_dd``, tau_dd at T_g = T_b; the
     cell side follows the density and the kick rate (:func:`cells.cell_grid`, rescan ratio
     ``1 + tau_dd / bath_interval``).
     """
     ts = timescales(spec, T_g=spec.bath.temperature)
     knobs = spec.edmd
-    bath_interval = None
+    bath_interval = near_interval = None
     if spec.bath.enabled:
         tau_b = spec.bath.relaxation_time
         bath_interval = knobs.bath_interval or min(math.sqrt(bath_epsilon(spec) * tau_b * ts.tau_dd), BATH_CAP * tau_b)
+        inelastic = spec.object is not None and min(spec.object.restitution_left, spec.object.restitution_right) < 1.0
+        if spec.object is not None and (knobs.near_interval or inelastic):
+            near_interval = knobs.near_interval or NEAR_FRACTION * tau_b
+            near_interval = None if near_interval >= bath_interval else near_interval
+    near_margin = knobs.near_margin or NEAR_MARGIN
     tc = knobs.tc if knobs.tc is not None else TC_FRACTION * ts.tau_dd
     rescan_ratio = 1.0 if bath_interval is None else 1.0 + ts.tau_dd / bath_interval
     ncx, ncy = cell_grid(spec.gas.box, spec.gas.diameter, spec.gas.number_density, knobs.cell_size,
                          rescan_ratio)
-    return {"bath_interval": bath_interval, "tc": tc, "ncx": ncx, "ncy": ncy,
+    return {"bath_interval": bath_interval, "near_interval": near_interval, "near_margin": near_margin,
+            "tc": tc, "ncx": ncx, "ncy": ncy,
             "cell_size": (spec.gas.box[0] / ncx, spec.gas.box[1] / ncy), "tau_dd": ts.tau_dd}
 
 
@@ -106,6 +124,12 @@ def _constants(spec, knobs: dict, body) -> tuple[np.ndarray, np.ndarray]:
         par[L.BATH_A] = math.exp(-dt / bath.relaxation_time)
         par[L.BATH_B] = math.sqrt(bath.temperature / gas.mass * -math.expm1(-2.0 * dt / bath.relaxation_time))
         par[L.KICK_STEP] = dt / gas.n_disks   # staggered phases: disk i at (k + (i + 1/2) / n) dt
+        near = knobs["near_interval"]
+        if near is not None and body is not None:
+            par[L.NEAR_DT] = near
+            par[L.NEAR_A] = math.exp(-near / bath.relaxation_time)
+            par[L.NEAR_B] = math.sqrt(bath.temperature / gas.mass * -math.expm1(-2.0 * near / bath.relaxation_time))
+            par[L.NEAR_MARGIN] = knobs["near_margin"] * gas.diameter
     return par, ipar
 
 
@@ -137,13 +161,15 @@ def initial_state(spec, seed: int, knobs: dict, body, object_position=None) -> L
     if body is not None:
         O[L.OV] = maxwell_scale(spec.bath.temperature, spec.object.mass) * rng.normal(init)
     O[L.TKICK] = 0.5 * par[L.KICK_STEP] if ipar[L.HAS_BATH] else np.inf
+    O[L.TNEAR] = 0.5 * par[L.NEAR_DT] if par[L.NEAR_DT] > 0.0 else np.inf
     O[L.TSAMP] = spec.run.equilibration      # samples at t_start + k * sample_interval
     ncells = knobs["ncx"] * knobs["ncy"]
     s = L.State(P=P, R=R, Q=np.zeros((n, L.Q_COLS), dtype=np.int32), head=np.full(ncells, -1, dtype=np.int32),
                 O=O, par=par, ipar=ipar, cnt=np.zeros(L.CNT_LEN, dtype=np.int64), hkey=np.empty(n + 1),
                 hid=np.empty(n + 1, dtype=np.int32), hpos=np.empty(n + 1, dtype=np.int32),
                 roi_flag=np.zeros(ncells, dtype=np.int8), roi_list=np.zeros(ncells, dtype=np.int64),
-                scratch=np.zeros(2 * ncells, dtype=np.int64),
+                scratch=np.zeros(2 * ncells, dtype=np.int64), near_flag=np.zeros(ncells, dtype=np.int8),
+                near_list=np.zeros(ncells, dtype=np.int64),
                 verts=np.ascontiguousarray(body.vertices) if body is not None else np.zeros((2, 2)),
                 normals=np.ascontiguousarray(body.normals) if body is not None else np.zeros((2, 2)),
                 lengths=np.ascontiguousarray(body.edge_lengths) if body is not None else np.zeros(2),
@@ -162,7 +188,7 @@ class Stepper(BaseStepper):
 
     STATE_LAYOUT = L.STATE_LAYOUT
     CHECKPOINT_ARRAYS = ("P", "R", "Q", "head", "O", "cnt", "hkey", "hid", "hpos", "roi_flag", "roi_list",
-                         "rng_state")
+                         "near_flag", "near_list", "rng_state")
     LOG_FILL, SAMPLE_FILL = L.NLOG, L.NSAMP
     HAS_POSITIONS = True
 
@@ -213,16 +239,18 @@ class Stepper(BaseStepper):
         return ""
 
     def counters(self) -> dict:
-        """Event counts (layout.COUNTER_NAMES): events (popped from the calendar), collisions
-        (disk-disk), object_collisions, bath_kicks (of single disks), ..."""
-        return {name: int(self.state.cnt[i]) for i, name in enumerate(L.COUNTER_NAMES)}
+        """Event counts (layout.COUNTER_SLOTS): events (popped from the calendar), collisions
+        (disk-disk), object_collisions, bath_kicks (of single disks, near_kicks among them), ..."""
+        return {name: int(self.state.cnt[slot]) for name, slot in L.COUNTER_SLOTS.items()}
 
     def diagnostics(self) -> dict:
         """Counters, the resolved knobs, and the checks: the exact overlap check and the energy ledger."""
         gap_dd, gap_obj = self.min_gaps()
         k = self.knobs
         return {"counters": self.counters(),
-                "knobs": {"bath_interval": k["bath_interval"], "tc": k["tc"], "cell_size": list(k["cell_size"])},
+                "knobs": {"bath_interval": k["bath_interval"], "near_interval": k["near_interval"],
+                          "near_margin": k["near_margin"] if k["near_interval"] else None, "tc": k["tc"],
+                          "cell_size": list(k["cell_size"])},
                 "checks": {"min_gap_disks": gap_dd, "min_gap_object": gap_obj if math.isfinite(gap_obj) else None,
                            "kinetic_energy": self.kinetic_energy(), "energy_ledger": self.energy_ledger()}}
 
