@@ -5,7 +5,7 @@ tau_b = 137.5) with the default exact lazy OU updates of every disk touched by a
 ("bath"), the same with the optional Strang-split bath at h = tau_dd(T_b)/2 ("split"), and the
 bath off (elastic, so the gas does not freeze during a long timing; the kernel's cost does not
 depend on alpha_dd). Every case is timed ``--repeats`` times on a fresh stepper after a compilation
-warm-up and the median is reported, together with the ratio to a plain numba no-time-counter
+warm-up; the median is reported, with every repeat and the ratio to a plain numba no-time-counter
 kernel (``baseline``: fixed-majorant NTC over a time step, no bath) timed in the same process.
 Rates are per CPU second of the (single-threaded) process, which equals wall time on an idle
 core and is robust when the shared machine is loaded; ``wall_seconds`` is reported as well.
@@ -107,6 +107,7 @@ def main(argv=None):
             rate = statistics.median(r[0] for r in runs)
             rows.append({"case": f"gas_{case}_N{n}", "n_disks": n, "packing_fraction": PHI,
                          "bath": CASES[case][0], "bath_step": CASES[case][1], "collisions_per_s": rate,
+                         "repeats_collisions_per_s": [r[0] for r in runs],
                          "wall_seconds": statistics.median(r[1] for r in runs),
                          "baseline_ntc_collisions_per_s": base, "ratio_to_baseline": rate / base,
                          "state_bytes_per_disk": runs[0][2] / n,
@@ -115,11 +116,13 @@ def main(argv=None):
         for row in rows:
             print(json.dumps(row))
         return
-    print(f"{'case':<22}{'N':>9}{'coll/s':>12}{'NTC ref/s':>12}{'ratio':>7}{'wall s':>8}{'B/disk':>8}{'RSS MB':>8}")
+    print(f"{'case':<22}{'N':>9}{'coll/s':>12}{'NTC ref/s':>12}{'ratio':>7}{'wall s':>8}{'B/disk':>8}{'RSS MB':>8}"
+          "  coll/s of every repeat")
     for r in rows:
         print(f"{r['case']:<22}{r['n_disks']:>9}{r['collisions_per_s']:>12.3e}"
               f"{r['baseline_ntc_collisions_per_s']:>12.3e}{r['ratio_to_baseline']:>7.2f}"
-              f"{r['wall_seconds']:>8.2f}{r['state_bytes_per_disk']:>8.1f}{r['max_rss_mb']:>8.0f}")
+              f"{r['wall_seconds']:>8.2f}{r['state_bytes_per_disk']:>8.1f}{r['max_rss_mb']:>8.0f}  "
+              + " ".join(f"{c:.4g}" for c in r["repeats_collisions_per_s"]))
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@
     python benchmarks/theory_speed.py [--json] [--repeat 7]
 
 Each case is timed `repeat` times after one warm-up call (numba compilation, caches) in this
-process; the median wall time is reported, and its ratio to the `moments` case measured in the
+process; the median wall time is reported (every repeat beside it), with its ratio to the `moments` case measured in the
 same process. Targets: moments stationary point <= 20 ms (issue 3); the `master` engine
 (solve and result) <= 0.5 s in every case (issue 13): its case of a heavy object (eps^2 = 0.01,
 side 10) in an elastic gas with tau_b = 200, and the paper's Figs. 3-4 cases at eps^2 = 0.01
@@ -60,7 +60,8 @@ def main(argv=None) -> int:
             times.append(time.perf_counter() - t0)
         rows.append({"case": name, "n_disks": spec.gas.n_disks, "packing_fraction": spec.gas.packing_fraction,
                      "collisions_per_s": None, "events_per_s": None,
-                     "wall_seconds": statistics.median(times), "min_seconds": min(times), "repeat": args.repeat})
+                     "wall_seconds": statistics.median(times), "min_seconds": min(times), "repeat": args.repeat,
+                     "repeats_seconds": times})
     base = rows[0]["wall_seconds"]
     for r in rows:
         r["ratio_to_moments"] = r["wall_seconds"] / base
@@ -68,9 +69,10 @@ def main(argv=None) -> int:
         for r in rows:
             print(json.dumps(r))
     else:
-        print(f"{'case':42s} {'median s':>10s} {'min s':>10s} {'x moments':>10s}")
+        print(f"{'case':42s} {'median s':>10s} {'min s':>10s} {'x moments':>10s}  seconds of every repeat")
         for r in rows:
-            print(f"{r['case']:42s} {r['wall_seconds']:10.4f} {r['min_seconds']:10.4f} {r['ratio_to_moments']:10.1f}")
+            print(f"{r['case']:42s} {r['wall_seconds']:10.4f} {r['min_seconds']:10.4f} {r['ratio_to_moments']:10.1f}  "
+                  + " ".join(f"{t:.4g}" for t in r["repeats_seconds"]))
     return 0
 
 

@@ -16,10 +16,12 @@ module does everything else, the same way for both. :func:`run` does, in this or
 5. measure the window: summary values and errors, series, P(V) and W(V|V') as pure functions of
    its collision log and gas samples (:func:`granratchet_md.observables.measure`);
 6. assemble the :class:`RunResult`: the measurement, the run's own keys (engine, spec hash,
-   events or candidates, wall time), the stepper's diagnostics and the frames;
+   events or candidates), the stepper's diagnostics and the frames;
 7. warn (:class:`NotConvergedWarning`, also listed in ``diagnostics["warnings"]``) when the
    window is shorter than ``CONVERGED_RELAXATIONS`` relaxation times of the object
-   (:func:`granratchet_md.timescales.object_relaxation_time`).
+   (:func:`granratchet_md.timescales.object_relaxation_time`);
+8. time it: ``summary["wall_seconds"]`` is steps 1-7 (seconds), ``diagnostics["seconds"]``
+   splits it into ``setup`` (1-2), ``stepping`` (3) and ``analysis`` (4-7).
 
 With ``[run] target_error`` (:class:`TargetError`) ``duration`` is the maximum: step 3 also asks,
 after each chunk, whether the window's errors have reached the target, and stops there; the
@@ -29,10 +31,13 @@ summary's ``target_reached`` says whether they did (None without a target).
 from __future__ import annotations
 
 import math
+import sys
+import time
 import warnings
 
 from .driver import Checkpoint, FrameWriter, ProgressWriter, RunInterrupted, drive
 from .observables import Window, measure
+from .progress import LOG_EVERY
 from .results import RunResult, empty_summary
 from .spec import load_spec
 from .timescales import object_relaxation_time, stationary_gas_temperature, timescales
@@ -165,6 +170,7 @@ def run(engine: str, stepper_class, spec, *, seed: int | None = None, progress=N
     chunks. An interrupted run (Ctrl-C) returns the partial window; :class:`driver.RunInterrupted`
     if that holds fewer than two samples.
     """
+    wall0 = time.perf_counter()
     spec = load_spec(spec)
     stepper = stepper_class(spec, seed)
     t_start = spec.run.equilibration
@@ -177,6 +183,7 @@ def run(engine: str, stepper_class, spec, *, seed: int | None = None, progress=N
     writers = [ProgressWriter(engine, t_end, enabled=progress)] + ([frames] if frames else [])
     saver = None if checkpoint is None else Checkpoint(
         checkpoint, checkpoint_meta(engine, spec, stepper.seed, stepper.STATE_LAYOUT))
+    wall1 = time.perf_counter()
     outcome = drive(stepper, t_end, chunk_time=chunk_time, writers=writers, checkpoint=saver, until=target)
     t_stop = min(stepper.time, t_end)
     if t_stop <= t_start:
@@ -189,8 +196,7 @@ def run(engine: str, stepper_class, spec, *, seed: int | None = None, progress=N
     measurement = measure(spec, *window)
     summary = {**empty_summary(engine, spec), **measurement.summary}
     counters = stepper.counters()
-    summary.update(events=counters.get("events"), candidates=counters.get("candidates"),
-                   wall_seconds=float(outcome.wall_seconds))
+    summary.update(events=counters.get("events"), candidates=counters.get("candidates"))
     if target is not None:
         summary["target_reached"] = target.reached(summary)
     diagnostics = {**stepper.diagnostics(), "interrupted": outcome.interrupted, "resumed": outcome.resumed}
@@ -199,6 +205,12 @@ def run(engine: str, stepper_class, spec, *, seed: int | None = None, progress=N
     diagnostics["warnings"] = messages = convergence_warnings(spec, summary)
     for message in messages:
         warnings.warn(message, NotConvergedWarning, stacklevel=3)
+    wall2 = time.perf_counter()
+    summary["wall_seconds"] = wall2 - wall0
+    analysis = wall2 - wall1 - outcome.wall_seconds
+    diagnostics["seconds"] = {"setup": wall1 - wall0, "stepping": outcome.wall_seconds, "analysis": analysis}
+    if progress is not False and wall2 - wall0 >= LOG_EVERY:
+        print(f"{engine}: {wall2 - wall0:.1f} s in all, {analysis:.1f} s of it analysing the window", file=sys.stderr)
     log = window[0]
     return RunResult(engine=engine, spec=spec, seed=stepper.seed, summary=summary, series=measurement.series,
                      collision_log=log if spec.object is not None else None, p_V=measurement.p_V,

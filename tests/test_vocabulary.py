@@ -50,3 +50,16 @@ def test_shared_counters_count_the_same_things(results, engine):
     assert abs(c["bath_kicks"] - kicks) <= n, (c["bath_kicks"], kicks)   # within one round
     if engine == "dsmc":
         assert c["bath_kicks"] % n == 0                                   # it kicks the whole gas at once
+
+
+@pytest.mark.parametrize("engine", list(OWN))
+def test_wall_seconds_is_the_whole_run_analysis_included(results, engine):
+    """``wall_seconds`` is the whole call of ``run`` and ``diagnostics["seconds"]`` splits it
+    into setup, stepping and the analysis of the window after it (issue 20: time that is
+    honest); the analysis of a real window takes measurable time."""
+    _, runs = results
+    r = runs[engine]
+    parts = r.diagnostics["seconds"]
+    assert set(parts) == {"setup", "stepping", "analysis"}
+    assert all(v > 0 for v in parts.values()), parts
+    assert r.summary["wall_seconds"] == pytest.approx(sum(parts.values()), rel=1e-9)
