@@ -27,8 +27,11 @@ The gas sums are kept as conditional expectations given the lazy state (Rao-Blac
 samples and the majorants never advance every disk. The majorants follow the gas temperature
 ``T_est`` from these sums: ``g_max = k sqrt(2 T_est/m)`` (the relative velocity of a Maxwellian
 pair exceeds it with probability exp(-k^2/2)) and ``w_max = k sqrt(T_est/m) + |u - V x|``
-(u = mean gas velocity); they are refreshed every few candidates and after every object
-collision, between candidates, so the thinning stays exact; a candidate that exceeds its bound is
+(u = mean gas velocity; with K objects the largest |u - V| of them, which lies at the smallest
+or the largest V: the kernel carries that spread (``Spread``) and rescans the K velocities only
+when an extreme one moves inwards, so an object collision costs O(1) on average, not O(K)); they
+are refreshed every few candidates and after every object collision, between candidates, so the
+thinning stays exact; a candidate that exceeds its bound is
 accepted and counted as a violation (reported in the diagnostics). For a Maxwellian gas at the
 default k = 5 violations occur at 4e-6 per candidate and cut the rate by 2 Q(k) = 6e-7 (Q the
 normal tail); the measured fraction is in ``RunResult.diagnostics``.
@@ -69,7 +72,7 @@ from .layout import (C_CAND_DD, C_CAND_OBJ, C_COLL_DD, C_COLL_OBJ, C_KICK, C_NLO
                      P_KICK_H, P_KICK_S, P_N, P_N_INTERVALS, P_OBJECTS, P_PREFETCH, P_RATE_DD, P_RATE_OBJ,
                      P_REACTION, P_REBASE, P_T_END, P_T_START, P_TB_M, PREFETCH_DEPTH, S_G_MAX, S_INV_W, S_S0,
                      S_S1X, S_S1Y, S_S2, S_T_NEXT, S_T_REF, S_T_W, S_TIME, S_W_MAX, S_W_NOW, Bounds, Consts, Counts,
-                     Hit, Sums, Weight)
+                     Hit, Spread, Sums, Weight)
 
 REFRESH_EVERY = 16          # candidates between refreshes of the majorants
 RESUM_EVERY = 1 << 24       # candidates between exact recomputations of the gas sums
@@ -84,24 +87,41 @@ def consts(par, n):
 
 
 @njit(cache=True, inline="always")
-def _majorants(c, sums, t, t_ref, Vs):
+def _majorants(c, sums, t, t_ref, spread):
     """(g_max, w_max) from the current estimate of T_g (kinetic energy about the mean); w_max
-    bounds every object ``Vs``: k sqrt(T_est/m) + max |u - V x|."""
+    bounds every object: k sqrt(T_est/m) + max |u - V x|, the maximum over the objects taken at
+    the ends of their ``spread`` ((u - V)^2 is largest at the smallest or the largest V)."""
     sx, sy, sv2 = expected(sums, t, t_ref, c.gamma, c.tb_m, c.n)
     ux, uy = sx / c.n, sy / c.n
     t_m = max(0.5 * (sv2 / c.n - ux * ux - uy * uy), 1e-300)   # T_est / m
-    d2 = 0.0
-    for o in range(Vs.shape[0]):
-        du = ux - Vs[o]
-        d2 = max(d2, du * du)
+    d_lo, d_hi = ux - spread.lo, ux - spread.hi
+    d2 = max(0.0, max(d_lo * d_lo, d_hi * d_hi))
     return c.k * math.sqrt(2.0 * t_m), c.k * math.sqrt(t_m) + math.sqrt(d2 + uy * uy)
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _rates(c, sums, t, t_ref, Vs):
+def _rates(c, sums, t, t_ref, spread):
     """The majorants and 1/R (:class:`layout.Bounds`) from the current estimate of the gas."""
-    g_max, w_max = _majorants(c, sums, t, t_ref, Vs)
+    g_max, w_max = _majorants(c, sums, t, t_ref, spread)
     return Bounds(g_max, w_max, 1.0 / (c.rate_dd * g_max + c.rate_obj * w_max))
+
+
+@njit(cache=True, _nrt=False)
+def velocity_spread(Vs):
+    """The smallest and the largest object velocity (:class:`layout.Spread`)."""
+    lo, hi = Vs[0], Vs[0]
+    for o in range(1, Vs.shape[0]):
+        lo, hi = min(lo, Vs[o]), max(hi, Vs[o])
+    return Spread(lo, hi)
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _moved(spread, Vs, V_before, V_after):
+    """The spread after one object went from ``V_before`` to ``V_after`` (``Vs`` already holds
+    it): widened in O(1), rescanned only when an extreme moved inwards."""
+    if (V_before == spread.lo and V_after > V_before) or (V_before == spread.hi and V_after < V_before):
+        return velocity_spread(Vs)
+    return Spread(min(spread.lo, V_after), max(spread.hi, V_after))
 
 
 @njit(cache=True, _nrt=False)
@@ -109,7 +129,7 @@ def refresh_bounds(sc, par, Vs, t):
     """Set g_max and w_max from the current estimate of T_g and the objects' velocities."""
     c = consts(par, par[P_N])
     sums = Sums(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0])
-    sc[S_G_MAX], sc[S_W_MAX] = _majorants(c, sums, t, sc[S_T_REF], Vs)
+    sc[S_G_MAX], sc[S_W_MAX] = _majorants(c, sums, t, sc[S_T_REF], velocity_spread(Vs))
 
 
 @njit(cache=True, inline="always")
@@ -278,7 +298,7 @@ def _sample(s, samples, t, moments, coll_dd, var_x):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _kick(s, c, t, t_ref, sums, samples, tie, coll_dd):
+def _kick(s, c, t, t_ref, sums, samples, tie, coll_dd, spread):
     """Split-bath kick at time t, then the next candidate time; with ``tie`` the sample due at t
     is written as the mean of the values just before and after the kick (T_g jumps there).
     Returns (sums, bounds, t_next)."""
@@ -287,7 +307,7 @@ def _kick(s, c, t, t_ref, sums, samples, tie, coll_dd):
         _sample(s, samples, t, (0.5 * (sums.s1x + s1x), 0.5 * (sums.s1y + s1y), 0.5 * (sums.s2 + s2)),
                 coll_dd, 0.0)
     sums = Sums(s1x, s1y, s2, sums.s0)
-    bounds = _rates(c, sums, t, t_ref, s.V)
+    bounds = _rates(c, sums, t, t_ref, spread)
     s.cnt[C_KICK] += 1
     return sums, bounds, t + exponential(s.rng) * bounds.inv_rate
 
@@ -305,16 +325,16 @@ def _rebase(s, t, sums, t_ref):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log):
+def _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log, spread):
     """One candidate at time t: disk-disk with probability R_dd / R, else an object candidate on
-    one of the K objects (logged if accepted in the measured window; the majorants follow the
-    new V). Returns the updated (sums, bounds, counts)."""
+    one of the K objects (logged if accepted in the measured window; the spread and the
+    majorants follow the new V). Returns the updated (sums, bounds, counts, spread)."""
     rs = s.rng
     r_dd = c.rate_dd * bounds.g_max
     if c.rate_obj == 0.0 or uniform(rs) * (r_dd + c.rate_obj * bounds.w_max) < r_dd:
         sums, accepted, violated = _disk_candidate(s, c, sums, bounds.g_max, weight)
         return sums, bounds, Counts(counts.cand_dd + 1, counts.coll_dd + accepted, counts.cand_obj,
-                                    counts.coll_obj, counts.viol_dd + violated, counts.viol_obj)
+                                    counts.coll_obj, counts.viol_dd + violated, counts.viol_obj), spread
     obj = 0 if c.objects == 1 else np.int64(uniform(rs) * c.objects)
     V = s.V[obj]
     sums, hit = _object_candidate(s, c, sums, V, bounds.w_max, weight)
@@ -326,8 +346,9 @@ def _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log):
             _log_collision(s, log, t, obj, V, hit)
         s.last[hit.disk] = obj + 1
         s.V[obj] = hit.V_after
-        bounds = _rates(c, sums, t, t_ref, s.V)
-    return sums, bounds, counts
+        spread = _moved(spread, s.V, V, hit.V_after)
+        bounds = _rates(c, sums, t, t_ref, spread)
+    return sums, bounds, counts, spread
 
 
 @njit(cache=True, _nrt=False)
@@ -352,6 +373,7 @@ def advance(s, log, samples, t_target):
     sums = Sums(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0])
     bounds = Bounds(sc[S_G_MAX], sc[S_W_MAX], 1.0 / (c.rate_dd * sc[S_G_MAX] + c.rate_obj * sc[S_W_MAX]))
     weight, t_w = Weight(sc[S_W_NOW], sc[S_INV_W]), sc[S_T_W]
+    spread = velocity_spread(s.V)
     if cnt[C_RING] < 0:
         for k in range(PREFETCH_DEPTH):
             cnt[C_RING + 2 * k], cnt[C_RING + 2 * k + 1] = _pair(rs, gas.shape[0])
@@ -376,7 +398,7 @@ def advance(s, log, samples, t_target):
                 status = SAMPLES_FULL
                 break
             t = t_kick
-            sums, bounds, t_next = _kick(s, c, t, t_ref, sums, samples, tie, counts.coll_dd)
+            sums, bounds, t_next = _kick(s, c, t, t_ref, sums, samples, tie, counts.coll_dd, spread)
             if tie:
                 t_sample = _sample_time(par, cnt[C_SAMPLE])
             t_kick = (cnt[C_KICK] + 0.5) * kick_h
@@ -391,12 +413,12 @@ def advance(s, log, samples, t_target):
         if c.bath:
             w_now, inv_w = carried_weight(c.gamma, t, t_w, t_ref, weight.w, weight.inv_w)
             weight, t_w = Weight(w_now, inv_w), t
-        sums, bounds, counts = _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log)
+        sums, bounds, counts, spread = _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log, spread)
         candidates = counts.cand_dd + counts.cand_obj
         if candidates % RESUM_EVERY == 0 or c.gamma * (t - t_ref) > par[P_REBASE]:
             sums, t_ref, weight, t_w = _rebase(s, t, sums, t_ref)
         if candidates % REFRESH_EVERY == 0:
-            bounds = _rates(c, sums, t, t_ref, s.V)
+            bounds = _rates(c, sums, t, t_ref, spread)
         t_next = t + exponential(rs) * bounds.inv_rate
         if not t_next >= t:
             status = NONFINITE

@@ -8,7 +8,7 @@ ring of pre-drawn pairs. ``rng``: the
 xoshiro256** state of the dynamics. ``table``: the body's surface table
 (:attr:`granratchet_md.geometry.Body.surface_table`). ``V`` (K,): the velocities of the K
 objects (``[dsmc] test_objects``), ``V_start`` (K,) theirs at the start of the measured window.
-``last`` (N,) int8: 1 + the index of the object a disk last collided with, 0 when its last
+``last`` (N,) int32: 1 + the index of the object a disk last collided with, 0 when its last
 collision was with a disk (or it has none): the recollisions of the collision log.
 """
 
@@ -26,6 +26,8 @@ Sums = namedtuple("Sums", ["s1x", "s1y", "s2", "s0"])
 Bounds = namedtuple("Bounds", ["g_max", "w_max", "inv_rate"])
 #: the OU weight W = exp(Gamma (t_w - t_ref)) of the last candidate and 1 / W
 Weight = namedtuple("Weight", ["w", "inv_w"])
+#: the smallest and the largest velocity of the K objects (the object majorant's max |u - V|)
+Spread = namedtuple("Spread", ["lo", "hi"])
 #: candidates, collisions and bound violations, disk-disk and object
 Counts = namedtuple("Counts", ["cand_dd", "coll_dd", "cand_obj", "coll_obj", "viol_dd", "viol_obj"])
 #: an object candidate: V after it, accepted, above its bound, the contact normal, the disk, u
@@ -62,8 +64,10 @@ N_PAR = 20
 # ------------------------------------------------------------------ scalar state slots (sc)
 #: version of the state layout below, stored with every checkpoint (another layout is refused):
 #: 2 = 1 / W carried in the state (S_INV_W); 3 = K objects (V, V_start), recollision flags
-#: (last) and the nine-column collision log; 4 = the log's rows in use in cnt (C_NLOG)
-STATE_LAYOUT = 4
+#: (last) and the nine-column collision log; 4 = the log's rows in use in cnt (C_NLOG);
+#: 5 = ``last`` int32 (int8 wrapped: it missed the recollisions of objects 127 and up and took
+#: objects 256 apart for one another)
+STATE_LAYOUT = 5
 S_TIME = 0         # current time (all events before it are done)
 S_T_NEXT = 1       # time of the next candidate (drawn, not yet processed)
 S_G_MAX = 2        # disk-disk majorant of |g|

@@ -81,7 +81,7 @@ def initial_state(spec, seed: int, body, par) -> L.State:
                 rng=rng.seed_state(seed, rng.STREAM_DYNAMICS),
                 table=body.surface_table if body is not None else NO_BODY_TABLE,
                 V=np.zeros(max(objects, 1)), V_start=np.full(max(objects, 1), math.nan),
-                last=np.zeros(spec.gas.n_disks if objects else 0, dtype=np.int8))
+                last=np.zeros(spec.gas.n_disks if objects else 0, dtype=np.int32))
     B.fill_maxwellian(s.gas, init, math.sqrt(par[L.P_TB_M]))
     for k in range(objects):
         s.V[k] = rng.normal(init) * math.sqrt(spec.bath.temperature / spec.object.mass)

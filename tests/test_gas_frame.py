@@ -86,22 +86,33 @@ def test_equilibrium_gas_frame_temperature_carries_the_centre_of_mass_noise(engi
         assert undrawn > 6 * s["T_r_gas_err"], (undrawn, s["T_r_gas_err"])
 
 
-def test_dsmc_recollision_flags_are_exact_without_disk_collisions():
+@pytest.mark.parametrize("objects", [1, 300])
+def test_dsmc_recollision_flags_are_exact_without_disk_collisions(objects):
     """With disks of negligible diameter no disk-disk collision happens, so an object collision
-    is a recollision exactly when its disk has hit the object before (the log starts at t = 0)."""
+    is a recollision exactly when its disk's previous collision was with the same object (the log
+    starts at t = 0). With 300 test objects a disk's next object collision is with the same
+    object one time in 300, and the flags of the objects past 126 and 255 are checked too (an
+    int8 flag missed the former and took objects 256 apart for one another)."""
     spec = load_spec({"gas": {"n_disks": 30, "box": [40.0, 40.0], "diameter": 1e-9, "restitution": 1.0},
                       "bath": {"relaxation_time": 5.0},
                       "object": {"shape": "triangle", "side": 4.0, "mass_ratio": 0.5, "restitution_right": 0.5},
-                      "run": {"duration": 3000.0, "equilibration": 0.0, "sample_interval": 1.0, "seed": 6}})
+                      "run": {"duration": 3000.0 if objects == 1 else 4000.0, "equilibration": 0.0,
+                              "sample_interval": 1.0, "seed": 6},
+                      "dsmc": {"test_objects": objects}})
     result = get_engine("dsmc")(spec, progress=False)
     log = result.collision_log
-    seen, expected = set(), []
-    for disk in log["disk"]:
-        expected.append(int(disk in seen))
-        seen.add(int(disk))
-    assert len(log) > 200 and len(seen) == 30
+    previous, expected = {}, []
+    for disk, obj in zip(log["disk"].tolist(), log["object"].tolist()):
+        expected.append(int(previous.get(disk) == obj))
+        previous[disk] = obj
+    expected = np.array(expected)
+    assert len(log) > 200 and len(previous) == 30
     np.testing.assert_array_equal(log["recollision"], expected)
-    assert result.summary["recollision_fraction"] == pytest.approx(np.mean(expected))
+    assert result.summary["recollision_fraction_all"] == pytest.approx(np.mean(expected))
+    if objects > 1:
+        for lo, hi in ((0, 127), (127, 256), (256, objects)):
+            in_range = (log["object"] >= lo) & (log["object"] < hi)
+            assert expected[in_range].sum() > 20, (lo, hi, expected[in_range].sum())
 
 
 def test_edmd_single_disk_recollides_every_time():

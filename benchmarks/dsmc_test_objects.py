@@ -1,0 +1,93 @@
+"""DSMC test objects: precision per CPU-second against K, and what a test-object collision costs.
+
+The spec of issue 20: the ``triangle`` preset with ``mass_ratio = 1``, ``restitution_right = 0.3``,
+``[dsmc] test_objects = K``. Each K runs in a fresh process (one core; its peak memory is that
+process's), ``--repeat`` times; the table prints every repeat's wall time (``wall_seconds``, the
+whole run with its analysis, and the process's), the counters, the error of eta_gas and
+
+* the figure of merit ``1 / (err(eta_gas)^2 wall)`` relative to the first K of the list, at the
+  same duration;
+* the cost of one object collision relative to one disk-disk collision,
+  ``[(wall_K - wall_1) / (obj_K - obj_1)] / [wall_1 / dd_1]`` (the stepping time of
+  ``diagnostics["seconds"]``; the first K's run costs mostly disk-disk collisions).
+
+    python benchmarks/dsmc_test_objects.py [--objects 1 16 64 256 1024] [--duration 4e4] [--repeat 1] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import statistics
+import subprocess
+import sys
+import time
+
+
+def spec_for(objects: int, duration: float):
+    from granratchet_md.spec import load_spec
+
+    return load_spec("triangle").replace({"object.mass_ratio": 1.0, "object.restitution_right": 0.3,
+                                          "dsmc.test_objects": objects, "run.duration": duration})
+
+
+def measure(objects: int, duration: float) -> dict:
+    """One run in this process: wall times, counters, eta_gas and its error, peak memory."""
+    from granratchet_md.engines import get_engine
+
+    start = time.perf_counter()
+    result = get_engine("dsmc")(spec_for(objects, duration), progress=False)
+    counters, s = result.diagnostics["counters"], result.summary
+    return {"objects": objects, "duration": duration, "process_seconds": time.perf_counter() - start,
+            "wall_seconds": s["wall_seconds"], **result.diagnostics["seconds"],
+            "collisions": counters["collisions"], "object_collisions": counters["object_collisions"],
+            "eta_gas": s["eta_gas"], "eta_gas_err": s["eta_gas_err"],
+            "max_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2 ** 20}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--objects", type=int, nargs="+", default=[1, 16, 64, 256, 1024])
+    ap.add_argument("--duration", type=float, default=4e4)
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--json", action="store_true", help="one JSON object per run per line")
+    ap.add_argument("--one", type=int, help=argparse.SUPPRESS)   # the child: one run of K objects
+    args = ap.parse_args(argv)
+    if args.one is not None:
+        print(json.dumps(measure(args.one, args.duration)))
+        return
+    measure(1, 200.0)                                            # compile once, in the parent
+    rows = {}
+    for k in args.objects:
+        for _ in range(args.repeat):
+            out = subprocess.run([sys.executable, __file__, "--one", str(k), "--duration", str(args.duration)],
+                                 capture_output=True, text=True, check=True)
+            row = json.loads(out.stdout.strip().splitlines()[-1])
+            rows.setdefault(k, []).append(row)
+            if args.json:
+                print(json.dumps(row), flush=True)
+    if args.json:
+        return
+    base = rows[args.objects[0]]
+    wall_1 = statistics.median(r["stepping"] for r in base)
+    dd_1, obj_1 = base[0]["collisions"], base[0]["object_collisions"]
+    fom_1 = 1.0 / (base[0]["eta_gas_err"] ** 2 * statistics.median(r["wall_seconds"] for r in base))
+    print(f"{'K':>5}{'wall s (every repeat)':>28}{'process s':>11}{'analysis s':>11}{'obj/dd coll':>12}"
+          f"{'eta_gas err':>12}{'merit':>8}{'obj coll cost':>14}{'peak GB':>9}")
+    for k, rs in rows.items():
+        wall = statistics.median(r["wall_seconds"] for r in rs)
+        stepping = statistics.median(r["stepping"] for r in rs)
+        r0 = rs[0]
+        merit = 1.0 / (r0["eta_gas_err"] ** 2 * wall) / fom_1
+        extra = r0["object_collisions"] - obj_1
+        cost = (stepping - wall_1) / extra / (wall_1 / dd_1) if extra > 0 else float("nan")
+        walls = " ".join(f"{r['wall_seconds']:.1f}" for r in rs)
+        print(f"{k:>5}{walls:>28}{statistics.median(r['process_seconds'] for r in rs):>11.1f}"
+              f"{statistics.median(r['analysis'] for r in rs):>11.1f}"
+              f"{r0['object_collisions'] / r0['collisions']:>12.4f}{r0['eta_gas_err']:>12.5f}{merit:>8.2f}"
+              f"{cost:>14.2f}{max(r['max_rss_gb'] for r in rs):>9.2f}")
+
+
+if __name__ == "__main__":
+    main()
