@@ -155,6 +155,16 @@ def gas_frame_means(log, grid, u_samples, V_start: float, reaction: float) -> tu
     return np.diff(cum1[at]) / width, np.diff(cum2[at]) / width
 
 
+def logs_by_object(log, objects: int) -> list:
+    """The collision log of each of ``objects`` objects, each in time order: one stable sort by
+    the object column and K slices (masking the log once per object costs K passes over it)."""
+    if objects == 1:
+        return [log]
+    by_object = log[np.argsort(log["object"], kind="stable")]
+    ends = np.searchsorted(by_object["object"], np.arange(objects + 1), side="left")
+    return [by_object[ends[k]:ends[k + 1]] for k in range(objects)]
+
+
 def _object_series(log, grid, t_start, t_end, V_start, u_samples, u_variance, reaction, cut):
     """The interval series of one object: means of V, V^2, V^3, W, W^2 and collision counts
     (``counts``: approach speed above ``cut``; ``counts_all``: every collision).
@@ -277,15 +287,16 @@ def measure(spec, log, samples, window: Window) -> Measurement:
         u_samples = samples["sum_vx"] / N if len(samples) > 1 else np.zeros(2)
         u_variance = samples["var_vx"] / N ** 2 if len(samples) > 1 else np.zeros(2)
         cut = collision_cut(spec)
-        objects = [_object_series(log[log["object"] == k], grid, t_start, t_end, V_starts[k], u_samples,
-                                  u_variance, reaction, cut) for k in range(len(V_starts))]
+        logs = logs_by_object(log, len(V_starts))
+        objects = [_object_series(logs[k], grid, t_start, t_end, V_starts[k], u_samples, u_variance, reaction, cut)
+                   for k in range(len(V_starts))]
         for key, (value, err) in _object_stats(objects, M, np.diff(grid), (vx, vy, v2)).items():
             summary[key], summary[f"{key}_err"] = value, err
         T_r = summary["T_r"]
         summary.setdefault("recollision_fraction", None)
         summary["recollision_fraction_all"] = mean(log["recollision"]) if len(log) else None
         summary["collision_cut"] = cut
-        series["V"] = objects[0]["values"][np.searchsorted(log["time"][log["object"] == 0], samples["time"],
+        series["V"] = objects[0]["values"][np.searchsorted(logs[0]["time"], samples["time"],
                                                            side="left")]  # V at each sample
         breaks = [o["breaks"] for o in objects]
         values = np.concatenate([o["values"] for o in objects])

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from granratchet_md.observables import Window, measure
+from granratchet_md.observables import Window, logs_by_object, measure
 from granratchet_md.records import SAMPLE_DTYPE
 from granratchet_md.records import COLLISION_LOG_DTYPE
 from granratchet_md.spec import Spec
@@ -74,3 +74,16 @@ def test_gas_only_result_has_null_object_keys():
     r = measure(spec, None, samples, Window(10.0, 110.0, 0.0))
     assert "mean_V" not in r.summary and r.summary.get("tau_dr0") is None and r.summary["regime"] is None
     assert r.summary["T_g"] > 0 and r.p_V is None and r.W is None
+
+
+@pytest.mark.parametrize("objects", [1, 5])
+def test_logs_by_object_are_the_rows_of_each_object_in_time_order(objects):
+    """One sort instead of K masks: each object's rows, in the log's (time) order."""
+    rng = np.random.default_rng(3)
+    log = np.zeros(400, dtype=COLLISION_LOG_DTYPE)
+    log["time"] = np.sort(rng.uniform(0.0, 10.0, len(log)))
+    log["object"] = rng.integers(0, objects, len(log))
+    logs = logs_by_object(log, objects)
+    assert len(logs) == objects and sum(len(part) for part in logs) == len(log)
+    for k, part in enumerate(logs):
+        np.testing.assert_array_equal(part, log[log["object"] == k])
