@@ -216,13 +216,12 @@ def _object_stats(objects: list, M: float, width, gas_series) -> dict:
            "xi": jackknife(split(lambda a, b, c: mean(c - 3 * a * b + 2 * a * a * a), 3), *joint("m1", "m2", "m3"))}
     for key, (s1, s2) in (("eta", ("m1", "m2")), ("eta_gas", ("w1", "w2"))):
         out[key] = jackknife(split(ratio, 2), *joint(s1, s2), vx[:n], vy[:n], v2[:n])
+    summed = {name: np.sum([o[name] for o in objects], axis=0) for name in ("counts", "counts_all", "recollisions")}
     for key, name in (("collision_rate", "counts"), ("collision_rate_all", "counts_all")):
-        counts = np.sum([o[name] for o in objects], axis=0)
+        counts = summed[name]
         out[key] = (float(np.sum(counts)) / (k * total(width)), block_average(counts / (k * width))[1])
-    counts = np.sum([o["counts"] for o in objects], axis=0)
-    if counts.sum():
-        out["recollision_fraction"] = jackknife(lambda r, c: r / c, np.sum([o["recollisions"] for o in objects], axis=0),
-                                                counts)
+    if summed["counts"].sum():
+        out["recollision_fraction"] = jackknife(lambda r, c: r / c, summed["recollisions"], summed["counts"])
     return out
 
 

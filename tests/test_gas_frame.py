@@ -86,6 +86,24 @@ def test_equilibrium_gas_frame_temperature_carries_the_centre_of_mass_noise(engi
         assert undrawn > 6 * s["T_r_gas_err"], (undrawn, s["T_r_gas_err"])
 
 
+@pytest.mark.parametrize("engine", ["edmd", "dsmc"])
+def test_logged_approach_speed_is_the_one_the_impulse_used(engine):
+    """The log's approach speed w (the cut's quantity) against the object's jump, computed
+    independently from the other columns: for an elastic object eq. "rules" gives
+    |Delta V| = eps^2 |n_x| 2 w / (1 + eps^2 n_x^2), so w = |Delta V| (1 + eps^2 n_x^2) / (2 eps^2 |n_x|)."""
+    spec = load_spec({"gas": {"n_disks": 200, "packing_fraction": 0.03, "restitution": 1.0},
+                      "bath": {"relaxation_time": 30.0},
+                      "object": {"shape": "triangle", "side": 4.0, "mass_ratio": 0.5,
+                                 "restitution_left": 1.0, "restitution_right": 1.0},
+                      "run": {"duration": 2000.0, "equilibration": 0.0, "sample_interval": 2.0, "seed": 4}})
+    log = get_engine(engine)(spec, progress=False).collision_log
+    eps2, nx = spec.gas.mass / spec.object.mass, log["normal_x"]
+    use = np.abs(nx) > 0.1                 # the left face and the two right faces (|n_x| = 1, 1/2)
+    w = np.abs(log["V_after"] - log["V_before"])[use] * (1.0 + eps2 * nx[use] ** 2) / (2.0 * eps2 * np.abs(nx[use]))
+    assert use.sum() > 500 and np.all(log["approach_speed"] > 0.0)
+    np.testing.assert_allclose(log["approach_speed"][use], w, rtol=1e-9, atol=1e-12)
+
+
 @pytest.mark.parametrize("objects", [1, 300])
 def test_dsmc_recollision_flags_are_exact_without_disk_collisions(objects):
     """With disks of negligible diameter no disk-disk collision happens, so an object collision

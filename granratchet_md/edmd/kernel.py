@@ -294,8 +294,8 @@ def _cell_crossing(s, i, t):
 @njit(cache=True, _nrt=False, inline="always")
 def _kick_disk(s, i, t, a, b):
     """Eq. "bath": the exact Ornstein-Uhlenbeck transition v <- a v + b zeta of disk i at time t
-    (a = exp(-Gamma dt), b = sqrt(T_b/m (1 - a^2)) for the time dt since its last kick), then its
-    events are predicted anew."""
+    (a = exp(-Gamma dt), b = sqrt(T_b/m (1 - a^2)) for the schedule's fixed interval dt: BATH_DT
+    or NEAR_DT), then its events are predicted anew."""
     P, O = s.P, s.O
     move(P, i, t)
     z1, z2 = rng.normal_pair(s.rng_state)

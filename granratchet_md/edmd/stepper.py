@@ -30,11 +30,13 @@ BATH_CAP = 0.05
 #: default near-object kick interval in units of tau_b: a kick changes a velocity by about
 #: sqrt(2 dt/tau_b) = 0.045 thermal velocities, below the default collision cut (0.05), so the
 #: collisions whose count the kicks' size decides come mostly below the cut (docs/edmd.md, "The
-#: bath near the object": halving it moves a heavy object's recollision fraction by 1.7 %, its
-#: collision rate by 0.1 %; 2.5e-4 tau_b converges both, at four times the near-object kicks)
+#: bath near the object": halving both intervals moves a heavy object's collision rate by 0.2 %
+#: and its recollision fraction by -2.2 %, ~4 % above its limit; the cost of a finer default in
+#: the test suite's small systems decided against it)
 NEAR_FRACTION = 1e-3
-#: default reach of the near-object region beyond the object's contact extent, in sigma (3, 6, 10
-#: and 20 give the same object statistics within their errors: docs/edmd.md)
+#: default reach of the near-object region beyond the object's contact extent, in sigma (6 sigma
+#: gives a heavy object's collision rate and recollision fraction within the errors of 3 sigma's,
+#: at the default intervals: docs/edmd.md)
 NEAR_MARGIN = 3.0
 #: default TC-model time t_c in units of tau_dd
 TC_FRACTION = 1e-5
