@@ -7,11 +7,12 @@ from granratchet_md import simulation
 from .stepper import Stepper
 
 
-def run(spec, *, seed: int | None = None, progress=None, checkpoint=None):
+def run(spec, *, seed: int | None = None, progress=None, checkpoint=None, keep_logs: bool = False):
     """Run the DSMC engine on ``spec`` (Spec, preset name, TOML path or dict) -> RunResult.
 
     The summary, P(V) and W(V|V') come exactly from the object collision log (V is piecewise
     constant) and the gas samples. The order of things, the seed, ``progress`` and
-    ``checkpoint``: :func:`granratchet_md.simulation.run`.
+    ``checkpoint``, ``keep_logs``: :func:`granratchet_md.simulation.run`.
     """
-    return simulation.run("dsmc", Stepper, spec, seed=seed, progress=progress, checkpoint=checkpoint)
+    return simulation.run("dsmc", Stepper, spec, seed=seed, progress=progress, checkpoint=checkpoint,
+                          keep_logs=keep_logs)

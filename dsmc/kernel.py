@@ -47,7 +47,7 @@ PREFETCH_DEPTH candidates drawn ahead (their rows prefetched) keep a candidate c
 (``benchmarks/dsmc_throughput.py``; the figures in docs/dsmc.md).
 
 :func:`advance` returns a status code of :mod:`granratchet_md.stepper` and keeps the rows in use
-of the log and the samples in ``cnt[C_NLOG]`` and ``cnt[C_SAMPLE]``; between events it carries
+of the log and the samples in ``cnt[C_NLOG]`` and ``cnt[C_SAMPLE] - cnt[C_SAMPLE_BASE]``; between events it carries
 the scalar state in named registers (:mod:`dsmc.layout`: ``Sums``, ``Bounds``, ``Weight``,
 ``Counts``) and the run's constants in ``Consts``.
 """
@@ -68,7 +68,7 @@ from granratchet_md.stepper import LOG_FULL, NONFINITE, REACHED, SAMPLES_FULL
 
 from .bath import carried_weight, expected, ou, rebase, unsampled_variance
 from .layout import (C_CAND_DD, C_CAND_OBJ, C_COLL_DD, C_COLL_OBJ, C_KICK, C_NLOG, C_REBASES, C_RING, C_RING_HEAD,
-                     C_SAMPLE, C_VIOL_DD, C_VIOL_OBJ, P_ALPHA_DD, P_DT_SAMPLE, P_EPS2, P_GAMMA, P_K, P_KICK_A,
+                     C_SAMPLE, C_SAMPLE_BASE, C_VIOL_DD, C_VIOL_OBJ, P_ALPHA_DD, P_DT_SAMPLE, P_EPS2, P_GAMMA, P_K, P_KICK_A,
                      P_KICK_H, P_KICK_S, P_N, P_N_INTERVALS, P_OBJECTS, P_PREFETCH, P_RATE_DD, P_RATE_OBJ,
                      P_REACTION, P_REBASE, P_T_END, P_T_START, P_TB_M, PREFETCH_DEPTH, S_G_MAX, S_INV_W, S_S0,
                      S_S1X, S_S1Y, S_S2, S_T_NEXT, S_T_REF, S_T_W, S_TIME, S_W_MAX, S_W_NOW, Bounds, Consts, Counts,
@@ -288,12 +288,13 @@ def _sample(s, samples, t, moments, coll_dd, var_x):
     if k == 0:
         for o in range(s.V.shape[0]):
             s.V_start[o] = s.V[o]
-    samples[k, 0] = t
-    samples[k, 1] = moments[0]
-    samples[k, 2] = moments[1]
-    samples[k, 3] = moments[2]
-    samples[k, 4] = coll_dd
-    samples[k, 5] = var_x
+    row = k - s.cnt[C_SAMPLE_BASE]
+    samples[row, 0] = t
+    samples[row, 1] = moments[0]
+    samples[row, 2] = moments[1]
+    samples[row, 3] = moments[2]
+    samples[row, 4] = coll_dd
+    samples[row, 5] = var_x
     s.cnt[C_SAMPLE] = k + 1
 
 
@@ -357,7 +358,7 @@ def advance(s, log, samples, t_target):
 
     ``s``: the :class:`layout.State`; ``log``: object collisions in the measured window
     (``records.COLLISION_LOG_DTYPE`` columns), rows from ``cnt[C_NLOG]`` on; ``samples``: the gas
-    samples (``records.SAMPLE_DTYPE`` columns), rows from ``cnt[C_SAMPLE]`` on. Returns REACHED,
+    samples (``records.SAMPLE_DTYPE`` columns), rows from ``cnt[C_SAMPLE] - cnt[C_SAMPLE_BASE]`` on. Returns REACHED,
     LOG_FULL / SAMPLES_FULL (grow the buffer and call again), or NONFINITE (a NaN candidate
     time: a non-finite velocity; it would loop for ever, as no sample, kick or chunk end
     precedes it). The state at the stop is the state after the last processed event: the next
@@ -384,7 +385,7 @@ def advance(s, log, samples, t_target):
     while True:
         sampling = cnt[C_SAMPLE] <= n_intervals
         if sampling and t_sample <= t_next and t_sample <= t_target and t_sample < t_kick:
-            if cnt[C_SAMPLE] == samples.shape[0]:
+            if cnt[C_SAMPLE] - cnt[C_SAMPLE_BASE] == samples.shape[0]:
                 status = SAMPLES_FULL
                 break
             moments = expected(sums, t_sample, t_ref, c.gamma, c.tb_m, c.n)
@@ -394,7 +395,7 @@ def advance(s, log, samples, t_target):
             continue
         if t_kick <= t_next and t_kick <= t_target:   # a sample at a kick: grids commensurate with h
             tie = sampling and t_sample == t_kick
-            if tie and cnt[C_SAMPLE] == samples.shape[0]:
+            if tie and cnt[C_SAMPLE] - cnt[C_SAMPLE_BASE] == samples.shape[0]:
                 status = SAMPLES_FULL
                 break
             t = t_kick

@@ -66,8 +66,8 @@ N_PAR = 20
 #: 2 = 1 / W carried in the state (S_INV_W); 3 = K objects (V, V_start), recollision flags
 #: (last) and the nine-column collision log; 4 = the log's rows in use in cnt (C_NLOG);
 #: 5 = ``last`` int32 (int8 wrapped: it missed the recollisions of objects 127 and up and took
-#: objects 256 apart for one another)
-STATE_LAYOUT = 5
+#: objects 256 apart for one another); 6 = the sample buffer drained between chunks (C_SAMPLE_BASE)
+STATE_LAYOUT = 6
 S_TIME = 0         # current time (all events before it are done)
 S_T_NEXT = 1       # time of the next candidate (drawn, not yet processed)
 S_G_MAX = 2        # disk-disk majorant of |g|
@@ -90,7 +90,7 @@ C_CAND_OBJ = 2     # object candidates
 C_COLL_OBJ = 3     # object-disk collisions
 C_VIOL_DD = 4      # disk-disk candidates above g_max
 C_VIOL_OBJ = 5     # object candidates above w_max
-C_SAMPLE = 6       # index k of the next sample (time t_start + k dt) = the sample rows in use
+C_SAMPLE = 6       # index k of the next sample (time t_start + k dt)
 C_REBASES = 7      # rebases: exact recomputations of the gas sums (the OU reference moved)
 C_KICK = 8         # index k of the next split-bath kick (time (k + 1/2) h)
 C_NLOG = 9         # rows of the collision log in use
@@ -100,7 +100,9 @@ PREFETCH_DEPTH = 4
 #: prefetch only from this many disks on (24 B each: below, the gas sits in the L1/L2 cache and
 #: the prefetches only cost instructions; the measured effect is in docs/dsmc.md)
 PREFETCH_MIN_DISKS = 8192
-N_CNT = C_RING + 2 * PREFETCH_DEPTH
+C_SAMPLE_BASE = C_RING + 2 * PREFETCH_DEPTH   # the index of the sample in row 0 of the sample
+                                              # buffer (the window statistics drain it)
+N_CNT = C_SAMPLE_BASE + 1
 
 
 def new_arrays():

@@ -85,7 +85,7 @@ def initial_state(spec, seed: int, body, par) -> L.State:
     B.fill_maxwellian(s.gas, init, math.sqrt(par[L.P_TB_M]))
     for k in range(objects):
         s.V[k] = rng.normal(init) * math.sqrt(spec.bath.temperature / spec.object.mass)
-    cnt[L.C_RING:] = -1
+    cnt[L.C_RING: L.C_RING + 2 * L.PREFETCH_DEPTH] = -1
     B.rebase(s.gas, sc, par, 0.0)
     K.refresh_bounds(sc, par, s.V, 0.0)
     sc[L.S_T_NEXT] = rng.exponential(s.rng) / total_rate(s)
@@ -103,7 +103,7 @@ class Stepper(BaseStepper):
 
     STATE_LAYOUT = L.STATE_LAYOUT
     CHECKPOINT_ARRAYS = ("gas", "sc", "cnt", "rng", "V", "V_start", "last")
-    LOG_FILL, SAMPLE_FILL = L.C_NLOG, L.C_SAMPLE
+    LOG_FILL, SAMPLE_FILL, SAMPLE_BASE = L.C_NLOG, L.C_SAMPLE, L.C_SAMPLE_BASE
     LOG_ROWS, SAMPLE_ROWS = 1 << 16, 1 << 14
 
     def __init__(self, spec, seed: int | None = None):

@@ -24,7 +24,7 @@ import warnings
 from importlib.metadata import entry_points
 
 from . import __version__
-from .engines import ENGINES, EngineNotAvailable, get_engine
+from .engines import ENGINES, EngineNotAvailable, get_engine, is_simulation
 from .files import writable_file
 from .spec import SpecError, load_spec, preset_description, preset_names, preset_text
 
@@ -61,7 +61,9 @@ def cmd_run(args) -> int:
     if args.checkpoint:
         writable_file(args.checkpoint, "--checkpoint")
     progress = False if args.quiet else None
-    result = run(spec, seed=args.seed, progress=progress, checkpoint=args.checkpoint)
+    # the file holds the collision log and the full series (memory then grows with the run)
+    keep = {"keep_logs": True} if args.out and is_simulation(args.engine) else {}
+    result = run(spec, seed=args.seed, progress=progress, checkpoint=args.checkpoint, **keep)
     if args.out:
         result.write_h5md(args.out)
         print(f"wrote {args.out}", file=sys.stderr)
@@ -128,7 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("spec", help="TOML file or preset name")
     p.add_argument("--engine", required=True, help=f"one of {', '.join(ENGINES)}")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object on stdout")
-    p.add_argument("--out", help="write the result as an H5MD file")
+    p.add_argument("--out", help="write the result as an H5MD file (with the collision log and full series)")
     p.add_argument("--seed", type=int, help="override run.seed")
     p.add_argument("--checkpoint", help="checkpoint file (resumed if it exists)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

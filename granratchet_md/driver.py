@@ -7,17 +7,19 @@
    due before the chunk's end: advance to its time, let it write (a stop never changes the
    trajectory, so writers never change the numbers);
 2. advance to the end of the chunk (capped at ``t_end``);
-3. ask the stop rule ``until(stepper) -> (done, note)`` (a target error reached);
-4. let every *chunk writer* (no ``period``, e.g. :class:`ProgressWriter`) write, with the note;
-5. write the checkpoint (:class:`Checkpoint`) when its wall-clock interval has passed or
+3. let the window statistics take what the chunk recorded
+   (:class:`granratchet_md.observables.WindowStatistics`: the stepper's buffers are drained);
+4. ask the stop rule ``until(stepper) -> (done, note)`` (a target error reached);
+5. let every *chunk writer* (no ``period``, e.g. :class:`ProgressWriter`) write, with the note;
+6. write the checkpoint (:class:`Checkpoint`) when its wall-clock interval has passed or
    Ctrl-C was pressed;
-6. stop on Ctrl-C, on the stop rule, or at ``t_end``.
+7. stop on Ctrl-C, on the stop rule, or at ``t_end``.
 
 At the end every writer closes and the checkpoint is written once more. A first Ctrl-C
 finishes the current chunk, writes the checkpoint and returns with ``interrupted=True`` (the
 caller then builds a partial result); a second one aborts at once. A checkpoint is exact (the
-stepper's declared arrays with the RNG state, its buffers, its time, and the state of every
-writer that keeps one), written to a temporary name and renamed, so a killed process leaves
+stepper's declared arrays with the RNG state, its buffers, its time, the window statistics and
+the state of every writer that keeps one), written to a temporary name and renamed, so a killed process leaves
 either the previous or the new checkpoint, never a torn one; if it exists when :func:`drive`
 starts, the run resumes from it bit-identically.
 """
@@ -204,9 +206,11 @@ class Checkpoint:
 
 # ---------------------------------------------------------------------------------- the loop
 def drive(stepper, t_end: float, *, chunk_time: float, writers=(), checkpoint: Checkpoint | None = None,
-          until=None) -> DriveOutcome:
+          until=None, window=None) -> DriveOutcome:
     """Advance ``stepper`` to ``t_end`` in chunks; the order of things: the module docstring.
 
+    ``window``: the :class:`granratchet_md.observables.WindowStatistics` that takes the
+    recorded samples and collisions after every chunk (None: they stay in the stepper's buffers);
     ``writers``: :class:`Writer` objects (timed ones are due at multiples of their ``period``);
     ``checkpoint``: a :class:`Checkpoint` (resumed from if its file exists); ``until(stepper) ->
     (done, note)``, if given, is asked after every chunk: ``done`` ends the run there
@@ -216,7 +220,8 @@ def drive(stepper, t_end: float, *, chunk_time: float, writers=(), checkpoint: C
     writers = list(writers)
     timed = [w for w in writers if w.period is not None]
     chunked = [w for w in writers if w.period is None]
-    resumed = checkpoint is not None and checkpoint.resume(stepper, writers)
+    kept = writers + ([window] if window is not None else [])    # what a checkpoint holds
+    resumed = checkpoint is not None and checkpoint.resume(stepper, kept)
     for w in writers:
         w.start(stepper)
     stop = threading.Event()
@@ -237,22 +242,26 @@ def drive(stepper, t_end: float, *, chunk_time: float, writers=(), checkpoint: C
             target = min(t_end, (math.floor(stepper.time / chunk_time + 1e-9) + 1) * chunk_time)
             _write_timed(stepper, timed, target)
             stepper.advance(target)
+            if window is not None:
+                window.take(stepper)
             note = ""
             if until is not None:
                 stopped, note = until(stepper)
             for w in chunked:
                 w.write(stepper, note)
             if checkpoint is not None and (checkpoint.due() or stop.is_set()):
-                checkpoint.save(stepper, writers)
+                checkpoint.save(stepper, kept)
         if stepper.time >= t_end:
             _write_timed(stepper, timed, t_end, inclusive=True)
+            if window is not None:
+                window.take(stepper)
     finally:
         for w in writers:
             w.close(stepper)
         if previous is not None:
             signal.signal(signal.SIGINT, previous)
     if checkpoint is not None:
-        checkpoint.save(stepper, writers)
+        checkpoint.save(stepper, kept)
     return DriveOutcome(interrupted=stop.is_set(), wall_seconds=time.perf_counter() - wall0, resumed=resumed,
                         stopped=stopped)
 

@@ -5,6 +5,8 @@ An engine is a module function
 
     run(spec, *, seed=None, progress=None, checkpoint=None) -> RunResult
 
+(simulations also take ``keep_logs``: the collision log and full series kept in the result)
+
 imported lazily, so a missing engine is reported as "not available yet" instead of failing the
 import of everything else. Each :class:`Engine` record says whether the engine simulates a
 stochastic process (its numbers carry statistical errors) or solves equations, the systematic

@@ -1,10 +1,10 @@
-"""Observables of a simulation as pure functions of its logs (shared by DSMC and EDMD).
+"""Observables of a simulation from its collision log and gas samples (shared by DSMC and EDMD).
 
 The object's velocity V only changes at object-disk collisions, so the collision log (time,
 V_before, V_after, normal, disk, u, object, recollision) over the measured window
 ``[t_start, t_end]`` plus ``V_start`` determines V(t) exactly; its time averages are exact
-integrals of a piecewise-constant function. The gas is described by samples (``SAMPLE_DTYPE``)
-taken every ``run.sample_interval``.
+integrals of a piecewise-constant function (:mod:`granratchet_md.paths`). The gas is described
+by samples (``SAMPLE_DTYPE``) taken every ``run.sample_interval``.
 
 Gas frame: u(t), the disks' mean x-velocity, is known at every sample and just before every
 object collision (the log's ``u``; just after it, u has moved by the disk's share of the
@@ -21,6 +21,14 @@ correlated series, and :mod:`granratchet_md.statistics` does the rest (blocking 
 block jackknife for T_r, xi, eta). With K >= 2 test objects (DSMC) the object statistics are
 the means over the objects, their errors from the series of all objects together (the
 objects share one gas, so their values are not independent).
+
+The statistics stream (:class:`WindowStatistics`): the run hands over its samples and
+collisions chunk by chunk, and what is kept does not grow with the window: the series as block
+means (:class:`granratchet_md.statistics.BlockSeries`, at most 4096 blocks per series), exact
+totals, and P(V) and W(V|V') counted on a fine lattice that every bin choice coarsens exactly.
+The collision log and the full series are kept only when asked for (``keep_logs``). Every sum
+runs in an order independent of the chunking, so a window added in chunks gives the numbers of
+the window added at once (:func:`measure`).
 """
 
 from __future__ import annotations
@@ -30,52 +38,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .paths import (COUNTS, COUNTS_ALL, COMP_V, COMP_V2, INT_V, INT_V2, M1, M2, M3, N_COUNTS, N_MOMENTS,
+                    RECOLLISIONS, W1, W2, fine_index, integrate_paths)
 from .records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE
-from .reductions import column_means, cumulative, mean, power, total
+from .reductions import column_means, mean, total
 from .results import Histogram, TransitionRates
-from .statistics import block_average, jackknife
+from .statistics import BlockSeries, block_average, jackknife
 from .timescales import timescales
-
-def velocity_path(log, t_start: float, t_end: float, V_start: float) -> tuple[np.ndarray, np.ndarray]:
-    """V(t) as breakpoints ``b`` (len k+2: t_start, collision times, t_end) and values (len k+1)."""
-    breaks = np.concatenate([[t_start], log["time"], [t_end]])
-    values = np.concatenate([[V_start], log["V_after"]])
-    return breaks, values
-
-
-def interval_means(breaks, values, grid, exponent: int) -> np.ndarray:
-    """Exact averages of V(t)^exponent over the intervals ``[grid[k], grid[k+1]]``."""
-    values_p = power(values, exponent)
-    cum = np.concatenate([[0.0], cumulative(values_p * np.diff(breaks))])
-    j = np.clip(np.searchsorted(breaks, grid, side="right") - 1, 0, len(values) - 1)
-    integral = cum[j] + values_p[j] * (grid - breaks[j])
-    return np.diff(integral) / np.diff(grid)
-
-
-def time_at(values, weights, edges) -> np.ndarray:
-    """Time spent in each bin ``[edges[k], edges[k+1])`` by the values V held for the times
-    ``weights`` (time outside the edges is dropped), added in the log's order."""
-    j = np.searchsorted(edges, values, side="right") - 1
-    inside = (j >= 0) & (j < len(edges) - 1)
-    return np.bincount(j[inside], weights=weights[inside], minlength=len(edges) - 1).astype(float)
-
-
-def pooled_histogram(values, weights, edges) -> Histogram:
-    """Time-weighted density P(V) on ``edges`` of the values V held for the times ``weights``
-    (time outside the edges is dropped)."""
-    time_at_V = time_at(values, weights, edges)
-    return Histogram(np.asarray(edges, dtype=float), time_at_V / (total(weights) * np.diff(edges)))
-
-
-def transition_rates(log, values, weights, edges) -> TransitionRates:
-    """Measured W(V|V'): jumps V' -> V per unit time spent at V' per unit V (eq. "trate");
-    ``values`` held for the times ``weights``."""
-    time_at_V = time_at(values, weights, edges)
-    counts, _, _ = np.histogram2d(log["V_before"], log["V_after"], bins=[edges, edges])
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rate = counts / (time_at_V[:, None] * np.diff(edges)[None, :])
-    rate[time_at_V == 0.0, :] = 0.0
-    return TransitionRates(np.asarray(edges, float), np.asarray(edges, float), rate, counts, time_at_V)
 
 
 def collision_cut(spec) -> float:
@@ -118,111 +87,31 @@ def lattice_edges(h: float, lo: float, hi: float) -> np.ndarray:
         h *= 2.0
 
 
-def default_edges(values, weights, h: float, width: float = 6.0) -> np.ndarray:
-    """Lattice bins of step ``h`` (:func:`velocity_lattice`) covering mean +- ``width`` standard
-    deviations of the time-weighted V."""
-    w = weights / total(weights)
-    centre = total(w * values)
-    std = math.sqrt(max(total(w * (values - centre) * (values - centre)), 0.0))
-    if std == 0.0:
+def default_edges(centre: float, std: float, h: float, width: float = 6.0) -> np.ndarray:
+    """Lattice bins of step ``h`` (:func:`velocity_lattice`) covering ``centre +- width std``
+    (the time-weighted mean and standard deviation of V)."""
+    if not std > 0.0:
         std = max(abs(centre), 1.0) * 1e-3
     return lattice_edges(h, centre - width * std, centre + width * std)
 
 
-def gas_frame_means(log, grid, u_samples, V_start: float, reaction: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact averages of W = V - u and W^2 over the intervals of ``grid`` (the sample times).
-
-    ``u_samples``: u at the grid times; ``reaction``: the disk's share of each impulse on u per
-    unit Delta V (-(M/m)/N; 0 for test objects). Samples come before collisions at the same
-    time, as in the engines.
-    """
-    n_s, n_c = len(grid), len(log)
-    times = np.concatenate([grid, log["time"]])
-    order = np.lexsort((np.concatenate([np.zeros(n_s), np.ones(n_c)]), times))
-    times = times[order]
-    u_left = np.concatenate([u_samples, log["u"]])[order]
-    u_right = u_left + np.concatenate([np.zeros(n_s), reaction * (log["V_after"] - log["V_before"])])[order]
-    is_collision = order >= n_s
-    last = np.maximum.accumulate(np.where(is_collision, np.arange(len(order)), -1))
-    V_after = np.concatenate([np.zeros(n_s), log["V_after"]])[order]
-    V = np.where(last >= 0, V_after[np.maximum(last, 0)], V_start)
-    dt = np.diff(times)
-    a, b = V[:-1] - u_right[:-1], V[:-1] - u_left[1:]
-    cum1 = np.concatenate([[0.0], cumulative(dt * 0.5 * (a + b))])
-    cum2 = np.concatenate([[0.0], cumulative(dt * (a * a + a * b + b * b) / 3.0)])
-    at = np.flatnonzero(~is_collision)            # the grid points, in grid order
-    width = np.diff(grid)
-    return np.diff(cum1[at]) / width, np.diff(cum2[at]) / width
+def by_object(log, objects: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(rows, starts)``: the log sorted by object by one stable sort (each object's rows stay
+    in time order), object k's rows from ``starts[k]`` to ``starts[k + 1]``."""
+    rows = log if objects == 1 else log[np.argsort(log["object"], kind="stable")]
+    return rows, np.searchsorted(rows["object"], np.arange(objects + 1), side="left").astype(np.int64)
 
 
-def logs_by_object(log, objects: int) -> list:
-    """The collision log of each of ``objects`` objects, each in time order: one stable sort by
-    the object column and K slices (masking the log once per object costs K passes over it)."""
-    if objects == 1:
-        return [log]
-    by_object = log[np.argsort(log["object"], kind="stable")]
-    ends = np.searchsorted(by_object["object"], np.arange(objects + 1), side="left")
-    return [by_object[ends[k]:ends[k + 1]] for k in range(objects)]
-
-
-def _object_series(log, grid, t_start, t_end, V_start, u_samples, u_variance, reaction, cut):
-    """The interval series of one object: means of V, V^2, V^3, W, W^2 and collision counts
-    (``counts``: approach speed above ``cut``; ``counts_all``: every collision).
-
-    ``u_variance``: Var(u) given the engine's state at the grid times (DSMC's u is the
-    conditional expectation given its lazy bath; the undrawn noise adds to <W^2>)."""
-    breaks, values = velocity_path(log, t_start, t_end, V_start)
-    if len(log) and np.any(np.abs(log["V_before"] - values[:-1]) > 1e-9 * (1.0 + np.abs(values[:-1]))):
-        raise ValueError("collision log is inconsistent: V_before differs from the previous V_after")
-    m1, m2, m3 = (interval_means(breaks, values, grid, p) for p in (1, 2, 3))
-    w1, w2 = gas_frame_means(log, grid, u_samples, V_start, reaction)
-    w2 = w2 + 0.5 * (u_variance[:-1] + u_variance[1:])
-    counts_all = np.diff(np.searchsorted(log["time"], grid, side="right"))
-    kept = log["approach_speed"] > cut
-    counts = np.diff(np.searchsorted(log["time"][kept], grid, side="right"))
-    recollisions = np.diff(np.searchsorted(log["time"][kept & (log["recollision"] == 1)], grid, side="right"))
-    return {"m1": m1, "m2": m2, "m3": m3, "w1": w1, "w2": w2, "counts": counts, "counts_all": counts_all,
-            "recollisions": recollisions, "breaks": breaks,
-            "values": values}
-
-
-def _object_stats(objects: list, M: float, width, gas_series) -> dict:
-    """Summary values and errors of K >= 1 objects in one gas from their interval series.
-
-    Each value is the mean over the objects of the object's own value; its error comes from
-    blocking (means) or the block jackknife (T_r, xi, eta) of the series of all objects
-    together, so fluctuations the objects share (the gas's u and T_g) count in it."""
-    vx, vy, v2 = gas_series
-    n = min(len(objects[0]["m1"]), len(vx))
-    k = len(objects)
-
-    def joint(*names):
-        return [o[name][:n] for name in names for o in objects]
-
-    def temperature(a, b):
-        return M * mean(b - a * a)
-
-    def ratio(a, b, c, d, e):
-        return temperature(a, b) / (0.5 * (e - c * c - d * d))
-
-    def split(f, groups):   # f of the K objects' means, the series given as groups of K
-        return lambda *means: f(*(np.array(means[g * k:(g + 1) * k]) for g in range(groups)),
-                                *means[groups * k:])
-
-    out = {"mean_V": block_average(column_means(joint("m1"))),
-           "mean_V_gas": block_average(column_means(joint("w1"))),
-           "T_r": jackknife(split(temperature, 2), *joint("m1", "m2")),
-           "T_r_gas": jackknife(split(temperature, 2), *joint("w1", "w2")),
-           "xi": jackknife(split(lambda a, b, c: mean(c - 3 * a * b + 2 * a * a * a), 3), *joint("m1", "m2", "m3"))}
-    for key, (s1, s2) in (("eta", ("m1", "m2")), ("eta_gas", ("w1", "w2"))):
-        out[key] = jackknife(split(ratio, 2), *joint(s1, s2), vx[:n], vy[:n], v2[:n])
-    summed = {name: np.sum([o[name] for o in objects], axis=0) for name in ("counts", "counts_all", "recollisions")}
-    for key, name in (("collision_rate", "counts"), ("collision_rate_all", "counts_all")):
-        counts = summed[name]
-        out[key] = (float(np.sum(counts)) / (k * total(width)), block_average(counts / (k * width))[1])
-    if summed["counts"].sum():
-        out["recollision_fraction"] = jackknife(lambda r, c: r / c, summed["recollisions"], summed["counts"])
-    return out
+#: rows of the gas in the series of :class:`WindowStatistics`: u = sum v_x / N, sum v_y / N,
+#: sum |v|^2 / N at the end of each interval, and u^2 (for Var(u))
+GAS_VX, GAS_VY, GAS_V2, GAS_VX2 = range(4)
+N_GAS = 4
+#: bins the fine histogram of V gets beyond the range met so far when it grows
+HIST_PAD = 64
+#: the most bins the fine histogram may span (an object this fast is a broken run)
+HIST_MAX = 1 << 26
+_KEY_OFFSET = np.int64(1 << 30)
+_KEY_SCALE = np.int64(1 << 31)
 
 
 @dataclass(frozen=True)
@@ -242,71 +131,328 @@ class Window:
 @dataclass
 class Measurement:
     """What a simulated window gives: the summary's observables (``SUMMARY_KEYS`` that are not
-    about the run itself: engine, events, wall time ...), the series, P(V) and W(V|V')."""
+    about the run itself: engine, events, wall time ...), P(V), W(V|V'), Var(u) over the window
+    (velocity^2) and, when kept, the series and the collision log."""
 
     summary: dict
     series: dict
     p_V: Histogram | None
     W: TransitionRates | None
+    collision_log: np.ndarray | None = None
+    mean_vx_variance: float | None = None
 
 
-def measure(spec, log, samples, window: Window) -> Measurement:
-    """Summary values with their errors, series, P(V) and W(V|V') of a simulated window.
+class WindowStatistics:
+    """The measured window's statistics, accumulated chunk by chunk in memory independent of its
+    length (module docstring); ``add`` the gas samples and collisions as the run goes, read
+    :meth:`measurement` at any time.
+
+    Kept: the interval series of the gas and of every object as :class:`BlockSeries`, the exact
+    totals of the collision counts and of the integrals of V and V^2, the time spent at V on a
+    fine lattice of step h/2 (h: :func:`velocity_lattice`; the bins of every coarser lattice
+    :func:`lattice_edges` can choose are unions of these) and the jumps V' -> V counted on the
+    same lattice. With ``keep_logs`` also the collision log and the full gas series (memory then
+    grows with the window). A checkpoint holds :meth:`get_state` (name ``window``).
+    """
+
+    name = "window"
+
+    def __init__(self, spec, keep_logs: bool = False):
+        self.spec, self.keep_logs = spec, bool(keep_logs)
+        self.has_object = spec.object is not None
+        self.cut = collision_cut(spec) if self.has_object else 0.0
+        self.fine_step = 0.5 * velocity_lattice(spec) if self.has_object else 1.0
+        self.objects = 0
+        self.series = None                 # BlockSeries, from the first add
+        self.first = self.last = None      # the window's first and latest gas sample (1 row)
+        self.V_start = self.V_now = None
+        self.integrals = np.zeros(4)
+        self.totals = np.zeros(N_COUNTS + 1, dtype=np.int64)   # the N_COUNTS counts; recollisions, uncut
+        self.hist_lo, self.hist = 0, np.zeros(0)
+        self.jump_keys, self.jump_counts = np.zeros(0, np.int64), np.zeros(0, np.int64)
+        self.kept_logs, self.kept_samples, self.kept_V = [], [], []
+
+    # ------------------------------------------------------------------ streaming
+    def take(self, stepper) -> None:
+        """Add what ``stepper`` recorded since the last call (:meth:`Stepper.take_measured`)."""
+        log, samples = stepper.take_measured()
+        if len(samples):
+            self.add(log, samples, stepper.window_start_velocities() if self.first is None else None)
+
+    def add(self, log, samples, V_start=None) -> None:
+        """Add the next gas samples (``SAMPLE_DTYPE``, in time order, the first of the window at
+        its start) and the collisions before the last of them (``COLLISION_LOG_DTYPE``, in time
+        order); ``V_start``: every object's V at the window's start (with the first samples)."""
+        samples = np.asarray(samples, dtype=SAMPLE_DTYPE)
+        log = np.zeros(0, COLLISION_LOG_DTYPE) if log is None else np.asarray(log, dtype=COLLISION_LOG_DTYPE)
+        if len(samples) == 0:
+            return
+        if self.first is None:
+            self._start(samples[:1], V_start)
+            samples = samples[1:]
+        if self.keep_logs:
+            self.kept_logs.append(log.copy())
+            self.kept_samples.append(samples.copy())
+        if len(samples) == 0:
+            if len(log):
+                raise ValueError("collisions handed over without a gas sample after them")
+            return
+        grid = np.concatenate([self.last["time"], samples["time"]])
+        if len(log) and not (log["time"][0] >= grid[0] and log["time"][-1] < grid[-1]):
+            raise ValueError(f"collisions outside [{grid[0]}, {grid[-1]}) handed over with these samples")
+        N = self.spec.gas.n_disks
+        gas = np.empty((N_GAS, len(samples)))
+        gas[GAS_VX], gas[GAS_VY], gas[GAS_V2] = samples["sum_vx"] / N, samples["sum_vy"] / N, samples["sum_v2"] / N
+        gas[GAS_VX2] = gas[GAS_VX] * gas[GAS_VX]
+        rows = [gas]
+        if self.has_object:
+            rows += self._integrate(log, np.concatenate([self.last, samples]))
+        self.series.add(np.concatenate(rows))
+        self.last = samples[-1:]
+
+    def _start(self, sample, V_start) -> None:
+        """The window's first sample: where every series and V(t) start."""
+        self.first = self.last = sample.copy()
+        if self.has_object:
+            self.V_start = np.atleast_1d(np.asarray(V_start, dtype=float)).copy()
+            self.V_now = self.V_start.copy()
+            self.objects = len(self.V_start)
+        self.series = BlockSeries(N_GAS + (N_MOMENTS * self.objects + N_COUNTS if self.has_object else 0))
+        if self.keep_logs:
+            self.kept_samples.append(sample.copy())
+
+    def _integrate(self, log, grid_samples) -> list:
+        """The objects' interval series over the samples ``grid_samples`` (the previous last one
+        first): their moments (N_MOMENTS x K rows) and collision rates (N_COUNTS rows)."""
+        K, N = self.objects, self.spec.gas.n_disks
+        if len(log) and not (log["object"].min() >= 0 and log["object"].max() < K):
+            raise ValueError(f"collision log names objects outside 0 ... {K - 1}")
+        if not np.all(np.isfinite(log["V_after"])):
+            raise FloatingPointError("a non-finite object velocity in the collision log")
+        self._cover(np.concatenate([self.V_now, log["V_after"]]))
+        rows, starts = by_object(log, K)
+        column = {name: np.ascontiguousarray(rows[name]) for name in
+                  ("time", "V_before", "V_after", "u", "approach_speed", "recollision")}
+        grid = np.ascontiguousarray(grid_samples["time"])
+        n = len(grid) - 1
+        moments, counts, V_end = np.empty((N_MOMENTS, K, n)), np.empty((N_COUNTS, n)), np.empty(n)
+        reaction = -(self.spec.object.mass / self.spec.gas.mass) / N if K == 1 else 0.0
+        bad = integrate_paths(grid, grid_samples["sum_vx"] / N, column["time"], column["V_before"],
+                              column["V_after"], column["u"], column["approach_speed"], column["recollision"],
+                              starts, self.V_now, reaction, self.cut, self.fine_step, self.hist_lo, self.hist,
+                              moments, counts, self.integrals, V_end)
+        if bad:
+            raise ValueError("collision log is inconsistent: V_before differs from the previous V_after")
+        u_variance = grid_samples["var_vx"] / N ** 2      # DSMC's undrawn bath noise adds to <W^2>
+        moments[W2] += 0.5 * (u_variance[:-1] + u_variance[1:])
+        self.totals[:N_COUNTS] += counts.sum(axis=1).astype(np.int64)
+        self.totals[N_COUNTS] += int(np.sum(log["recollision"]))
+        self._count_jumps(log)
+        if self.keep_logs:
+            self.kept_V.append(V_end)
+        return [moments.reshape(N_MOMENTS * K, n), counts / np.diff(grid)]
+
+    def _cover(self, V) -> None:
+        """Grow the fine histogram to cover every V in ``V``."""
+        lo, hi = (int(i) for i in fine_index(np.array([V.min(), V.max()]), self.fine_step))
+        if self.hist.size and self.hist_lo <= lo and hi < self.hist_lo + self.hist.size:
+            return
+        new_lo = min(lo, self.hist_lo) - HIST_PAD if self.hist.size else lo - HIST_PAD
+        new_hi = max(hi, self.hist_lo + self.hist.size) + HIST_PAD
+        if new_hi - new_lo > HIST_MAX:
+            raise FloatingPointError(f"object velocities span {V.min():.4g} ... {V.max():.4g}: a broken run")
+        grown = np.zeros(new_hi - new_lo)
+        grown[self.hist_lo - new_lo: self.hist_lo - new_lo + self.hist.size] = self.hist
+        self.hist_lo, self.hist = new_lo, grown
+
+    def _count_jumps(self, log) -> None:
+        """Add the jumps V_before -> V_after of ``log`` to the counts on the fine lattice."""
+        if not len(log):
+            return
+        keys = ((fine_index(log["V_before"], self.fine_step) + _KEY_OFFSET) * _KEY_SCALE
+                + fine_index(log["V_after"], self.fine_step) + _KEY_OFFSET)
+        keys = np.concatenate([self.jump_keys, keys])
+        weights = np.concatenate([self.jump_counts, np.ones(len(log), np.int64)])
+        self.jump_keys, where = np.unique(keys, return_inverse=True)
+        self.jump_counts = np.bincount(where, weights=weights).astype(np.int64)
+
+    # ------------------------------------------------------------------ reading
+    @property
+    def duration(self) -> float:
+        """The window's length so far (from its first to its latest gas sample)."""
+        return 0.0 if self.first is None else float(self.last["time"][0] - self.first["time"][0])
+
+    def measurement(self) -> "Measurement | None":
+        """The :class:`Measurement` of the window so far (None before two gas samples)."""
+        if self.series is None or self.series.count == 0:
+            return None
+        spec, N, m = self.spec, self.spec.gas.n_disks, self.spec.gas.mass
+        blocks, means = self.series.kept(), self.series.means()
+        summary = {"duration": self.duration}
+        T_g, T_g_err = jackknife(lambda a, b, c: 0.5 * m * (c - a * a - b * b), *blocks[:GAS_VX2],
+                                 means=means[:GAS_VX2])
+        summary.update(T_g=T_g, T_g_err=T_g_err, mean_vx=float(means[GAS_VX]), mean_vy=float(means[GAS_VY]),
+                       mean_vx_err=block_average(blocks[GAS_VX])[1], mean_vy_err=block_average(blocks[GAS_VY])[1])
+        summary["disk_collision_rate"] = 2.0 * float(self.last["n_dd"][0] - self.first["n_dd"][0]) / (N * self.duration)
+        p_V = W = T_r = None
+        if self.has_object:
+            summary.update(self._object_summary(blocks, means))
+            T_r = summary["T_r"]
+            p_V, W = self._distributions()
+        ts = timescales(spec, T_g=T_g, T_r=T_r) if T_g > 0 else None
+        if ts is not None:
+            summary.update(tau_dd=ts.tau_dd, tau_b=ts.tau_b, tau_rd0=ts.tau_rd0, tau_dr0=ts.tau_dr0,
+                           regime=ts.regime)
+            if ts.V_th is not None:
+                summary["V_th"] = ts.V_th
+        return Measurement(summary=summary, series=self._kept_series(), p_V=p_V, W=W,
+                           collision_log=self._kept_log(),
+                           mean_vx_variance=float(means[GAS_VX2] - means[GAS_VX] * means[GAS_VX]))
+
+    def _object_summary(self, blocks, means) -> dict:
+        """Summary values and errors of the K >= 1 objects in one gas (``_err`` beside each).
+
+        Each value is the mean over the objects of the object's own value; its error comes from
+        blocking (means) or the block jackknife (T_r, xi, eta) of the series of all objects
+        together, so fluctuations the objects share (the gas's u and T_g) count in it."""
+        K, M = self.objects, self.spec.object.mass
+        moment = {name: slice(N_GAS + row * K, N_GAS + (row + 1) * K)
+                  for row, name in ((M1, "m1"), (M2, "m2"), (M3, "m3"), (W1, "w1"), (W2, "w2"))}
+        rate_row = N_GAS + N_MOMENTS * K
+
+        def joint(*names):
+            return dict(series=[s for name in names for s in blocks[moment[name]]],
+                        means=[v for name in names for v in means[moment[name]]])
+
+        def temperature(a, b):
+            return M * mean(b - a * a)
+
+        def ratio(a, b, c, d, e):
+            return temperature(a, b) / (0.5 * (e - c * c - d * d))
+
+        def split(f, groups):   # f of the K objects' means, the series given as groups of K
+            return lambda *values: f(*(np.array(values[g * K:(g + 1) * K]) for g in range(groups)),
+                                     *values[groups * K:])
+
+        def jack(f, groups, names, gas=()):
+            j = joint(*names)
+            return jackknife(split(f, groups), *j["series"], *blocks[list(gas)],
+                             means=[*j["means"], *means[list(gas)]])
+
+        gas = (GAS_VX, GAS_VY, GAS_V2)
+        stats = {"mean_V": (mean(means[moment["m1"]]), block_average(column_means(blocks[moment["m1"]]))[1]),
+                 "mean_V_gas": (mean(means[moment["w1"]]), block_average(column_means(blocks[moment["w1"]]))[1]),
+                 "T_r": jack(temperature, 2, ("m1", "m2")),
+                 "T_r_gas": jack(temperature, 2, ("w1", "w2")),
+                 "xi": jack(lambda a, b, c: mean(c - 3 * a * b + 2 * a * a * a), 3, ("m1", "m2", "m3")),
+                 "eta": jack(ratio, 2, ("m1", "m2"), gas),
+                 "eta_gas": jack(ratio, 2, ("w1", "w2"), gas)}
+        scale = K * self.duration
+        for key, row in (("collision_rate", COUNTS), ("collision_rate_all", COUNTS_ALL)):
+            stats[key] = (float(self.totals[row]) / scale, block_average(blocks[rate_row + row] / K)[1])
+        if self.totals[COUNTS]:
+            stats["recollision_fraction"] = jackknife(
+                lambda r, c: r / c, blocks[rate_row + RECOLLISIONS], blocks[rate_row + COUNTS],
+                means=[float(self.totals[RECOLLISIONS]), float(self.totals[COUNTS])])
+        summary = {}
+        for key, (value, err) in stats.items():
+            summary[key], summary[f"{key}_err"] = value, err
+        summary.setdefault("recollision_fraction", None)
+        every = int(self.totals[COUNTS_ALL])
+        summary["recollision_fraction_all"] = int(self.totals[N_COUNTS]) / every if every else None
+        summary["collision_cut"] = self.cut
+        return summary
+
+    def _distributions(self) -> tuple:
+        """P(V) and W(V|V') on the lattice bins covering the time-weighted mean of V +- 6
+        standard deviations (:func:`default_edges`), summed from the fine lattice."""
+        weight = total(self.hist)
+        centre = (self.integrals[INT_V] + self.integrals[COMP_V]) / weight
+        second = (self.integrals[INT_V2] + self.integrals[COMP_V2]) / weight
+        edges = default_edges(centre, math.sqrt(max(second - centre * centre, 0.0)), 2.0 * self.fine_step)
+        bins = len(edges) - 1
+
+        def coarse(fine):      # the coarse bin of each fine bin (-1: outside the edges)
+            j = np.searchsorted(edges, (fine + 0.5) * self.fine_step, side="right") - 1
+            return np.where((j >= 0) & (j < bins), j, -1)
+
+        j = coarse(self.hist_lo + np.arange(self.hist.size))
+        time_at = np.bincount(j[j >= 0], weights=self.hist[j >= 0], minlength=bins).astype(float)
+        p_V = Histogram(edges, time_at / (weight * np.diff(edges)))
+        j_from = coarse(self.jump_keys // _KEY_SCALE - _KEY_OFFSET)
+        j_to = coarse(self.jump_keys % _KEY_SCALE - _KEY_OFFSET)
+        inside = (j_from >= 0) & (j_to >= 0)
+        counts = np.bincount(j_from[inside] * bins + j_to[inside], weights=self.jump_counts[inside],
+                             minlength=bins * bins).astype(float).reshape(bins, bins)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rate = counts / (time_at[:, None] * np.diff(edges)[None, :])
+        rate[time_at == 0.0, :] = 0.0
+        return p_V, TransitionRates(edges, edges.copy(), rate, counts, time_at)
+
+    def _kept_series(self) -> dict:
+        """The full series (with ``keep_logs``): time, T_g, mean_vx, mean_vy and object 0's V at
+        every sample; empty without."""
+        if not self.keep_logs:
+            return {}
+        samples = np.concatenate(self.kept_samples)
+        N, m = self.spec.gas.n_disks, self.spec.gas.mass
+        series = {"time": samples["time"],
+                  "T_g": 0.5 * m * (samples["sum_v2"] / N - (samples["sum_vx"] ** 2 + samples["sum_vy"] ** 2) / N ** 2),
+                  "mean_vx": samples["sum_vx"] / N, "mean_vy": samples["sum_vy"] / N}
+        if self.has_object:
+            series["V"] = np.concatenate([self.V_start[:1], *self.kept_V])
+        return series
+
+    def _kept_log(self):
+        """The collision log of the window (with ``keep_logs`` and an object), else None."""
+        if not (self.keep_logs and self.has_object):
+            return None
+        return np.concatenate(self.kept_logs) if self.kept_logs else np.zeros(0, COLLISION_LOG_DTYPE)
+
+    # ------------------------------------------------------------------ checkpoint
+    def get_state(self) -> dict:
+        """Everything a resumed run needs to go on bit-identically (the writer state ``window``)."""
+        if self.first is None:
+            return {}
+        state = {f"series.{k}": v for k, v in self.series.get_state().items()}
+        state.update(first=self.first, last=self.last, integrals=self.integrals, totals=self.totals,
+                     hist=self.hist, hist_lo=np.array(self.hist_lo), jump_keys=self.jump_keys,
+                     jump_counts=self.jump_counts)
+        if self.has_object:
+            state.update(V_start=self.V_start, V_now=self.V_now)
+        if self.keep_logs:
+            state.update(kept_log=np.concatenate(self.kept_logs) if self.kept_logs else np.zeros(0, COLLISION_LOG_DTYPE),
+                         kept_samples=np.concatenate(self.kept_samples),
+                         kept_V=np.concatenate(self.kept_V) if self.kept_V else np.zeros(0))
+        return {k: np.array(v, copy=True) for k, v in state.items()}
+
+    def set_state(self, state: dict) -> None:
+        """Restore :meth:`get_state` (an empty state: nothing measured yet)."""
+        if not state:
+            return
+        self._start(state["first"], state.get("V_start"))
+        self.series.set_state({k[len("series."):]: v for k, v in state.items() if k.startswith("series.")})
+        self.last, self.integrals, self.totals = state["last"], state["integrals"], state["totals"]
+        self.hist, self.hist_lo = state["hist"], int(state["hist_lo"])
+        self.jump_keys, self.jump_counts = state["jump_keys"], state["jump_counts"]
+        if self.has_object:
+            self.V_now = state["V_now"]
+        if self.keep_logs:
+            self.kept_logs, self.kept_samples = [state["kept_log"]], [state["kept_samples"]]
+            self.kept_V = [state["kept_V"]]
+
+
+def measure(spec, log, samples, window: Window, keep_logs: bool = True) -> Measurement:
+    """Summary values with their errors, series, P(V) and W(V|V') of a simulated window at once
+    (what :class:`WindowStatistics` gives when the window is added to it in chunks).
 
     ``log``: object collisions in the window (``COLLISION_LOG_DTYPE``, time-ordered; empty for a
-    gas-only spec); ``samples``: gas samples (``SAMPLE_DTYPE``) at ``t_start + k dt``,
-    ``k = 0..K`` with ``dt = spec.run.sample_interval``. Units: those of the spec (velocities in
-    sqrt(T_b/m) for the defaults; eqs. "rules", "trate" for W).
+    gas-only spec; those at or after ``window.t_end`` are left out); ``samples``: gas samples
+    (``SAMPLE_DTYPE``) at ``t_start + k dt``, ``k = 0..K`` with ``dt = spec.run.sample_interval``
+    and the last at ``window.t_end``. Units: those of the spec (velocities in sqrt(T_b/m) for
+    the defaults; eqs. "rules", "trate" for W).
     """
-    log = np.asarray(log, dtype=COLLISION_LOG_DTYPE) if log is not None else np.zeros(0, COLLISION_LOG_DTYPE)
-    samples = np.asarray(samples, dtype=SAMPLE_DTYPE)
-    gas = spec.gas
-    N, m = gas.n_disks, gas.mass
-    t_start, t_end = window.t_start, window.t_end
-    summary = {"duration": window.duration}
-
-    # ---------------------------------------------------------------- gas
-    s = samples[1:] if len(samples) > 1 else samples       # sample at the end of each interval
-    vx, vy, v2 = s["sum_vx"] / N, s["sum_vy"] / N, s["sum_v2"] / N
-    T_g, T_g_err = jackknife(lambda a, b, c: 0.5 * m * (c - a * a - b * b), vx, vy, v2)
-    summary.update(T_g=T_g, T_g_err=T_g_err, mean_vx=mean(vx), mean_vy=mean(vy),
-                   mean_vx_err=block_average(vx)[1], mean_vy_err=block_average(vy)[1])
-    n_dd = samples["n_dd"][-1] - samples["n_dd"][0]
-    summary["disk_collision_rate"] = 2.0 * n_dd / (N * window.duration)
-    series = {"time": samples["time"], "T_g": 0.5 * m * (samples["sum_v2"] / N - (samples["sum_vx"] ** 2 + samples["sum_vy"] ** 2) / N ** 2),
-              "mean_vx": samples["sum_vx"] / N, "mean_vy": samples["sum_vy"] / N}
-
-    p_V = W = None
-    T_r = None
-    if spec.object is not None:
-        M = spec.object.mass
-        V_starts = np.atleast_1d(np.asarray(window.V_start, dtype=float))
-        reaction = -(M / m) / N if len(V_starts) == 1 else 0.0
-        grid = samples["time"] if len(samples) > 1 else np.array([t_start, t_end])
-        u_samples = samples["sum_vx"] / N if len(samples) > 1 else np.zeros(2)
-        u_variance = samples["var_vx"] / N ** 2 if len(samples) > 1 else np.zeros(2)
-        cut = collision_cut(spec)
-        logs = logs_by_object(log, len(V_starts))
-        objects = [_object_series(logs[k], grid, t_start, t_end, V_starts[k], u_samples, u_variance, reaction, cut)
-                   for k in range(len(V_starts))]
-        for key, (value, err) in _object_stats(objects, M, np.diff(grid), (vx, vy, v2)).items():
-            summary[key], summary[f"{key}_err"] = value, err
-        T_r = summary["T_r"]
-        summary.setdefault("recollision_fraction", None)
-        summary["recollision_fraction_all"] = mean(log["recollision"]) if len(log) else None
-        summary["collision_cut"] = cut
-        series["V"] = objects[0]["values"][np.searchsorted(logs[0]["time"], samples["time"],
-                                                           side="left")]  # V at each sample
-        breaks = [o["breaks"] for o in objects]
-        values = np.concatenate([o["values"] for o in objects])
-        weights = np.concatenate([np.diff(b) for b in breaks])
-        edges = default_edges(values, weights, velocity_lattice(spec))
-        p_V = pooled_histogram(values, weights, edges)
-        W = transition_rates(log, values, weights, edges)
-    ts = timescales(spec, T_g=T_g, T_r=T_r) if T_g > 0 else None
-    if ts is not None:
-        summary.update(tau_dd=ts.tau_dd, tau_b=ts.tau_b, tau_rd0=ts.tau_rd0, tau_dr0=ts.tau_dr0,
-                       regime=ts.regime)
-        if ts.V_th is not None:
-            summary["V_th"] = ts.V_th
-    return Measurement(summary=summary, series=series, p_V=p_V, W=W)
+    statistics = WindowStatistics(spec, keep_logs=keep_logs)
+    log = np.zeros(0, COLLISION_LOG_DTYPE) if log is None else np.asarray(log, dtype=COLLISION_LOG_DTYPE)
+    statistics.add(log[log["time"] < window.t_end], samples, window.V_start)
+    return statistics.measurement()

@@ -60,3 +60,12 @@ class RowBuffer:
     def records(self) -> np.ndarray:
         """The rows in use as a structured array of ``dtype`` (a copy)."""
         return unstructured_to_structured(self.array[: self.n], self.dtype, copy=True)
+
+    def take(self, n: int) -> np.ndarray:
+        """Remove the first ``n`` rows in use and return them as :meth:`records` would; the
+        rest move to the front (the kernel then appends after them)."""
+        rows = unstructured_to_structured(self.array[:n], self.dtype, copy=True)
+        rest = self.n - n
+        self.array[:rest] = self.array[n: self.n].copy()
+        self.n = rest
+        return rows

@@ -69,7 +69,9 @@ COUNTERS = {
 }
 SHARED_COUNTERS = ("collisions", "object_collisions", "bath_kicks")
 #: the keys of a simulation's diagnostics, the same in both engines
-DIAGNOSTICS_KEYS = ("counters", "knobs", "checks", "interrupted", "resumed", "warnings", "seconds")
+#: (``mean_vx_variance``: Var(u) of the gas's mean x-velocity over the window, velocity^2)
+DIAGNOSTICS_KEYS = ("counters", "knobs", "checks", "interrupted", "resumed", "warnings", "seconds",
+                    "mean_vx_variance")
 #: the gas-frame keys and the lab-frame keys they equal for a gas at rest (theory engines)
 GAS_FRAME_KEYS = {"mean_V_gas": "mean_V", "T_r_gas": "T_r", "eta_gas": "eta"}
 

@@ -11,17 +11,21 @@ module does everything else, the same way for both. :func:`run` does, in this or
    ``stepper.chunk_time()`` (:func:`granratchet_md.driver.drive`) with its writers: progress on
    stderr, position frames (``[edmd] frame_interval``, engines with positions), and the exact
    checkpoint (carrying :func:`checkpoint_meta`; resumed if it exists; Ctrl-C);
-4. cut the measured window ``[t_start, t_stop]``: ``t_start = run.equilibration``, ``t_stop``
+   and the window statistics (:class:`granratchet_md.observables.WindowStatistics`), which
+   take the gas samples and collisions of the measured window after every chunk, so memory
+   does not grow with the run (unless ``keep_logs``) and the progress ETA includes the analysis;
+4. the measured window is ``[t_start, t_stop]``: ``t_start = run.equilibration``, ``t_stop``
    the last gas sample reached (``t_end`` unless interrupted or stopped);
-5. measure the window: summary values and errors, series, P(V) and W(V|V') as pure functions of
-   its collision log and gas samples (:func:`granratchet_md.observables.measure`);
+5. read the window statistics: summary values and errors, P(V), W(V|V') and, with
+   ``keep_logs``, the series and the collision log;
 6. assemble the :class:`RunResult`: the measurement, the run's own keys (engine, spec hash,
    events or candidates), the stepper's diagnostics and the frames;
 7. warn (:class:`NotConvergedWarning`, also listed in ``diagnostics["warnings"]``) when the
    window is shorter than ``CONVERGED_RELAXATIONS`` relaxation times of the object
    (:func:`granratchet_md.timescales.object_relaxation_time`);
 8. time it: ``summary["wall_seconds"]`` is steps 1-7 (seconds), ``diagnostics["seconds"]``
-   splits it into ``setup`` (1-2), ``stepping`` (3) and ``analysis`` (4-7).
+   splits it into ``setup`` (1-2), ``stepping`` (3, with the statistics taken between chunks)
+   and ``analysis`` (4-7).
 
 With ``[run] target_error`` (:class:`TargetError`) ``duration`` is the maximum: step 3 also asks,
 after each chunk, whether the window's errors have reached the target, and stops there; the
@@ -36,7 +40,7 @@ import time
 import warnings
 
 from .driver import Checkpoint, FrameWriter, ProgressWriter, RunInterrupted, drive
-from .observables import Window, measure
+from .observables import WindowStatistics
 from .progress import LOG_EVERY
 from .results import RunResult, empty_summary
 from .spec import load_spec
@@ -53,9 +57,15 @@ class NotConvergedWarning(UserWarning):
     """The measured window is too short for the object's statistics to have converged."""
 
 
-def checkpoint_meta(engine: str, spec, seed: int, state_layout: int) -> dict:
-    """What identifies a run's checkpoint: spec hash, engine, seed and state layout."""
-    return {"spec_hash": spec.spec_hash, "engine": engine, "seed": int(seed), "state_layout": int(state_layout)}
+#: version of the window statistics' part of a checkpoint (another one is refused)
+WINDOW_LAYOUT = 1
+
+
+def checkpoint_meta(engine: str, spec, seed: int, state_layout: int, keep_logs: bool = False) -> dict:
+    """What identifies a run's checkpoint: spec hash, engine, seed, the state layout, the window
+    statistics' layout and whether they keep the logs."""
+    return {"spec_hash": spec.spec_hash, "engine": engine, "seed": int(seed), "state_layout": int(state_layout),
+            "window_layout": WINDOW_LAYOUT, "keep_logs": bool(keep_logs)}
 
 
 def convergence_warnings(spec, summary: dict) -> list:
@@ -70,23 +80,6 @@ def convergence_warnings(spec, summary: dict) -> list:
             f"{covered:.3g} relaxation times of the object ({tau:.4g}, from tau_rd0 = "
             f"{summary['tau_rd0']:.4g} and tau_b = {spec.bath.relaxation_time:.4g}); run.duration >= "
             f"{CONVERGED_RELAXATIONS * tau:.2g} is advised"]
-
-
-def measured_window(spec, stepper, t_stop: float):
-    """``(log, samples, Window)`` of the measured window up to the last gas sample at or before
-    ``t_stop`` (None while the window holds fewer than two samples)."""
-    log, samples, V_start = stepper.measured()
-    samples = samples[samples["time"] <= t_stop]
-    if len(samples) < 2:
-        return None
-    t_stop = float(samples["time"][-1])   # an interrupted or stopped run ends at its last sample
-    return log[log["time"] <= t_stop], samples, Window(spec.run.equilibration, t_stop, V_start)
-
-
-def measure_window(spec, stepper, t_stop: float):
-    """The :class:`observables.Measurement` of the window up to ``t_stop`` (None: < 2 samples)."""
-    window = measured_window(spec, stepper, t_stop)
-    return None if window is None else measure(spec, *window)
 
 
 def target_errors(spec, summary: dict) -> list:
@@ -115,10 +108,11 @@ class TargetError:
 
     GROWTH = 1.1
 
-    def __init__(self, spec, chunk_time: float):
+    def __init__(self, spec, chunk_time: float, window=None):
         """``chunk_time``: the engine's; chunks are cut to at most one check step, (GROWTH - 1)
-        times the minimum window, so the run stops within one step of the target."""
-        self.spec = spec
+        times the minimum window, so the run stops within one step of the target; ``window``:
+        the run's :class:`WindowStatistics`, whose errors are judged."""
+        self.spec, self.window = spec, window
         self.target = spec.run.target_error
         self.minimum = CONVERGED_RELAXATIONS * predicted_relaxation_time(spec)
         self.chunk_time = min(chunk_time, (self.GROWTH - 1.0) * self.minimum)
@@ -144,7 +138,7 @@ class TargetError:
         window = stepper.time - self.spec.run.equilibration
         if not self._due(window):
             return False, f"target {self.target:g} (checked from t = {self.spec.run.equilibration + self.minimum:.4g})"
-        measurement = measure_window(self.spec, stepper, stepper.time)
+        measurement = self.window.measurement()
         if measurement is None:
             return False, ""
         errors = [e for e in target_errors(self.spec, measurement.summary) if e is not None]
@@ -162,56 +156,61 @@ def predicted_relaxation_time(spec) -> float:
     return object_relaxation_time(spec, tau_rd0=ts.tau_rd0)
 
 
-def run(engine: str, stepper_class, spec, *, seed: int | None = None, progress=None, checkpoint=None):
+def run(engine: str, stepper_class, spec, *, seed: int | None = None, progress=None, checkpoint=None,
+        keep_logs: bool = False):
     """Run the simulation ``engine`` with ``stepper_class`` on ``spec`` -> RunResult (module docstring).
 
     ``seed``: of every random stream (None: ``run.seed``); ``progress``: None or True (report on
     stderr), False (silent); ``checkpoint``: a path, resumed if it exists and rewritten between
-    chunks. An interrupted run (Ctrl-C) returns the partial window; :class:`driver.RunInterrupted`
-    if that holds fewer than two samples.
+    chunks; ``keep_logs``: keep the collision log and the full series in the result (memory then
+    grows with the window; without, it does not). An interrupted run (Ctrl-C) returns the partial
+    window; :class:`driver.RunInterrupted` if that holds fewer than two samples.
     """
     wall0 = time.perf_counter()
     spec = load_spec(spec)
     stepper = stepper_class(spec, seed)
     t_start = spec.run.equilibration
     t_end = t_start + spec.run.duration
+    window = WindowStatistics(spec, keep_logs=keep_logs)
     chunk_time, target = stepper.chunk_time(), None
     if spec.run.target_error:
-        target = TargetError(spec, chunk_time)
+        target = TargetError(spec, chunk_time, window)
         chunk_time = target.chunk_time     # chunks no longer than a check step
     frames = FrameWriter(spec.edmd.frame_interval) if stepper.HAS_POSITIONS and spec.edmd.frame_interval else None
     writers = [ProgressWriter(engine, t_end, enabled=progress)] + ([frames] if frames else [])
     saver = None if checkpoint is None else Checkpoint(
-        checkpoint, checkpoint_meta(engine, spec, stepper.seed, stepper.STATE_LAYOUT))
+        checkpoint, checkpoint_meta(engine, spec, stepper.seed, stepper.STATE_LAYOUT, keep_logs))
     wall1 = time.perf_counter()
-    outcome = drive(stepper, t_end, chunk_time=chunk_time, writers=writers, checkpoint=saver, until=target)
+    outcome = drive(stepper, t_end, chunk_time=chunk_time, writers=writers, checkpoint=saver, until=target,
+                    window=window)
     t_stop = min(stepper.time, t_end)
     if t_stop <= t_start:
         raise RunInterrupted(f"interrupted at t = {t_stop:.6g}, before the measurement started (t = {t_start:.6g})")
-    window = measured_window(spec, stepper, t_stop)
-    if window is None:
+    wall_analysis = time.perf_counter()
+    measurement = window.measurement()
+    if measurement is None:
         if outcome.interrupted:
             raise RunInterrupted(f"interrupted at t = {t_stop:.6g}, before the measured window had two samples")
         raise RuntimeError(f"{engine} run stopped before the measured window had two samples")
-    measurement = measure(spec, *window)
     summary = {**empty_summary(engine, spec), **measurement.summary}
     counters = stepper.counters()
     summary.update(events=counters.get("events"), candidates=counters.get("candidates"))
     if target is not None:
         summary["target_reached"] = target.reached(summary)
-    diagnostics = {**stepper.diagnostics(), "interrupted": outcome.interrupted, "resumed": outcome.resumed}
+    diagnostics = {**stepper.diagnostics(), "interrupted": outcome.interrupted, "resumed": outcome.resumed,
+                   "mean_vx_variance": measurement.mean_vx_variance}
     if spec.object is not None:
-        diagnostics["objects"] = len(window[2].V_start)
+        diagnostics["objects"] = window.objects
     diagnostics["warnings"] = messages = convergence_warnings(spec, summary)
     for message in messages:
         warnings.warn(message, NotConvergedWarning, stacklevel=3)
     wall2 = time.perf_counter()
     summary["wall_seconds"] = wall2 - wall0
-    analysis = wall2 - wall1 - outcome.wall_seconds
-    diagnostics["seconds"] = {"setup": wall1 - wall0, "stepping": outcome.wall_seconds, "analysis": analysis}
+    analysis = wall2 - wall_analysis
+    diagnostics["seconds"] = {"setup": wall1 - wall0, "stepping": wall_analysis - wall1, "analysis": analysis}
     if progress is not False and wall2 - wall0 >= LOG_EVERY:
-        print(f"{engine}: {wall2 - wall0:.1f} s in all, {analysis:.1f} s of it analysing the window", file=sys.stderr)
-    log = window[0]
+        print(f"{engine}: {wall2 - wall0:.1f} s in all, {analysis:.1f} s of it in the final analysis",
+              file=sys.stderr)
     return RunResult(engine=engine, spec=spec, seed=stepper.seed, summary=summary, series=measurement.series,
-                     collision_log=log if spec.object is not None else None, p_V=measurement.p_V,
+                     collision_log=measurement.collision_log, p_V=measurement.p_V,
                      W=measurement.W, diagnostics=diagnostics, frames=frames.frames() if frames else None)

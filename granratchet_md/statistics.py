@@ -7,6 +7,11 @@ plateau. The plateau is detected as the first level whose estimate, within its o
 error, is not exceeded by any later level. :func:`jackknife` propagates errors to nonlinear
 functions of several means (T_r, xi, eta) by delete-one-block jackknife, with blocks at least as
 long as the plateau block of every series.
+
+:class:`BlockSeries` keeps many series in memory independent of their length: the block means of
+a block length that doubles whenever ``capacity`` blocks are full (so between capacity/2 and
+capacity blocks are kept), and the exact totals. Blocking levels below the kept block length are
+lost; the estimate on the plateau is not, as long as the plateau is longer than one block.
 """
 
 from __future__ import annotations
@@ -14,6 +19,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from numba import njit
 
 from .reductions import mean, row_means, row_sums, variance
 
@@ -66,16 +73,18 @@ def correlation_block(x) -> int:
     return int(lengths[_plateau(sems, errs)])
 
 
-def jackknife(f, *series, block: int | None = None) -> tuple[float, float]:
+def jackknife(f, *series, block: int | None = None, means=None) -> tuple[float, float]:
     """``f(mean(s1), mean(s2), ...)`` and its delete-one-block jackknife standard error.
 
     ``series`` are equal-length correlated series sampled at the same times. ``block`` (in
     samples) defaults to twice the largest plateau block of the series, capped so that at least
-    ``MIN_BLOCKS`` blocks remain. Returns ``(value, sem)``.
+    ``MIN_BLOCKS`` blocks remain. ``means``: the series' exact means when the series are block
+    means of longer ones (:class:`BlockSeries`); the value is then ``f(*means)``. Returns
+    ``(value, sem)``.
     """
     data = np.array([np.asarray(s, dtype=float) for s in series])
     n = data.shape[1]
-    value = float(f(*row_means(data)))
+    value = float(f(*(row_means(data) if means is None else np.asarray(means, dtype=float))))
     if n < MIN_BLOCKS:
         return value, math.nan
     if block is None:
@@ -88,3 +97,85 @@ def jackknife(f, *series, block: int | None = None) -> tuple[float, float]:
     values = np.array([f(*leave_out[:, i]) for i in range(n_blocks)], dtype=float)
     sem = math.sqrt((n_blocks - 1) * variance(values))
     return value, sem
+
+
+@njit(cache=True)
+def _add_columns(values, blocks, pending, totals, compensations, shape) -> None:
+    """Append the columns of ``values`` (rows x n) in order: Neumaier totals, the pending block's
+    sums, a block mean whenever the pending block is full, neighbours merged when ``blocks`` is.
+    ``shape``: [blocks in use, block length, values in the pending block, values in all]."""
+    rows, capacity = blocks.shape
+    for c in range(values.shape[1]):
+        for r in range(rows):
+            v = values[r, c]
+            s = totals[r]
+            t = s + v
+            if abs(s) >= abs(v):
+                compensations[r] += (s - t) + v
+            else:
+                compensations[r] += (v - t) + s
+            totals[r] = t
+            pending[r] += v
+        shape[2] += 1
+        shape[3] += 1
+        if shape[2] == shape[1]:
+            b = shape[0]
+            for r in range(rows):
+                blocks[r, b] = pending[r] / shape[1]
+                pending[r] = 0.0
+            shape[0] = b + 1
+            shape[2] = 0
+            if shape[0] == capacity:
+                half = capacity // 2
+                for r in range(rows):
+                    for k in range(half):
+                        blocks[r, k] = 0.5 * (blocks[r, 2 * k] + blocks[r, 2 * k + 1])
+                shape[0] = half
+                shape[1] *= 2
+
+
+class BlockSeries:
+    """``rows`` correlated series, appended column by column, kept as block means (module
+    docstring) and exact totals; bit-identical whatever the columns handed over at once."""
+
+    #: at most this many blocks are kept (even): a run of any length keeps 2048-4096 of them,
+    #: enough for the blocking plateau's estimate to be good to ~2 % (sem / sqrt(2 blocks))
+    CAPACITY = 4096
+
+    def __init__(self, rows: int, capacity: int = CAPACITY):
+        self.blocks = np.zeros((rows, capacity))
+        self.pending = np.zeros(rows)
+        self.totals = np.zeros(rows)
+        self.compensations = np.zeros(rows)
+        self.shape = np.array([0, 1, 0, 0], dtype=np.int64)
+
+    def add(self, values) -> None:
+        """Append the columns of ``values`` (rows x n): n more samples of every series."""
+        values = np.ascontiguousarray(values, dtype=float)
+        _add_columns(values, self.blocks, self.pending, self.totals, self.compensations, self.shape)
+
+    @property
+    def count(self) -> int:
+        """Samples appended so far."""
+        return int(self.shape[3])
+
+    def means(self) -> np.ndarray:
+        """The exact mean of every series (Neumaier totals over the count)."""
+        return (self.totals + self.compensations) / max(self.count, 1)
+
+    def kept(self) -> np.ndarray:
+        """The complete blocks' means, (rows x blocks): the series a blocking analysis reads."""
+        return self.blocks[:, : self.shape[0]]
+
+    def get_state(self) -> dict:
+        """The arrays an exact checkpoint keeps (the blocks in use only)."""
+        return {"blocks": self.kept().copy(), "pending": self.pending.copy(), "totals": self.totals.copy(),
+                "compensations": self.compensations.copy(), "shape": self.shape.copy()}
+
+    def set_state(self, state: dict) -> None:
+        """Restore :meth:`get_state`."""
+        kept = np.asarray(state["blocks"], dtype=float)
+        self.blocks = np.zeros((kept.shape[0], self.blocks.shape[1]))
+        self.blocks[:, : kept.shape[1]] = kept
+        self.pending, self.totals = state["pending"].copy(), state["totals"].copy()
+        self.compensations, self.shape = state["compensations"].copy(), state["shape"].astype(np.int64)

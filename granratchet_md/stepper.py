@@ -15,7 +15,9 @@ engine's compiled kernel. :class:`Stepper` owns, the same way for every engine:
 An engine subclass supplies its layout and its kernel:
 
 * ``STATE_LAYOUT`` (the version of its checkpoint layout) and ``CHECKPOINT_ARRAYS``;
-* ``LOG_FILL`` / ``SAMPLE_FILL``: the slots of ``state.cnt`` where its kernel keeps the rows in use;
+* ``LOG_FILL`` / ``SAMPLE_FILL``: the slots of ``state.cnt`` where its kernel keeps the rows of
+  the log in use and the index of the next sample; ``SAMPLE_BASE``: the slot holding the index
+  of the sample in row 0 of the sample buffer (:meth:`take_measured` drains the buffers);
 * :meth:`initial_state`, :meth:`run_kernel` (one kernel call, returning a status below),
   :meth:`window_start_velocities`, :meth:`chunk_time`, :meth:`counters`, :meth:`diagnostics`;
   optionally :meth:`check` (after every advance), :meth:`nonfinite_cause` and :meth:`frame`.
@@ -31,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from .geometry import Body
-from .records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE, RowBuffer
+from .records import COLLISION_LOG_DTYPE, LOG_TIME, SAMPLE_DTYPE, RowBuffer
 
 #: kernel status codes: the target time reached; the log or the samples full (the stepper grows
 #: them and calls again); a non-finite velocity met (the stepper raises FloatingPointError)
@@ -50,9 +52,10 @@ class Stepper:
     STATE_LAYOUT: int = 0
     #: the fields of the state a checkpoint holds (the rest is constant for a spec and seed)
     CHECKPOINT_ARRAYS: tuple = ()
-    #: slots of ``state.cnt`` holding the rows in use of the log and of the samples
+    #: slots of ``state.cnt``: the log's rows in use, the next sample, the sample in row 0
     LOG_FILL: int = 0
     SAMPLE_FILL: int = 0
+    SAMPLE_BASE: int = 0
     #: initial capacities of the log and the sample buffers (rows; they grow by doubling)
     LOG_ROWS = 1024
     SAMPLE_ROWS = 1024
@@ -119,7 +122,8 @@ class Stepper:
         cnt = self.state.cnt
         while True:
             status = self.run_kernel(t_target)
-            self.log.n, self.samples.n = int(cnt[self.LOG_FILL]), int(cnt[self.SAMPLE_FILL])
+            self.log.n = int(cnt[self.LOG_FILL])
+            self.samples.n = int(cnt[self.SAMPLE_FILL] - cnt[self.SAMPLE_BASE])
             if status == REACHED:
                 break
             if status == LOG_FULL:
@@ -151,8 +155,24 @@ class Stepper:
         self.samples.restore(state["samples"])
         self.time = float(state["time"])
 
+    def take_measured(self):
+        """``(log, samples)`` recorded since the last call, removed from the buffers (so their
+        memory does not grow with the run): every gas sample, and the collisions before the last
+        of them; the later ones stay, as they belong to the interval after it (a collision at a
+        sample's time comes after the sample)."""
+        cnt = self.state.cnt
+        samples = self.samples.take(self.samples.n)
+        cnt[self.SAMPLE_BASE] += len(samples)
+        if len(samples) == 0:
+            return self.log.take(0), samples
+        times = self.log.array[: self.log.n, LOG_TIME]
+        log = self.log.take(int(np.searchsorted(times, samples["time"][-1], side="left")))
+        cnt[self.LOG_FILL] = self.log.n
+        return log, samples
+
     def measured(self):
-        """``(log, samples, V_start)`` of the measured window so far: the object collisions
+        """``(log, samples, V_start)`` in the buffers (the measured window so far, unless
+        :meth:`take_measured` drained them): the object collisions
         (``COLLISION_LOG_DTYPE``), the gas samples (``SAMPLE_DTYPE``, at ``t_start + k dt``) and
         every object's V at ``t_start = run.equilibration``."""
         return self.log.records(), self.samples.records(), self.window_start_velocities()

@@ -68,7 +68,7 @@ def digest(array) -> str:
 def fingerprint(case: str, engine: str, tmp: Path) -> dict:
     spec = case_spec(case, engine)
     path = tmp / f"{engine}-{case}.npz"
-    result = get_engine(engine)(spec, progress=False, checkpoint=path)
+    result = get_engine(engine)(spec, progress=False, checkpoint=path, keep_logs=True)
     state, _ = load_checkpoint(path)
     summary = {k: result.summary[k] for k in SUMMARY_KEYS if k != "wall_seconds"}
     return {

@@ -24,12 +24,16 @@ def assert_same_state(a: dict, b: dict):
 
 
 def test_same_seed_same_numbers_and_other_seed_differs(spec):
-    r1, r2 = dsmc.run(spec, progress=False), dsmc.run(spec, progress=False)
+    r1, r2 = dsmc.run(spec, progress=False, keep_logs=True), dsmc.run(spec, progress=False, keep_logs=True)
     r3 = dsmc.run(spec, seed=spec.run.seed + 1, progress=False)
     keys = ["mean_V", "T_r", "xi", "eta", "T_g", "collision_rate", "disk_collision_rate", "events"]
     assert [r1.summary[k] for k in keys] == [r2.summary[k] for k in keys]
     np.testing.assert_array_equal(r1.collision_log, r2.collision_log)
     assert r1.summary["mean_V"] != r3.summary["mean_V"]
+    lean = dsmc.run(spec, progress=False)           # the statistics do not depend on kept logs
+    assert lean.collision_log is None and lean.series == {}
+    assert {k: v for k, v in lean.summary.items() if k != "wall_seconds"} == \
+        {k: v for k, v in r1.summary.items() if k != "wall_seconds"}
 
 
 def test_chunking_does_not_change_the_trajectory(spec):
@@ -42,7 +46,7 @@ def test_chunking_does_not_change_the_trajectory(spec):
 
 
 def test_checkpoint_resume_is_bit_identical(spec, tmp_path):
-    full = dsmc.run(spec, progress=False)
+    full = dsmc.run(spec, progress=False, keep_logs=True)
     half = Stepper(spec, spec.run.seed)
     half.advance(1234.5)
     restored = Stepper(spec, spec.run.seed)
@@ -54,8 +58,9 @@ def test_checkpoint_resume_is_bit_identical(spec, tmp_path):
     path = tmp_path / "run.ckpt.npz"
     mid = Stepper(spec, spec.run.seed)
     mid.advance(777.0)
-    save_checkpoint(path, mid.get_state(), checkpoint_meta("dsmc", spec, spec.run.seed, Stepper.STATE_LAYOUT))
-    resumed = dsmc.run(spec, progress=False, checkpoint=path)
+    meta = checkpoint_meta("dsmc", spec, spec.run.seed, Stepper.STATE_LAYOUT, keep_logs=True)
+    save_checkpoint(path, mid.get_state(), meta)
+    resumed = dsmc.run(spec, progress=False, checkpoint=path, keep_logs=True)
     assert resumed.diagnostics["resumed"]
     for key in ["mean_V", "T_r", "eta", "T_g", "collision_rate", "events"]:
         assert resumed.summary[key] == full.summary[key], key
@@ -67,12 +72,13 @@ def test_interrupted_run_returns_the_partial_window(spec, monkeypatch):
     from granratchet_md import simulation
     from granratchet_md.driver import DriveOutcome
 
-    def stopped_drive(stepper, t_end, **kwargs):
+    def stopped_drive(stepper, t_end, window, **kwargs):
         stepper.advance(1000.3)
+        window.take(stepper)
         return DriveOutcome(interrupted=True, wall_seconds=0.1, resumed=False)
 
     monkeypatch.setattr(simulation, "drive", stopped_drive)
-    result = dsmc.run(spec, progress=False)
+    result = dsmc.run(spec, progress=False, keep_logs=True)
     assert result.diagnostics["interrupted"]
     assert result.summary["duration"] == 1000.0 - spec.run.equilibration
     assert np.all(result.collision_log["time"] <= 1000.0)
@@ -89,8 +95,9 @@ def test_cli_reports_an_interrupted_run_with_status_130(spec, monkeypatch, tmp_p
     from granratchet_md.cli import main
     from granratchet_md.driver import DriveOutcome
 
-    def stopped_drive(stepper, t_end, **kwargs):
+    def stopped_drive(stepper, t_end, window, **kwargs):
         stepper.advance(stop_at)
+        window.take(stepper)
         return DriveOutcome(interrupted=True, wall_seconds=0.1, resumed=False)
 
     monkeypatch.setattr(simulation, "drive", stopped_drive)

@@ -158,14 +158,15 @@ def test_bath_kicks_every_disk_once_per_interval():
 
 def test_same_seed_same_numbers_and_seed_matters():
     spec = _bath_object_spec()
-    a, b, c = run(spec, progress=False), run(spec, progress=False), run(spec, seed=12, progress=False)
+    a, b, c = (run(spec, progress=False, keep_logs=True), run(spec, progress=False, keep_logs=True),
+               run(spec, seed=12, progress=False))
     for key in ("mean_V", "T_r", "T_g", "eta", "events", "collision_rate"):
         assert a.summary[key] == b.summary[key]
     np.testing.assert_array_equal(a.collision_log, b.collision_log)
     assert a.summary["T_g"] != c.summary["T_g"]
     assert a.frames is not None and a.frames["disks"].shape[1:] == (spec.gas.n_disks, 2)
     np.testing.assert_array_equal(a.frames["time"], 7.0 * np.arange(9))   # 0, 7, ..., 56
-    plain = run(spec.replace("edmd.frame_interval", None), progress=False)   # frames change nothing
+    plain = run(spec.replace("edmd.frame_interval", None), progress=False, keep_logs=True)   # frames change nothing
     assert plain.frames is None and plain.summary["T_g"] == a.summary["T_g"]
     np.testing.assert_array_equal(plain.collision_log, a.collision_log)
 
@@ -173,9 +174,9 @@ def test_same_seed_same_numbers_and_seed_matters():
 def test_checkpoint_resume_gives_the_same_result(tmp_path):
     spec = _bath_object_spec()
     path = tmp_path / "edmd.npz"
-    first = run(spec, progress=False, checkpoint=path)
+    first = run(spec, progress=False, checkpoint=path, keep_logs=True)
     assert path.exists()
-    again = run(spec, progress=False, checkpoint=path)   # resumes at the end: nothing left to do
+    again = run(spec, progress=False, checkpoint=path, keep_logs=True)   # resumes at the end: nothing left to do
     assert again.diagnostics["resumed"] and again.summary["T_g"] == first.summary["T_g"]
     np.testing.assert_array_equal(again.collision_log, first.collision_log)
 
@@ -207,7 +208,7 @@ def test_run_summary_is_consistent():
 
     spec = load_spec(spec_dict(obj=TRIANGLE, alpha_dd=0.9, tau_b=10.0, duration=8000.0)).replace(
         "run.equilibration", 50.0)
-    res = run(spec, progress=False)
+    res = run(spec, progress=False, keep_logs=True)
     s = res.summary
     assert s["engine"] == "edmd" and s["duration"] == 8000.0
     assert len(res.collision_log) > 1000 and np.all(res.collision_log["time"] >= 50.0)

@@ -8,7 +8,7 @@ from granratchet_md.edmd import layout as L
 from granratchet_md.edmd.stepper import Stepper as EdmdStepper
 from dsmc.stepper import Stepper as DsmcStepper
 from granratchet_md.engines import get_engine
-from granratchet_md.observables import gas_frame_means
+from granratchet_md.paths import W1, W2, integrate_paths
 from granratchet_md.records import COLLISION_LOG_DTYPE
 from granratchet_md.spec import load_spec
 
@@ -26,7 +26,12 @@ def test_gas_frame_means_integrate_the_piecewise_path_exactly():
     reaction = -0.25
     # u is linear between known points; at a collision it is log["u"] just before, and jumps
     log["u"] = [0.1 + 0.4 * (-0.3), -0.2, -0.2 + 0.5 * 0.5]
-    w1, w2 = gas_frame_means(log, grid, u_at, 0.5, reaction)
+    moments, counts, V_end = np.empty((5, 1, 3)), np.empty((3, 3)), np.empty(3)
+    bad = integrate_paths(grid, u_at, *(np.ascontiguousarray(log[c]) for c in (
+        "time", "V_before", "V_after", "u", "approach_speed", "recollision")), np.array([0, 3]), np.array([0.5]),
+        reaction, 0.0, 0.01, -100, np.zeros(200), moments, counts, np.zeros(4), V_end)
+    w1, w2 = moments[W1, 0], moments[W2, 0]
+    assert bad == 0 and list(counts[1]) == [1, 1, 1] and list(V_end) == [-0.3, 0.7, 0.2]
     t = np.linspace(0.0, 3.0, 3_000_001)[:-1] + 0.5e-6
 
     def path(t):
@@ -96,7 +101,7 @@ def test_logged_approach_speed_is_the_one_the_impulse_used(engine):
                       "object": {"shape": "triangle", "side": 4.0, "mass_ratio": 0.5,
                                  "restitution_left": 1.0, "restitution_right": 1.0},
                       "run": {"duration": 2000.0, "equilibration": 0.0, "sample_interval": 2.0, "seed": 4}})
-    log = get_engine(engine)(spec, progress=False).collision_log
+    log = get_engine(engine)(spec, progress=False, keep_logs=True).collision_log
     eps2, nx = spec.gas.mass / spec.object.mass, log["normal_x"]
     use = np.abs(nx) > 0.1                 # the left face and the two right faces (|n_x| = 1, 1/2)
     w = np.abs(log["V_after"] - log["V_before"])[use] * (1.0 + eps2 * nx[use] ** 2) / (2.0 * eps2 * np.abs(nx[use]))
@@ -117,7 +122,7 @@ def test_dsmc_recollision_flags_are_exact_without_disk_collisions(objects):
                       "run": {"duration": 3000.0 if objects == 1 else 4000.0, "equilibration": 0.0,
                               "sample_interval": 1.0, "seed": 6},
                       "dsmc": {"test_objects": objects}})
-    result = get_engine("dsmc")(spec, progress=False)
+    result = get_engine("dsmc")(spec, progress=False, keep_logs=True)
     log = result.collision_log
     previous, expected = {}, []
     for disk, obj in zip(log["disk"].tolist(), log["object"].tolist()):
@@ -141,7 +146,7 @@ def test_edmd_single_disk_recollides_every_time():
                       "object": {"shape": "triangle", "side": 3.0, "mass_ratio": 0.5, "restitution_right": 1.0},
                       "run": {"duration": 3000.0, "equilibration": 0.0, "sample_interval": 1.0, "seed": 2},
                       "edmd": {"cell_size": 3.0}})
-    result = get_engine("edmd")(spec, progress=False)
+    result = get_engine("edmd")(spec, progress=False, keep_logs=True)
     rec = result.collision_log["recollision"]
     assert len(rec) > 20 and rec[0] == 0 and np.all(rec[1:] == 1) and np.all(result.collision_log["disk"] == 0)
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from granratchet_md.observables import Window, logs_by_object, measure
+from granratchet_md.observables import Window, WindowStatistics, by_object, measure
 from granratchet_md.records import SAMPLE_DTYPE
 from granratchet_md.records import COLLISION_LOG_DTYPE
 from granratchet_md.spec import Spec
@@ -77,13 +77,56 @@ def test_gas_only_result_has_null_object_keys():
 
 
 @pytest.mark.parametrize("objects", [1, 5])
-def test_logs_by_object_are_the_rows_of_each_object_in_time_order(objects):
+def test_by_object_gives_the_rows_of_each_object_in_time_order(objects):
     """One sort instead of K masks: each object's rows, in the log's (time) order."""
     rng = np.random.default_rng(3)
     log = np.zeros(400, dtype=COLLISION_LOG_DTYPE)
     log["time"] = np.sort(rng.uniform(0.0, 10.0, len(log)))
     log["object"] = rng.integers(0, objects, len(log))
-    logs = logs_by_object(log, objects)
-    assert len(logs) == objects and sum(len(part) for part in logs) == len(log)
-    for k, part in enumerate(logs):
-        np.testing.assert_array_equal(part, log[log["object"] == k])
+    rows, starts = by_object(log, objects)
+    assert len(starts) == objects + 1 and starts[-1] == len(log)
+    for k in range(objects):
+        np.testing.assert_array_equal(rows[starts[k]:starts[k + 1]], log[log["object"] == k])
+
+
+def test_a_window_added_in_chunks_gives_the_numbers_of_the_whole_window():
+    """The statistics stream: the window handed over in uneven chunks (each with the collisions
+    before its last sample) gives bit-identical summaries, P(V), W and kept logs."""
+    spec = Spec.from_dict(small_dict())
+    log, V, _, samples = synthetic(n_jumps=3000)
+    whole = measure(spec, log, samples, Window(10.0, 110.0, V[0]))
+    chunked = WindowStatistics(spec, keep_logs=True)
+    cuts = [0, 1, 2, 17, 18, 60, 101]
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        part = samples[a:b]
+        lo = -np.inf if a == 0 else samples["time"][a - 1]
+        rows = log[(log["time"] >= lo) & (log["time"] < part["time"][-1])]
+        chunked.add(rows, part, V[0] if a == 0 else None)
+    r = chunked.measurement()
+    assert r.summary == whole.summary
+    np.testing.assert_array_equal(r.p_V.density, whole.p_V.density)
+    np.testing.assert_array_equal(r.W.counts, whole.W.counts)
+    np.testing.assert_array_equal(r.collision_log, log)
+    for key in whole.series:
+        np.testing.assert_array_equal(r.series[key], whole.series[key])
+
+
+def test_streaming_keeps_memory_bounded():
+    """Without kept logs the state of a window 16x longer than the block capacity holds at most
+    the capacity's blocks and no log."""
+    spec = Spec.from_dict(small_dict())
+    log, V, _, samples = synthetic(n_jumps=400)
+    statistics = WindowStatistics(spec)
+    statistics.add(log, samples, V[0])
+    t, period = samples["time"], samples["time"][-1] - samples["time"][0]
+    for k in range(1, 700):          # the same 100 intervals again and again, shifted in time
+        shifted_log, shifted = log.copy(), samples[1:].copy()
+        shifted_log["time"] += k * period
+        shifted["time"] = t[1:] + k * period
+        shifted_log["V_before"][0] = statistics.V_now[0]
+        statistics.add(shifted_log, shifted)
+    state = statistics.get_state()
+    assert statistics.series.count == 700 * 100
+    assert state["series.blocks"].shape[1] <= statistics.series.blocks.shape[1]
+    assert "kept_log" not in state and statistics.measurement().collision_log is None
+    assert statistics.measurement().summary["mean_V_err"] > 0

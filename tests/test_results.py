@@ -106,7 +106,7 @@ def test_every_series_shares_its_sample_times(tmp_path):
             "bath": {"relaxation_time": 30.0},
             "object": {"shape": "triangle", "side": 3.0, "mass_ratio": 0.5, "restitution_right": 0.5},
             "run": {"duration": 40.0, "equilibration": 5.0, "sample_interval": 2.0, "seed": 2}}
-    result = run(spec, progress=False)
+    result = run(spec, progress=False, keep_logs=True)
     times = result.series["time"]
     assert len(times) == 21
     for name in ("V", "T_g", "mean_vx", "mean_vy"):

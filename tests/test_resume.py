@@ -57,15 +57,16 @@ def test_run_resumes_mid_run_from_a_checkpoint(engine, where, tmp_path):
     uninterrupted run's numbers bit for bit."""
     run, Stepper = ENGINES[engine]
     spec = object_bath_spec(engine)
-    full = run(spec, progress=False)
+    full = run(spec, progress=False, keep_logs=True)
     t_eq = spec.run.equilibration
     t_stop = 0.53 * t_eq if where == "equilibration" else t_eq + 0.61 * spec.run.duration
     part = Stepper(spec, spec.run.seed)
     part.advance(t_stop)
     assert part.counters()["object_collisions"] > 0
     path = tmp_path / f"{engine}.ckpt.npz"
-    save_checkpoint(path, part.get_state(), checkpoint_meta(engine, spec, spec.run.seed, Stepper.STATE_LAYOUT))
-    resumed = run(spec, progress=False, checkpoint=path)
+    save_checkpoint(path, part.get_state(), checkpoint_meta(engine, spec, spec.run.seed, Stepper.STATE_LAYOUT,
+                                                                 keep_logs=True))
+    resumed = run(spec, progress=False, checkpoint=path, keep_logs=True)
     assert resumed.diagnostics["resumed"] and not full.diagnostics["resumed"]
     assert_same_run(resumed, full)
     assert len(full.collision_log) > 100
@@ -184,7 +185,7 @@ def test_sigint_into_a_real_run_then_rerun_resumes_bit_identically(engine, tmp_p
     assert partial["diagnostics"]["interrupted"] is True and partial["diagnostics"]["resumed"] is False
     assert ck.exists() and out.exists()
     state, meta = load_checkpoint(ck)
-    assert meta == checkpoint_meta(engine, spec, spec.run.seed, ENGINES[engine][1].STATE_LAYOUT)
+    assert meta == checkpoint_meta(engine, spec, spec.run.seed, ENGINES[engine][1].STATE_LAYOUT, keep_logs=True)
     t_ck = float(state["time"])
     # stopped at the end of the first chunk, where it paused, far from the end of the run
     assert t_ck == paused == chunk < t_end - chunk / 2
@@ -198,7 +199,7 @@ def test_sigint_into_a_real_run_then_rerun_resumes_bit_identically(engine, tmp_p
     assert resumed["diagnostics"]["resumed"] is True and resumed["diagnostics"]["interrupted"] is False
 
     # an uninterrupted run from scratch (in this process)
-    scratch = ENGINES[engine][0](spec, progress=False)
+    scratch = ENGINES[engine][0](spec, progress=False, keep_logs=True)
     reference = json.loads(scratch.to_json())
     assert resumed["duration"] == spec.run.duration
     for key in SAME:

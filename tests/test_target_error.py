@@ -9,7 +9,8 @@ import pytest
 
 from granratchet_md.driver import save_checkpoint
 from granratchet_md.engines import get_engine
-from granratchet_md.simulation import TargetError, checkpoint_meta, measure_window, target_errors
+from granratchet_md.observables import Window, measure
+from granratchet_md.simulation import TargetError, checkpoint_meta, target_errors
 from granratchet_md.spec import load_spec
 from dsmc.stepper import Stepper
 
@@ -40,7 +41,7 @@ def test_a_reachable_target_stops_at_the_first_check_that_meets_it_and_not_befor
     assert max(errors) <= 0.03
     assert s["mean_V_gas_err"] / math.sqrt(s["T_r_gas"] / 1.0) == pytest.approx(errors[0])
     chunk = Stepper(spec, spec.run.seed).chunk_time()
-    rule = TargetError(spec, chunk)
+    rule = TargetError(spec, chunk, window=None)
     assert s["duration"] >= rule.minimum                  # never before 100 relaxation times
     windows = check_windows(spec, chunk, s["duration"])
     stop = next(w for w in windows if w >= s["duration"])   # the check it stopped at ...
@@ -49,7 +50,9 @@ def test_a_reachable_target_stops_at_the_first_check_that_meets_it_and_not_befor
     if before:   # the check before it had not met the target: it stopped within one growth step
         stepper = Stepper(spec, spec.run.seed)
         stepper.advance(spec.run.equilibration + before[-1])
-        earlier = target_errors(spec, measure_window(spec, stepper, stepper.time).summary)
+        log, samples, V_start = stepper.measured()
+        window = Window(spec.run.equilibration, samples["time"][-1], V_start)
+        earlier = target_errors(spec, measure(spec, log, samples, window).summary)
         assert max(earlier) > 0.03, (before[-1], earlier)
         assert stop <= TargetError.GROWTH * before[-1] + rule.chunk_time
     else:        # the first check, at the minimum window, met it

@@ -302,8 +302,9 @@ def test_an_interrupted_run_is_recorded_as_a_failure(tmp_path, monkeypatch):
     sweep = small_sweep(engines=("dsmc",), alpha=(0.3,), replicas=1)
     spec = sweep.points[0].spec
 
-    def stopped_drive(stepper, t_end, **kwargs):   # Ctrl-C in the measured window
+    def stopped_drive(stepper, t_end, window, **kwargs):   # Ctrl-C in the measured window
         stepper.advance(0.5 * (spec.run.equilibration + t_end))
+        window.take(stepper)
         return DriveOutcome(interrupted=True, wall_seconds=0.1, resumed=False)
 
     monkeypatch.setattr(simulation, "drive", stopped_drive)

@@ -19,7 +19,7 @@ OWN = {"edmd": "events", "dsmc": "candidates"}
 @pytest.fixture(scope="module")
 def results():
     spec = load_spec(SPEC)
-    return spec, {engine: get_engine(engine)(spec, progress=False) for engine in OWN}
+    return spec, {engine: get_engine(engine)(spec, progress=False, keep_logs=True) for engine in OWN}
 
 
 @pytest.mark.parametrize("engine", list(OWN))

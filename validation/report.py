@@ -112,11 +112,10 @@ def centre_of_mass_section(records) -> str:
         if not is_simulation(r.engine) or r.object_mass is None:
             continue
         result = r.load_result()
-        u = np.asarray(result.series.get("mean_vx", []), dtype=float)
-        if u.size < 2 or r.summary.get("T_r") is None:
+        var = result.diagnostics.get("mean_vx_variance")
+        if var is None or r.summary.get("T_r") is None:
             continue
         n, m = result.spec.gas.n_disks, result.spec.gas.mass
-        var = float(np.var(u))
         rows.append([r.sweep, format_label(r.label), r.engine, n, f"{r.object_mass:.4g}", f"{r.summary['T_r']:.4g}",
                      f"{n * m * var / result.spec.bath.temperature:.3g}", f"{r.object_mass * var:.3g}",
                      f"{r.object_mass * var / r.summary['T_r']:.2f}"])

@@ -21,7 +21,7 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from granratchet_md.engines import get_engine
+from granratchet_md.engines import ENGINES, get_engine, is_simulation
 from granratchet_md.progress import Progress
 from granratchet_md.simulation import NotConvergedWarning
 from granratchet_md.spec import Spec, SpecError
@@ -55,8 +55,9 @@ def resolve_engine(name: str):
     return get_engine(name)
 
 
-def execute_run(spec: Spec, engine: str, seed: int):
+def execute_run(spec: Spec, engine: str, seed: int, keep_logs: bool = False):
     """Worker task: run one engine on one spec; never raises (errors come back as text).
+    ``keep_logs``: a simulation keeps its collision log and full series (to be stored).
 
     Convergence warnings are not printed by workers: they stay in the result's
     ``diagnostics["warnings"]`` (the report lists them)."""
@@ -64,7 +65,8 @@ def execute_run(spec: Spec, engine: str, seed: int):
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", NotConvergedWarning)
-            result = resolve_engine(engine)(spec, seed=seed, progress=False)
+            kwargs = {"keep_logs": True} if keep_logs and engine in ENGINES and is_simulation(engine) else {}
+            result = resolve_engine(engine)(spec, seed=seed, progress=False, **kwargs)
         if result.diagnostics.get("interrupted"):
             raise KeyboardInterrupt("the run was interrupted: its partial result is not stored")
     except (Exception, KeyboardInterrupt) as exc:  # recorded: one failing point does not stop the others
@@ -159,7 +161,7 @@ def run_sweep(
             futures = {}
             for point, engine, replica in pending:
                 seed = run_seed(sweep.base_seed, point.key, replica)
-                future = executor.submit(execute_run, point.spec, engine, seed)
+                future = executor.submit(execute_run, point.spec, engine, seed, sweep.keep_logs)
                 futures[future] = (point, engine, replica, seed)
             try:
                 _collect(sweep, futures, out_dir, outcome, left, bar, stop)

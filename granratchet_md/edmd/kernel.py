@@ -41,7 +41,7 @@ from granratchet_md.edmd.layout import (ALPHA_DD, ALPHA_L, ALPHA_R, BATH_A, BATH
                                         EXT_XMAX, EXT_XMIN, EXT_YMAX, EXT_YMIN, HAS_OBJ, LASTOBJ, NEAR_A, NEAR_B, NEAR_DT, NEAR_MARGIN,
                                         NEARKICK, NNEAR, SUMVX, TNEAR,
                                         INVALID, KICK, KICK_STEP, KNEXT, KROUND, LX, LY, MINUS_X, NCX,
-                                        NCY, NEXT, NLOG, NROI, NSAMP, OBJC, OT, OV, OX, OXREF, OY, PART,
+                                        NCY, NEXT, NLOG, NROI, NSAMP, SBASE, OBJC, OT, OV, OX, OXREF, OY, PART,
                                         PCNT, PLUS_X, PLUS_Y, PREFETCH, R_E, ROIEV, SAMPLE_DT, SHIFT,
                                         SHIFTS, T, TC, TCACT, TCELL, TDISK, TKICK, TLAST, TOBJ, TOFF,
                                         TSAMP, T_START, V_MIN, V_START, VX, VY, WX, WY, X, Y)
@@ -441,12 +441,13 @@ def _sample(s, samples):
     k = cnt[NSAMP]
     if k == 0:
         s.O[V_START] = s.O[OV]
-    samples[k, 0] = s.O[TSAMP] + s.O[TOFF]
-    samples[k, 1] = sx
-    samples[k, 2] = sy
-    samples[k, 3] = s2
-    samples[k, 4] = cnt[DD]
-    samples[k, 5] = 0.0      # every velocity is known exactly
+    row = k - cnt[SBASE]
+    samples[row, 0] = s.O[TSAMP] + s.O[TOFF]
+    samples[row, 1] = sx
+    samples[row, 2] = sy
+    samples[row, 3] = s2
+    samples[row, 4] = cnt[DD]
+    samples[row, 5] = 0.0      # every velocity is known exactly
     cnt[NSAMP] = k + 1
     s.O[SUMVX] = sx   # the running sum set exactly (u does not act on the dynamics)
 
@@ -460,7 +461,7 @@ def advance(s, log, samples, t_stop):
 
     Returns a status of :mod:`granratchet_md.stepper`: REACHED, LOG_FULL / SAMPLES_FULL when a
     buffer needs more room (the caller grows it and calls again: the trajectory does not depend
-    on where the kernel stopped; the rows in use are ``cnt[NLOG]``, ``cnt[NSAMP]``), or
+    on where the kernel stopped; the rows in use are ``cnt[NLOG]``, ``cnt[NSAMP] - cnt[SBASE]``), or
     NONFINITE at an ROI update with a non-finite object velocity.
     """
     O, cnt, hkey = s.O, s.cnt, s.hkey
@@ -475,7 +476,7 @@ def advance(s, log, samples, t_stop):
             t = min(hkey[0], t_bath)
         t_target = t_stop - O[TOFF]
         while O[TSAMP] <= t and O[TSAMP] <= t_target:
-            if cnt[NSAMP] >= samples.shape[0]:
+            if cnt[NSAMP] - cnt[SBASE] >= samples.shape[0]:
                 return SAMPLES_FULL
             _sample(s, samples)
             O[TSAMP] += s.par[SAMPLE_DT]

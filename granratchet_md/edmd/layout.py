@@ -54,10 +54,11 @@ IPAR_LEN = 6
 # cnt entries
 # (KNEXT: the disk kicked next; disk i is kicked at KROUND + (i + 1/2) KICK_STEP)
 # (NEARKICK: the kicks of near-object sweeps, also counted in KICK; NNEAR: cells of the
-# near-object region)
+# near-object region; SBASE: the index of the sample in row 0 of the sample buffer, which the
+# window statistics drain between chunks)
 (EVENTS, DD, OBJC, CROSS, KICK, INVALID, TCACT, ROIEV, SHIFTS, NLOG, NSAMP, NROI, KNEXT, NEARKICK,
- NNEAR) = range(15)
-CNT_LEN = 15
+ NNEAR, SBASE) = range(16)
+CNT_LEN = 16
 #: the counters a stepper reports, by name (granratchet_md.results.COUNTERS says what each counts)
 COUNTER_SLOTS = {"events": EVENTS, "collisions": DD, "object_collisions": OBJC, "cell_crossings": CROSS,
                  "bath_kicks": KICK, "near_kicks": NEARKICK, "invalidated": INVALID, "tc_activations": TCACT,
@@ -70,5 +71,6 @@ SHIFT = 1024.0
 #: refused): 2 = bath kicks on the round-robin schedule (O[KROUND], O[TKICK], cnt[KNEXT]);
 #: 3 = R[LASTOBJ], O[SUMVX] and the nine-column collision log; 4 = the log holds the measured
 #: window only, O[V_START], frames kept by the driver's writer; 5 = near-object kicks
-#: (near_flag, near_list, O[TNEAR], cnt[NEARKICK], cnt[NNEAR]) and the ten-column collision log
-STATE_LAYOUT = 5
+#: (near_flag, near_list, O[TNEAR], cnt[NEARKICK], cnt[NNEAR]) and the ten-column collision log;
+#: 6 = the sample buffer drained between chunks (cnt[SBASE])
+STATE_LAYOUT = 6

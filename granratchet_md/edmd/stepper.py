@@ -191,7 +191,7 @@ class Stepper(BaseStepper):
     STATE_LAYOUT = L.STATE_LAYOUT
     CHECKPOINT_ARRAYS = ("P", "R", "Q", "head", "O", "cnt", "hkey", "hid", "hpos", "roi_flag", "roi_list",
                          "near_flag", "near_list", "rng_state")
-    LOG_FILL, SAMPLE_FILL = L.NLOG, L.NSAMP
+    LOG_FILL, SAMPLE_FILL, SAMPLE_BASE = L.NLOG, L.NSAMP, L.SBASE
     HAS_POSITIONS = True
 
     def __init__(self, spec, seed: int | None = None, object_position=None):
