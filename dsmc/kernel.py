@@ -162,9 +162,9 @@ def _split_kick(gas, rs, kick_a, kick_s):
 @njit(cache=True, _nrt=False, inline="always")
 def _disk_candidate(s, c, sums, g_max, weight):
     """Eq. "rulesdd" on the pre-drawn pair at the ring's head (replaced by a fresh pair; the
-    head moves on), accepted with probability |g| / g_max; an accepted pair's recollision flags
-    are cleared (``last``, empty without object). Returns (sums, accepted, violated)."""
-    gas, cnt, rs, last = s.gas, s.cnt, s.rng, s.last
+    head moves on), accepted with probability |g| / g_max; an accepted pair starts a new epoch
+    of the recollision memory (``epoch``, empty without object). Returns (sums, accepted, violated)."""
+    gas, cnt, rs, epoch = s.gas, s.cnt, s.rng, s.epoch
     head = cnt[C_RING_HEAD]
     slot = C_RING + 2 * head
     i, j = cnt[slot], cnt[slot + 1]
@@ -205,9 +205,9 @@ def _disk_candidate(s, c, sums, g_max, weight):
         if not c.bath:
             s2 += vix * vix + viy * viy + vjx * vjx + vjy * vjy
             gas[i, 0], gas[i, 1], gas[j, 0], gas[j, 1] = vix, viy, vjx, vjy
-        if last.shape[0]:
-            last[i] = 0
-            last[j] = 0
+        if epoch.shape[0]:
+            epoch[i] += 1
+            epoch[j] += 1
     if c.bath:
         gas[i, 0], gas[i, 1], gas[i, 2] = vix, viy, w_now
         gas[j, 0], gas[j, 1], gas[j, 2] = vjx, vjy, w_now
@@ -268,7 +268,7 @@ def _log_collision(s, log, t, obj, V, hit):
     log[k, LOG_DISK] = hit.disk
     log[k, LOG_U] = hit.u
     log[k, LOG_OBJECT] = obj
-    log[k, LOG_RECOLLISION] = 1.0 if s.last[hit.disk] == obj + 1 else 0.0
+    log[k, LOG_RECOLLISION] = 1.0 if s.seen[hit.disk, obj] == s.epoch[hit.disk] + 1 else 0.0
     log[k, LOG_APPROACH] = hit.approach
     s.cnt[C_NLOG] = k + 1
 
@@ -345,7 +345,7 @@ def _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log, spread):
         par = s.par
         if t >= par[P_T_START] and t <= par[P_T_END]:
             _log_collision(s, log, t, obj, V, hit)
-        s.last[hit.disk] = obj + 1
+        s.seen[hit.disk, obj] = s.epoch[hit.disk] + 1
         s.V[obj] = hit.V_after
         spread = _moved(spread, s.V, V, hit.V_after)
         bounds = _rates(c, sums, t, t_ref, spread)

@@ -8,8 +8,11 @@ ring of pre-drawn pairs. ``rng``: the
 xoshiro256** state of the dynamics. ``table``: the body's surface table
 (:attr:`granratchet_md.geometry.Body.surface_table`). ``V`` (K,): the velocities of the K
 objects (``[dsmc] test_objects``), ``V_start`` (K,) theirs at the start of the measured window.
-``last`` (N,) int32: 1 + the index of the object a disk last collided with, 0 when its last
-collision was with a disk (or it has none): the recollisions of the collision log.
+``epoch`` (N,) int32: the disk-disk collisions of each disk so far; ``seen`` (N, K) int32:
+``epoch + 1`` of disk j at its last collision with object k (0: none). An object collision is a
+recollision when ``seen[j, k] == epoch[j] + 1``: the disk's previous collision among its
+disk-disk collisions and those with this object was with this object (other test objects, which
+are not part of this object's system, do not interrupt it). Both empty without object.
 """
 
 from collections import namedtuple
@@ -17,7 +20,7 @@ from collections import namedtuple
 import numpy as np
 
 #: every array of a DSMC state, handed to the kernels as one container
-State = namedtuple("State", ["gas", "sc", "cnt", "par", "rng", "table", "V", "V_start", "last"])
+State = namedtuple("State", ["gas", "sc", "cnt", "par", "rng", "table", "V", "V_start", "epoch", "seen"])
 
 # ------------------------------------------------------------------ the kernel's registers
 #: the lazy gas sums S1 = sum w v (x, y), S2 = sum w^2 |v|^2, S0 = sum w^2 (:mod:`dsmc.bath`)
@@ -66,8 +69,9 @@ N_PAR = 20
 #: 2 = 1 / W carried in the state (S_INV_W); 3 = K objects (V, V_start), recollision flags
 #: (last) and the nine-column collision log; 4 = the log's rows in use in cnt (C_NLOG);
 #: 5 = ``last`` int32 (int8 wrapped: it missed the recollisions of objects 127 and up and took
-#: objects 256 apart for one another); 6 = the sample buffer drained between chunks (C_SAMPLE_BASE)
-STATE_LAYOUT = 6
+#: objects 256 apart for one another); 6 = the sample buffer drained between chunks (C_SAMPLE_BASE);
+#: 7 = the recollision memory per object (``epoch``, ``seen`` instead of ``last``)
+STATE_LAYOUT = 7
 S_TIME = 0         # current time (all events before it are done)
 S_T_NEXT = 1       # time of the next candidate (drawn, not yet processed)
 S_G_MAX = 2        # disk-disk majorant of |g|

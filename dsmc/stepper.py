@@ -81,7 +81,8 @@ def initial_state(spec, seed: int, body, par) -> L.State:
                 rng=rng.seed_state(seed, rng.STREAM_DYNAMICS),
                 table=body.surface_table if body is not None else NO_BODY_TABLE,
                 V=np.zeros(max(objects, 1)), V_start=np.full(max(objects, 1), math.nan),
-                last=np.zeros(spec.gas.n_disks if objects else 0, dtype=np.int32))
+                epoch=np.zeros(spec.gas.n_disks if objects else 0, dtype=np.int32),
+                seen=np.zeros((spec.gas.n_disks if objects else 0, objects), dtype=np.int32))
     B.fill_maxwellian(s.gas, init, math.sqrt(par[L.P_TB_M]))
     for k in range(objects):
         s.V[k] = rng.normal(init) * math.sqrt(spec.bath.temperature / spec.object.mass)
@@ -102,7 +103,7 @@ class Stepper(BaseStepper):
     K objects (the contract of :mod:`granratchet_md.stepper`)."""
 
     STATE_LAYOUT = L.STATE_LAYOUT
-    CHECKPOINT_ARRAYS = ("gas", "sc", "cnt", "rng", "V", "V_start", "last")
+    CHECKPOINT_ARRAYS = ("gas", "sc", "cnt", "rng", "V", "V_start", "epoch", "seen")
     LOG_FILL, SAMPLE_FILL, SAMPLE_BASE = L.C_NLOG, L.C_SAMPLE, L.C_SAMPLE_BASE
     LOG_ROWS, SAMPLE_ROWS = 1 << 16, 1 << 14
 

@@ -95,13 +95,6 @@ def default_edges(centre: float, std: float, h: float, width: float = 6.0) -> np
     return lattice_edges(h, centre - width * std, centre + width * std)
 
 
-def by_object(log, objects: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(rows, starts)``: the log sorted by object by one stable sort (each object's rows stay
-    in time order), object k's rows from ``starts[k]`` to ``starts[k + 1]``."""
-    rows = log if objects == 1 else log[np.argsort(log["object"], kind="stable")]
-    return rows, np.searchsorted(rows["object"], np.arange(objects + 1), side="left").astype(np.int64)
-
-
 #: rows of the gas in the series of :class:`WindowStatistics`: u = sum v_x / N, sum v_y / N,
 #: sum |v|^2 / N at the end of each interval, and u^2 (for Var(u))
 GAS_VX, GAS_VY, GAS_V2, GAS_VX2 = range(4)
@@ -201,13 +194,14 @@ class WindowStatistics:
         if len(log) and not (log["time"][0] >= grid[0] and log["time"][-1] < grid[-1]):
             raise ValueError(f"collisions outside [{grid[0]}, {grid[-1]}) handed over with these samples")
         N = self.spec.gas.n_disks
-        gas = np.empty((N_GAS, len(samples)))
-        gas[GAS_VX], gas[GAS_VY], gas[GAS_V2] = samples["sum_vx"] / N, samples["sum_vy"] / N, samples["sum_v2"] / N
-        gas[GAS_VX2] = gas[GAS_VX] * gas[GAS_VX]
-        rows = [gas]
+        gas = np.empty((len(samples), N_GAS))
+        gas[:, GAS_VX], gas[:, GAS_VY] = samples["sum_vx"] / N, samples["sum_vy"] / N
+        gas[:, GAS_V2] = samples["sum_v2"] / N
+        gas[:, GAS_VX2] = gas[:, GAS_VX] * gas[:, GAS_VX]
+        columns = [gas]
         if self.has_object:
-            rows += self._integrate(log, np.concatenate([self.last, samples]))
-        self.series.add(np.concatenate(rows))
+            columns += self._integrate(log, np.concatenate([self.last, samples]))
+        self.series.add(np.concatenate(columns, axis=1))
         self.last = samples[-1:]
 
     def _start(self, sample, V_start) -> None:
@@ -223,34 +217,32 @@ class WindowStatistics:
 
     def _integrate(self, log, grid_samples) -> list:
         """The objects' interval series over the samples ``grid_samples`` (the previous last one
-        first): their moments (N_MOMENTS x K rows) and collision rates (N_COUNTS rows)."""
+        first), one row per interval: the moments (N_MOMENTS x K columns) and the collision rates
+        (N_COUNTS columns)."""
         K, N = self.objects, self.spec.gas.n_disks
         if len(log) and not (log["object"].min() >= 0 and log["object"].max() < K):
             raise ValueError(f"collision log names objects outside 0 ... {K - 1}")
         if not np.all(np.isfinite(log["V_after"])):
             raise FloatingPointError("a non-finite object velocity in the collision log")
         self._cover(np.concatenate([self.V_now, log["V_after"]]))
-        rows, starts = by_object(log, K)
-        column = {name: np.ascontiguousarray(rows[name]) for name in
-                  ("time", "V_before", "V_after", "u", "approach_speed", "recollision")}
+        column = {name: np.ascontiguousarray(log[name]) for name in
+                  ("time", "object", "V_before", "V_after", "u", "approach_speed", "recollision")}
         grid = np.ascontiguousarray(grid_samples["time"])
         n = len(grid) - 1
-        moments, counts, V_end = np.empty((N_MOMENTS, K, n)), np.empty((N_COUNTS, n)), np.empty(n)
+        moments, counts, V_end = np.empty((n, N_MOMENTS, K)), np.empty((n, N_COUNTS)), np.empty(n)
         reaction = -(self.spec.object.mass / self.spec.gas.mass) / N if K == 1 else 0.0
-        bad = integrate_paths(grid, grid_samples["sum_vx"] / N, column["time"], column["V_before"],
-                              column["V_after"], column["u"], column["approach_speed"], column["recollision"],
-                              starts, self.V_now, reaction, self.cut, self.fine_step, self.hist_lo, self.hist,
-                              moments, counts, self.integrals, V_end)
+        bad = integrate_paths(grid, grid_samples["sum_vx"] / N, *column.values(), self.V_now, reaction, self.cut,
+                              self.fine_step, self.hist_lo, self.hist, moments, counts, self.integrals, V_end)
         if bad:
             raise ValueError("collision log is inconsistent: V_before differs from the previous V_after")
         u_variance = grid_samples["var_vx"] / N ** 2      # DSMC's undrawn bath noise adds to <W^2>
-        moments[W2] += 0.5 * (u_variance[:-1] + u_variance[1:])
-        self.totals[:N_COUNTS] += counts.sum(axis=1).astype(np.int64)
+        moments[:, W2] += 0.5 * (u_variance[:-1] + u_variance[1:])[:, None]
+        self.totals[:N_COUNTS] += counts.sum(axis=0).astype(np.int64)
         self.totals[N_COUNTS] += int(np.sum(log["recollision"]))
         self._count_jumps(log)
         if self.keep_logs:
             self.kept_V.append(V_end)
-        return [moments.reshape(N_MOMENTS * K, n), counts / np.diff(grid)]
+        return [moments.reshape(n, N_MOMENTS * K), counts / np.diff(grid)[:, None]]
 
     def _cover(self, V) -> None:
         """Grow the fine histogram to cover every V in ``V``."""

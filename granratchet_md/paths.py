@@ -8,8 +8,9 @@ every object and every sample interval ``[grid[i], grid[i+1]]``, V, V^2, V^3, W 
 exactly on that path, counts the collisions, and adds the time spent at each V to a histogram.
 
 A collision belongs to the interval ``grid[i] <= t < grid[i+1]`` (a collision at a sample's time
-comes after the sample, as in the engines). Every sum runs interval by interval, object by object
-inside an interval, and collision by collision, whatever the rows handed over at once, so a
+comes after the sample, as in the engines). The log is read once, in time order (no sort by
+object): every sum runs interval by interval, collision by collision inside an interval, then
+object by object for the segments that close it, whatever the rows handed over at once, so a
 window integrated in chunks gives bit-identical numbers to the window integrated whole.
 """
 
@@ -41,83 +42,84 @@ def _neumaier(s, c, v):
     return t, c
 
 
+@njit(cache=True, inline="always")
+def _segment(acc, k, V, a, b, dt):
+    """Add the segment of length dt with V constant and W linear from a to b to object k's sums."""
+    acc[k, M1] += dt * V
+    acc[k, M2] += dt * V * V
+    acc[k, M3] += dt * V * V * V
+    acc[k, W1] += dt * 0.5 * (a + b)
+    acc[k, W2] += dt * (a * a + a * b + b * b) / 3.0
+
+
 @njit(cache=True)
-def integrate_paths(grid, u_grid, time, V_before, V_after, u, approach, recollision, starts, V_now,
+def integrate_paths(grid, u_grid, time, obj, V_before, V_after, u, approach, recollision, V_now,
                     reaction, cut, fine_step, hist_lo, hist, moments, counts, integrals, V_end):
     """Integrate K objects' paths over the ``n = len(grid) - 1`` intervals of ``grid``.
 
     ``u_grid``: u at the grid times; the log columns (``time`` ... ``recollision``) hold the
-    collisions ``grid[0] <= t < grid[n]`` sorted by object, then time, object k's rows from
-    ``starts[k]`` to ``starts[k + 1]``; ``V_now`` (K,): every V at ``grid[0]``, left at V at
-    ``grid[n]``. ``reaction``: the disk's share of an impulse on u per unit Delta V (-(M/m)/N;
-    0 for test objects); ``cut``: the approach speed a collision must exceed to count in
-    ``COUNTS`` and ``RECOLLISIONS``. Written: ``moments`` (N_MOMENTS, K, n), ``counts``
-    (N_COUNTS, n), ``V_end`` (n,) (object 0's V at the end of each interval); added to:
-    ``hist`` (time at V in the bin ``floor(V / fine_step) - hist_lo``) and ``integrals``.
+    collisions ``grid[0] <= t < grid[n]`` in time order, ``obj`` naming each one's object;
+    ``V_now`` (K,): every V at ``grid[0]``, left at V at ``grid[n]``. ``reaction``: the disk's
+    share of an impulse on u per unit Delta V (-(M/m)/N; 0 for test objects); ``cut``: the
+    approach speed a collision must exceed to count in ``COUNTS`` and ``RECOLLISIONS``. Written:
+    ``moments`` (n, N_MOMENTS, K), ``counts`` (n, N_COUNTS), ``V_end`` (n,) (object 0's V at the
+    end of each interval); added to: ``hist`` (time at V in the bin ``floor(V / fine_step) -
+    hist_lo``) and ``integrals``. Each object's segments are added in time order, the segments
+    that close an interval object by object after its collisions.
 
     Returns the number of rows whose V_before differs from the V before them (an inconsistent log).
     """
     K = V_now.shape[0]
     n = grid.shape[0] - 1
-    pos = starts[:K].copy()
+    rows = time.shape[0]
+    t_a = np.empty(K)              # start of each object's current segment ...
+    a = np.empty(K)                # ... and W there
+    acc = np.zeros((K, N_MOMENTS))
     bad = 0
+    j = 0
     sv, cv, sv2, cv2 = integrals[INT_V], integrals[COMP_V], integrals[INT_V2], integrals[COMP_V2]
     for i in range(n):
         g0 = grid[i]
         g1 = grid[i + 1]
+        for k in range(K):
+            t_a[k] = g0
+            a[k] = V_now[k] - u_grid[i]
+            for q in range(N_MOMENTS):
+                acc[k, q] = 0.0
         kept = 0
         every = 0
         again = 0
+        while j < rows and time[j] < g1:
+            k = obj[j]
+            V = V_now[k]
+            dt = time[j] - t_a[k]
+            _segment(acc, k, V, a[k], V - u[j], dt)
+            hist[int(math.floor(V / fine_step)) - hist_lo] += dt
+            if abs(V_before[j] - V) > 1e-9 * (1.0 + abs(V)):
+                bad += 1
+            every += 1
+            if approach[j] > cut:
+                kept += 1
+                if recollision[j] == 1:
+                    again += 1
+            V_now[k] = V_after[j]
+            a[k] = V_after[j] - (u[j] + reaction * (V_after[j] - V_before[j]))
+            t_a[k] = time[j]
+            j += 1
+        width = g1 - g0
         for k in range(K):
             V = V_now[k]
-            t_a = g0
-            a = V - u_grid[i]
-            s1 = 0.0
-            s2 = 0.0
-            s3 = 0.0
-            w1 = 0.0
-            w2 = 0.0
-            j = pos[k]
-            end = starts[k + 1]
-            while True:
-                last = not (j < end and time[j] < g1)
-                t_b = g1 if last else time[j]
-                b = V - (u_grid[i + 1] if last else u[j])
-                dt = t_b - t_a
-                s1 += dt * V
-                s2 += dt * V * V
-                s3 += dt * V * V * V
-                w1 += dt * 0.5 * (a + b)
-                w2 += dt * (a * a + a * b + b * b) / 3.0
-                hist[int(math.floor(V / fine_step)) - hist_lo] += dt
-                if last:
-                    break
-                if abs(V_before[j] - V) > 1e-9 * (1.0 + abs(V)):
-                    bad += 1
-                every += 1
-                if approach[j] > cut:
-                    kept += 1
-                    if recollision[j] == 1:
-                        again += 1
-                V = V_after[j]
-                a = V - (u[j] + reaction * (V_after[j] - V_before[j]))
-                t_a = t_b
-                j += 1
-            pos[k] = j
-            V_now[k] = V
-            if k == 0:
-                V_end[i] = V
-            width = g1 - g0
-            moments[M1, k, i] = s1 / width
-            moments[M2, k, i] = s2 / width
-            moments[M3, k, i] = s3 / width
-            moments[W1, k, i] = w1 / width
-            moments[W2, k, i] = w2 / width
-            sv, cv = _neumaier(sv, cv, s1)
-            sv2, cv2 = _neumaier(sv2, cv2, s2)
-        counts[COUNTS, i] = kept
-        counts[COUNTS_ALL, i] = every
-        counts[RECOLLISIONS, i] = again
+            dt = g1 - t_a[k]
+            _segment(acc, k, V, a[k], V - u_grid[i + 1], dt)
+            hist[int(math.floor(V / fine_step)) - hist_lo] += dt
+            for q in range(N_MOMENTS):
+                moments[i, q, k] = acc[k, q] / width
+            sv, cv = _neumaier(sv, cv, acc[k, M1])
+            sv2, cv2 = _neumaier(sv2, cv2, acc[k, M2])
+        V_end[i] = V_now[0]
+        counts[i, COUNTS] = kept
+        counts[i, COUNTS_ALL] = every
+        counts[i, RECOLLISIONS] = again
     integrals[INT_V], integrals[COMP_V], integrals[INT_V2], integrals[COMP_V2] = sv, cv, sv2, cv2
     return bad
 

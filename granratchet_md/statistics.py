@@ -100,14 +100,15 @@ def jackknife(f, *series, block: int | None = None, means=None) -> tuple[float, 
 
 
 @njit(cache=True)
-def _add_columns(values, blocks, pending, totals, compensations, shape) -> None:
-    """Append the columns of ``values`` (rows x n) in order: Neumaier totals, the pending block's
-    sums, a block mean whenever the pending block is full, neighbours merged when ``blocks`` is.
-    ``shape``: [blocks in use, block length, values in the pending block, values in all]."""
-    rows, capacity = blocks.shape
-    for c in range(values.shape[1]):
-        for r in range(rows):
-            v = values[r, c]
+def _add_samples(values, blocks, pending, totals, compensations, shape) -> None:
+    """Append the rows of ``values`` (n x series) in order: Neumaier totals, the pending block's
+    sums, a block mean whenever the pending block is full, neighbours merged when ``blocks``
+    (capacity x series) is. ``shape``: [blocks in use, block length, samples in the pending
+    block, samples in all]."""
+    capacity, series = blocks.shape
+    for c in range(values.shape[0]):
+        for r in range(series):
+            v = values[c, r]
             s = totals[r]
             t = s + v
             if abs(s) >= abs(v):
@@ -120,39 +121,39 @@ def _add_columns(values, blocks, pending, totals, compensations, shape) -> None:
         shape[3] += 1
         if shape[2] == shape[1]:
             b = shape[0]
-            for r in range(rows):
-                blocks[r, b] = pending[r] / shape[1]
+            for r in range(series):
+                blocks[b, r] = pending[r] / shape[1]
                 pending[r] = 0.0
             shape[0] = b + 1
             shape[2] = 0
             if shape[0] == capacity:
                 half = capacity // 2
-                for r in range(rows):
-                    for k in range(half):
-                        blocks[r, k] = 0.5 * (blocks[r, 2 * k] + blocks[r, 2 * k + 1])
+                for k in range(half):
+                    for r in range(series):
+                        blocks[k, r] = 0.5 * (blocks[2 * k, r] + blocks[2 * k + 1, r])
                 shape[0] = half
                 shape[1] *= 2
 
 
 class BlockSeries:
-    """``rows`` correlated series, appended column by column, kept as block means (module
-    docstring) and exact totals; bit-identical whatever the columns handed over at once."""
+    """Many correlated series sampled together, appended sample by sample, kept as block means
+    (module docstring) and exact totals; bit-identical whatever the samples handed over at once."""
 
     #: at most this many blocks are kept (even): a run of any length keeps 2048-4096 of them,
     #: enough for the blocking plateau's estimate to be good to ~2 % (sem / sqrt(2 blocks))
     CAPACITY = 4096
 
-    def __init__(self, rows: int, capacity: int = CAPACITY):
-        self.blocks = np.zeros((rows, capacity))
-        self.pending = np.zeros(rows)
-        self.totals = np.zeros(rows)
-        self.compensations = np.zeros(rows)
+    def __init__(self, series: int, capacity: int = CAPACITY):
+        self.blocks = np.zeros((capacity, series))
+        self.pending = np.zeros(series)
+        self.totals = np.zeros(series)
+        self.compensations = np.zeros(series)
         self.shape = np.array([0, 1, 0, 0], dtype=np.int64)
 
     def add(self, values) -> None:
-        """Append the columns of ``values`` (rows x n): n more samples of every series."""
+        """Append the rows of ``values`` (n x series): n more samples of every series."""
         values = np.ascontiguousarray(values, dtype=float)
-        _add_columns(values, self.blocks, self.pending, self.totals, self.compensations, self.shape)
+        _add_samples(values, self.blocks, self.pending, self.totals, self.compensations, self.shape)
 
     @property
     def count(self) -> int:
@@ -164,18 +165,19 @@ class BlockSeries:
         return (self.totals + self.compensations) / max(self.count, 1)
 
     def kept(self) -> np.ndarray:
-        """The complete blocks' means, (rows x blocks): the series a blocking analysis reads."""
-        return self.blocks[:, : self.shape[0]]
+        """The complete blocks' means, (series x blocks): the series a blocking analysis reads."""
+        return np.ascontiguousarray(self.blocks[: self.shape[0]].T)
 
     def get_state(self) -> dict:
         """The arrays an exact checkpoint keeps (the blocks in use only)."""
-        return {"blocks": self.kept().copy(), "pending": self.pending.copy(), "totals": self.totals.copy(),
-                "compensations": self.compensations.copy(), "shape": self.shape.copy()}
+        return {"blocks": self.blocks[: self.shape[0]].copy(), "pending": self.pending.copy(),
+                "totals": self.totals.copy(), "compensations": self.compensations.copy(),
+                "shape": self.shape.copy()}
 
     def set_state(self, state: dict) -> None:
         """Restore :meth:`get_state`."""
         kept = np.asarray(state["blocks"], dtype=float)
-        self.blocks = np.zeros((kept.shape[0], self.blocks.shape[1]))
-        self.blocks[:, : kept.shape[1]] = kept
+        self.blocks = np.zeros((self.blocks.shape[0], kept.shape[1]))
+        self.blocks[: len(kept)] = kept
         self.pending, self.totals = state["pending"].copy(), state["totals"].copy()
         self.compensations, self.shape = state["compensations"].copy(), state["shape"].astype(np.int64)

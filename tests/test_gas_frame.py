@@ -26,12 +26,12 @@ def test_gas_frame_means_integrate_the_piecewise_path_exactly():
     reaction = -0.25
     # u is linear between known points; at a collision it is log["u"] just before, and jumps
     log["u"] = [0.1 + 0.4 * (-0.3), -0.2, -0.2 + 0.5 * 0.5]
-    moments, counts, V_end = np.empty((5, 1, 3)), np.empty((3, 3)), np.empty(3)
+    moments, counts, V_end = np.empty((3, 5, 1)), np.empty((3, 3)), np.empty(3)
     bad = integrate_paths(grid, u_at, *(np.ascontiguousarray(log[c]) for c in (
-        "time", "V_before", "V_after", "u", "approach_speed", "recollision")), np.array([0, 3]), np.array([0.5]),
+        "time", "object", "V_before", "V_after", "u", "approach_speed", "recollision")), np.array([0.5]),
         reaction, 0.0, 0.01, -100, np.zeros(200), moments, counts, np.zeros(4), V_end)
-    w1, w2 = moments[W1, 0], moments[W2, 0]
-    assert bad == 0 and list(counts[1]) == [1, 1, 1] and list(V_end) == [-0.3, 0.7, 0.2]
+    w1, w2 = moments[:, W1, 0], moments[:, W2, 0]
+    assert bad == 0 and list(counts[:, 1]) == [1, 1, 1] and list(V_end) == [-0.3, 0.7, 0.2]
     t = np.linspace(0.0, 3.0, 3_000_001)[:-1] + 0.5e-6
 
     def path(t):
@@ -112,10 +112,11 @@ def test_logged_approach_speed_is_the_one_the_impulse_used(engine):
 @pytest.mark.parametrize("objects", [1, 300])
 def test_dsmc_recollision_flags_are_exact_without_disk_collisions(objects):
     """With disks of negligible diameter no disk-disk collision happens, so an object collision
-    is a recollision exactly when its disk's previous collision was with the same object (the log
-    starts at t = 0). With 300 test objects a disk's next object collision is with the same
-    object one time in 300, and the flags of the objects past 126 and 255 are checked too (an
-    int8 flag missed the former and took objects 256 apart for one another)."""
+    is a recollision exactly when its disk has collided with the same object before (the log
+    starts at t = 0): a test object's memory is interrupted by disk-disk collisions only, not by
+    the other test objects, which are not part of its system. With 300 test objects the flags of
+    the objects past 126 and 255 are checked too (an int8 flag missed the former and took objects
+    256 apart for one another)."""
     spec = load_spec({"gas": {"n_disks": 30, "box": [40.0, 40.0], "diameter": 1e-9, "restitution": 1.0},
                       "bath": {"relaxation_time": 5.0},
                       "object": {"shape": "triangle", "side": 4.0, "mass_ratio": 0.5, "restitution_right": 0.5},
@@ -124,12 +125,12 @@ def test_dsmc_recollision_flags_are_exact_without_disk_collisions(objects):
                       "dsmc": {"test_objects": objects}})
     result = get_engine("dsmc")(spec, progress=False, keep_logs=True)
     log = result.collision_log
-    previous, expected = {}, []
+    seen, expected = set(), []
     for disk, obj in zip(log["disk"].tolist(), log["object"].tolist()):
-        expected.append(int(previous.get(disk) == obj))
-        previous[disk] = obj
+        expected.append(int((disk, obj) in seen))
+        seen.add((disk, obj))
     expected = np.array(expected)
-    assert len(log) > 200 and len(previous) == 30
+    assert len(log) > 200 and len({disk for disk, _ in seen}) == 30 and 0 < expected.mean() < 1
     np.testing.assert_array_equal(log["recollision"], expected)
     assert result.summary["recollision_fraction_all"] == pytest.approx(np.mean(expected))
     if objects > 1:

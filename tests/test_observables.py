@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from granratchet_md.observables import Window, WindowStatistics, by_object, measure
+from granratchet_md.observables import Window, WindowStatistics, measure
 from granratchet_md.records import SAMPLE_DTYPE
 from granratchet_md.records import COLLISION_LOG_DTYPE
 from granratchet_md.spec import Spec
@@ -76,19 +76,6 @@ def test_gas_only_result_has_null_object_keys():
     assert r.summary["T_g"] > 0 and r.p_V is None and r.W is None
 
 
-@pytest.mark.parametrize("objects", [1, 5])
-def test_by_object_gives_the_rows_of_each_object_in_time_order(objects):
-    """One sort instead of K masks: each object's rows, in the log's (time) order."""
-    rng = np.random.default_rng(3)
-    log = np.zeros(400, dtype=COLLISION_LOG_DTYPE)
-    log["time"] = np.sort(rng.uniform(0.0, 10.0, len(log)))
-    log["object"] = rng.integers(0, objects, len(log))
-    rows, starts = by_object(log, objects)
-    assert len(starts) == objects + 1 and starts[-1] == len(log)
-    for k in range(objects):
-        np.testing.assert_array_equal(rows[starts[k]:starts[k + 1]], log[log["object"] == k])
-
-
 def test_a_window_added_in_chunks_gives_the_numbers_of_the_whole_window():
     """The statistics stream: the window handed over in uneven chunks (each with the collisions
     before its last sample) gives bit-identical summaries, P(V), W and kept logs."""
@@ -127,6 +114,30 @@ def test_streaming_keeps_memory_bounded():
         statistics.add(shifted_log, shifted)
     state = statistics.get_state()
     assert statistics.series.count == 700 * 100
-    assert state["series.blocks"].shape[1] <= statistics.series.blocks.shape[1]
+    capacity = statistics.series.CAPACITY
+    assert capacity // 2 <= len(state["series.blocks"]) < capacity and statistics.series.shape[1] == 32
     assert "kept_log" not in state and statistics.measurement().collision_log is None
     assert statistics.measurement().summary["mean_V_err"] > 0
+
+
+def test_test_objects_read_from_one_log_in_time_order_are_each_object_on_its_own():
+    """K = 3 objects whose collisions interleave in one time-ordered log: mean_V, T_r and xi are
+    the means over the objects of what each object's log gives alone, and a chunked window gives
+    the same numbers."""
+    spec = Spec.from_dict(small_dict())
+    parts = [synthetic(n_jumps=300 + 50 * k, seed=10 + k) for k in range(3)]
+    log = np.concatenate([p[0] for p in parts])
+    log["object"] = np.repeat(np.arange(3), [len(p[0]) for p in parts])
+    log = log[np.argsort(log["time"], kind="stable")]
+    samples, V_start = parts[0][3], np.array([p[1][0] for p in parts])
+    together = measure(spec, log, samples, Window(10.0, 110.0, V_start)).summary
+    alone = [measure(spec, p[0], samples, Window(10.0, 110.0, p[1][0])).summary for p in parts]
+    for key in ("mean_V", "T_r", "xi"):
+        assert together[key] == pytest.approx(np.mean([s[key] for s in alone]), rel=1e-12), key
+    assert together["collision_rate_all"] == pytest.approx(len(log) / (3 * 100.0))
+    chunked = WindowStatistics(spec)
+    for a, b in ((0, 40), (40, 41), (41, 101)):
+        lo = -np.inf if a == 0 else samples["time"][a - 1]
+        rows = log[(log["time"] >= lo) & (log["time"] < samples["time"][b - 1])]
+        chunked.add(rows, samples[a:b], V_start if a == 0 else None)
+    assert chunked.measurement().summary == together
