@@ -68,8 +68,8 @@ from granratchet_md.stepper import LOG_FULL, NONFINITE, REACHED, SAMPLES_FULL
 
 from .bath import carried_weight, expected, ou, rebase, unsampled_variance
 from .layout import (C_CAND_DD, C_CAND_OBJ, C_COLL_DD, C_COLL_OBJ, C_KICK, C_NLOG, C_REBASES, C_RING, C_RING_HEAD,
-                     C_SAMPLE, C_SAMPLE_BASE, C_VIOL_DD, C_VIOL_OBJ, P_ALPHA_DD, P_DT_SAMPLE, P_EPS2, P_GAMMA, P_K, P_KICK_A,
-                     P_KICK_H, P_KICK_S, P_N, P_N_INTERVALS, P_OBJECTS, P_PREFETCH, P_RATE_DD, P_RATE_OBJ,
+                     C_SAMPLE, C_SAMPLE_BASE, C_VIOL_DD, C_VIOL_OBJ, P_ALPHA_DD, P_DT_SAMPLE, P_EPS2, P_GAMMA, P_K,
+                     P_KICK_A, P_KICK_H, P_KICK_S, P_N, P_N_INTERVALS, P_OBJECTS, P_PREFETCH, P_RATE_DD, P_RATE_OBJ,
                      P_REACTION, P_REBASE, P_T_END, P_T_START, P_TB_M, PREFETCH_DEPTH, S_G_MAX, S_INV_W, S_S0,
                      S_S1X, S_S1Y, S_S2, S_T_NEXT, S_T_REF, S_T_W, S_TIME, S_W_MAX, S_W_NOW, Bounds, Consts, Counts,
                      Hit, Spread, Sums, Weight)

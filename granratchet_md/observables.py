@@ -397,8 +397,9 @@ class WindowStatistics:
 
     def _kept_log(self):
         """The collision log of the window (with ``keep_logs`` and an object), else None."""
-        if not (self.keep_logs and self.has_object):
-            return None
+        return self._all_kept_rows() if self.keep_logs and self.has_object else None
+
+    def _all_kept_rows(self) -> np.ndarray:
         return np.concatenate(self.kept_logs) if self.kept_logs else np.zeros(0, COLLISION_LOG_DTYPE)
 
     # ------------------------------------------------------------------ checkpoint
@@ -413,8 +414,7 @@ class WindowStatistics:
         if self.has_object:
             state.update(V_start=self.V_start, V_now=self.V_now)
         if self.keep_logs:
-            state.update(kept_log=np.concatenate(self.kept_logs) if self.kept_logs else np.zeros(0, COLLISION_LOG_DTYPE),
-                         kept_samples=np.concatenate(self.kept_samples),
+            state.update(kept_log=self._all_kept_rows(), kept_samples=np.concatenate(self.kept_samples),
                          kept_V=np.concatenate(self.kept_V) if self.kept_V else np.zeros(0))
         return {k: np.array(v, copy=True) for k, v in state.items()}
 
