@@ -21,6 +21,8 @@ import math
 import numpy as np
 from numba import njit
 
+from .reductions import neumaier
+
 #: rows of ``moments``: interval means of V, V^2, V^3, W, W^2
 M1, M2, M3, W1, W2 = range(5)
 N_MOMENTS = 5
@@ -30,16 +32,6 @@ N_COUNTS = 3
 #: entries of ``integrals``: the integrals of V and V^2 over the window, summed over the objects
 #: (Neumaier sums and their compensations)
 INT_V, INT_V2, COMP_V, COMP_V2 = range(4)
-
-
-@njit(cache=True, inline="always")
-def _neumaier(s, c, v):
-    t = s + v
-    if abs(s) >= abs(v):
-        c += (s - t) + v
-    else:
-        c += (v - t) + s
-    return t, c
 
 
 @njit(cache=True, inline="always")
@@ -114,8 +106,8 @@ def integrate_paths(grid, u_grid, time, obj, V_before, V_after, u, approach, rec
             hist[int(math.floor(V / fine_step)) - hist_lo] += dt
             for q in range(N_MOMENTS):
                 moments[i, q, k] = acc[k, q] / width
-            sv, cv = _neumaier(sv, cv, acc[k, M1])
-            sv2, cv2 = _neumaier(sv2, cv2, acc[k, M2])
+            sv, cv = neumaier(sv, cv, acc[k, M1])
+            sv2, cv2 = neumaier(sv2, cv2, acc[k, M2])
         V_end[i] = V_now[0]
         counts[i, COUNTS] = kept
         counts[i, COUNTS_ALL] = every

@@ -8,7 +8,7 @@ running correction of the rounding error of each addition, so the result is also
 than a plain loop), compiled without fast-math, so every machine adds the same numbers in the
 same order and rounds them the same way. Elementwise arithmetic (``+ - * /``, ``sqrt``) is
 exactly rounded by IEEE 754 on every CPU and needs nothing here; integer powers are written as
-products (:func:`power`).
+products (:func:`power`). Compiled loops elsewhere add with :func:`neumaier`.
 """
 
 from __future__ import annotations
@@ -19,18 +19,25 @@ import numpy as np
 from numba import njit
 
 
+@njit(cache=True, inline="always")
+def neumaier(s: float, c: float, v: float) -> tuple:
+    """One step of Neumaier's compensated sum: ``(s + v, c + its rounding error)``; the sum is
+    ``s + c`` at the end (njit, for the compiled loops that add in a fixed order)."""
+    t = s + v
+    if abs(s) >= abs(v):
+        c += (s - t) + v
+    else:
+        c += (v - t) + s
+    return t, c
+
+
 @njit(cache=True)
 def _total(x) -> float:
     """Neumaier-compensated sum of a contiguous float64 array, in index order."""
     s = 0.0
     c = 0.0
     for v in x:
-        t = s + v
-        if abs(s) >= abs(v):
-            c += (s - t) + v
-        else:
-            c += (v - t) + s
-        s = t
+        s, c = neumaier(s, c, v)
     if not math.isfinite(s):      # inf or nan: the compensation is meaningless
         return s
     return s + c
@@ -42,13 +49,7 @@ def _cumulative(x, out) -> None:
     s = 0.0
     c = 0.0
     for i in range(len(x)):
-        v = x[i]
-        t = s + v
-        if abs(s) >= abs(v):
-            c += (s - t) + v
-        else:
-            c += (v - t) + s
-        s = t
+        s, c = neumaier(s, c, x[i])
         out[i] = s + c if math.isfinite(s) else s
 
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from numba import njit
 
-from .reductions import mean, row_means, row_sums, variance
+from .reductions import mean, neumaier, row_means, row_sums, variance
 
 #: blocking stops when fewer blocks than this are left
 MIN_BLOCKS = 16
@@ -109,13 +109,7 @@ def _add_samples(values, blocks, pending, totals, compensations, shape) -> None:
     for c in range(values.shape[0]):
         for r in range(series):
             v = values[c, r]
-            s = totals[r]
-            t = s + v
-            if abs(s) >= abs(v):
-                compensations[r] += (s - t) + v
-            else:
-                compensations[r] += (v - t) + s
-            totals[r] = t
+            totals[r], compensations[r] = neumaier(totals[r], compensations[r], v)
             pending[r] += v
         shape[2] += 1
         shape[3] += 1

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.signal import lfilter
 
-from granratchet_md.statistics import block_average, jackknife
+from granratchet_md.statistics import BlockSeries, block_average, jackknife
 
 
 def ar1(a, n, rngen):
@@ -96,3 +96,20 @@ def test_bias_exponent_recovers_a_known_power():
         p, p_err, _ = bias_exponent(h, 1.0 - 1e-4 * h ** 1.5 + rng.normal(size=5) * e, e, ref, e0)
         pulls.append((p - 1.5) / p_err)
     assert abs(np.mean(pulls)) < 0.2 and 0.8 < np.std(pulls) < 1.25
+
+
+@pytest.mark.parametrize("capacity", [BlockSeries.CAPACITY, BlockSeries.CAPACITY // 2])
+def test_kept_blocks_give_the_errors_of_the_full_series(capacity):
+    """2^17 samples of an AR(1) series with a correlation time of ~100 samples, kept as 1024-4096
+    blocks (the default capacity and half of it): the mean is exact and the blocking and
+    jackknife errors are those of the full series, whose plateau lies beyond one kept block."""
+    x = ar1(0.99, 2 ** 17, np.random.default_rng(7))
+    kept = BlockSeries(2, capacity)
+    kept.add(np.column_stack([x, x * x]))
+    blocks, means = kept.kept(), kept.means()
+    assert capacity // 2 <= blocks.shape[1] <= capacity and means[0] == pytest.approx(np.mean(x), rel=1e-12)
+    full_mean, full_err = block_average(x)
+    assert block_average(blocks[0])[1] == pytest.approx(full_err, rel=1e-9)
+    variance = lambda a, b: b - a * a
+    full = jackknife(variance, x, x * x)
+    assert jackknife(variance, *blocks, means=means) == pytest.approx(full, rel=1e-9)
