@@ -104,10 +104,11 @@ OBJECT_KEYS = ("eta_gas", "mean_V_gas", "T_r_gas", "collision_rate", "recollisio
 
 def test_halving_the_default_kick_intervals_moves_no_object_observable():
     """At the default kicks (round-robin interval from the T_g bias rule, 2.85 here; near-object
-    kicks every 1e-3 tau_b within 3 sigma of the object), halving both intervals moves every
-    object observable by less than 3 combined standard errors (independent seeds, 5e4 time units
-    each: about 0.5 % on the collision rate, 2 % on the recollision fraction; longer runs of
-    benchmarks/edmd_bath_convergence.py resolve what halving moves: docs/edmd.md)."""
+    kicks of half the collision cut, every 3.1e-4 tau_b, within 5 sigma of the object), halving
+    both intervals moves every object observable by less than 3 combined standard errors
+    (independent seeds, 5e4 time units each: about 0.5 % on the collision rate, 2 % on the
+    recollision fraction; longer runs of benchmarks/edmd_bath_convergence.py resolve what halving
+    moves: docs/edmd.md)."""
     default, half = _halving(None)
     for key in OBJECT_KEYS:
         err = math.hypot(default[f"{key}_err"], half[f"{key}_err"])

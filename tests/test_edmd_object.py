@@ -111,10 +111,14 @@ def test_inelastic_piston_departs_from_molecular_chaos():
     disks are correlated with the piston. Asserted: the departure is resolved (EDMD's error below
     1/3 of 5 %) while DSMC, on the same spec, meets the formula; EDMD's collision rate exceeds
     DSMC's beyond 3 combined standard errors.
+
+    The near-object kicks run every 1e-3 tau_b within 3 sigma: along this long piston at
+    tau_b = 10 the default's (every 3.1e-4 tau_b within 5 sigma) cost 3.3x the test's time, and
+    every assertion here holds at the default too (checked when the default changed).
     """
     import dsmc
 
-    spec = piston_spec(0.5, duration=2.0e5)
+    spec = piston_spec(0.5, duration=2.0e5).replace({"edmd.near_interval": 1e-3 * 10.0, "edmd.near_margin": 3.0})
     target = piston_eta(0.5, 0.1)
     e = run(spec, progress=False).summary
     d = dsmc.run(spec, progress=False).summary

@@ -22,14 +22,17 @@ def test_regime_iii_agrees_with_dsmc_and_master():
     with the near-object kicks this test's runs give <V> (-14 +- 3.5) % off. Asserted for <V>:
     EDMD's departure from master agrees with the long runs' -11 % within 3 combined errors.
     The object-disk collision rate is *not* compared: EDMD's is ~16% higher (excluded area
-    and recollisions at phi = 0.02).
+    and recollisions at phi = 0.02). The near-object kicks run every 1e-3 tau_b within 3 sigma
+    (the default's, every 3.1e-4 tau_b within 5 sigma, make the test 1.5x longer; every
+    assertion holds at the default too, checked when the default changed).
     """
     spec = load_spec({
         "gas": {"n_disks": 500, "packing_fraction": 0.02, "restitution": 1.0},
         "bath": {"relaxation_time": 20.0},
         "object": {"shape": "triangle", "side": 5.0, "mass_ratio": 0.1,
                    "restitution_left": 1.0, "restitution_right": 0.5},
-        "run": {"duration": 1.5e5, "equilibration": 100.0, "sample_interval": 1.0, "seed": 3}})
+        "run": {"duration": 1.5e5, "equilibration": 100.0, "sample_interval": 1.0, "seed": 3},
+        "edmd": {"near_interval": 1e-3 * 20.0, "near_margin": 3.0}})
     with ProcessPoolExecutor(2) as pool:
         runs = [pool.submit(_summary, "edmd", spec.replace("run.seed", seed)) for seed in (3, 4)]
         dsmc = pool.submit(_summary, "dsmc", spec.replace("run.duration", 1.8e6)).result()

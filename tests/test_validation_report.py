@@ -161,3 +161,18 @@ def test_pooled_W_sums_counts_and_time_of_replicas():
     W = pooled_W([a, b])
     assert np.allclose(W.counts, [[4, 0], [4, 4]]) and np.allclose(W.time_at, [4, 4])
     assert np.allclose(W.rate, [[1.0, 0.0], [1.0, 1.0]])  # counts / (time_at * width 1)
+
+
+def test_a_variant_takes_its_base_engines_run_and_then_its_own():
+    """``sim_run``: dsmc_test runs dsmc's [run] overrides updated by its own (the paper preset's
+    test objects stop at 0.5 %, DSMC at the preset's 2 %; the quick preset's run a quarter of
+    DSMC's duration)."""
+    from validation.validate import fig_sweeps, sim_run
+
+    paper, quick = PRESETS["paper"], PRESETS["quick"]
+    assert sim_run(paper, "dsmc_test") == {"run.target_error": 0.005}
+    assert sim_run(quick, "dsmc_test") == {"run.duration": 2.5e5, "run.sample_interval": 50.0}
+    assert sim_run(quick, "edmd") == {"run.duration": 1.0e5}
+    sweeps = {s.engines[0]: s for s in fig_sweeps(paper, ["dsmc", "dsmc_test"])}
+    assert {p.spec.run.target_error for p in sweeps["dsmc_test"].points} == {0.005}
+    assert {p.spec.run.target_error for p in sweeps["dsmc"].points} == {0.02}

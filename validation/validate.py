@@ -43,7 +43,9 @@ PRESETS = {
         "set": {"gas.n_disks": 400, "gas.box": [111.8, 111.8], "run.duration": 1.0e5,
                 "run.equilibration": 1.0e4, "run.sample_interval": 5.0},
         # DSMC samples every 50 (2e4 intervals: errors unchanged, files small), EDMD every 5
-        "sim_run": {"dsmc": {"run.duration": 1.0e6, "run.sample_interval": 50.0}, "edmd": {"run.duration": 1.0e5}},
+        # (the 64 test objects of dsmc_test for a quarter of that: the same cost and errors)
+        "sim_run": {"dsmc": {"run.duration": 1.0e6, "run.sample_interval": 50.0}, "dsmc_test": {"run.duration": 2.5e5},
+                    "edmd": {"run.duration": 1.0e5}},
         "tau_b_over_tau_dd": 137.5,
         "theory_alphas": _THEORY_ALPHAS,
         "sim_alphas": [0.3, 0.6, 0.9],
@@ -68,13 +70,15 @@ PRESETS = {
     },
     "paper": {
         # the paper's systems; every simulation stops at its target error (gas-frame <V> in units
-        # of sqrt(T_r/M) and eta), duration being the maximum: DSMC (N = 2000, the paper's) and
-        # its test objects (the N -> infinity object) at 2 %, EDMD at 5 %
+        # of sqrt(T_r/M) and eta), duration being the maximum: DSMC (N = 2000, the paper's) at
+        # 2 %, its 64 test objects (the N -> infinity object, the Boltzmann-level reference) at
+        # 0.5 %, EDMD at 5 %
         "engines": ["moments", "gc", "master", "dsmc", "dsmc_test", "edmd"],
         "base": "triangle",
         "set": {"run.duration": 2.0e7, "run.equilibration": 2.0e4, "run.sample_interval": 20.0,
                 "run.target_error": 0.02},
-        "sim_run": {"edmd": {"run.duration": 2.0e6, "run.sample_interval": 5.0, "run.target_error": 0.05}},
+        "sim_run": {"dsmc_test": {"run.target_error": 0.005},
+                    "edmd": {"run.duration": 2.0e6, "run.sample_interval": 5.0, "run.target_error": 0.05}},
         "tau_b_over_tau_dd": 137.5,
         "theory_alphas": _THEORY_ALPHAS,
         "sim_alphas": [0.1, 0.3, 0.5, 0.7, 0.9, 1.0],
@@ -102,6 +106,13 @@ PRESETS = {
 }
 
 
+def sim_run(preset: dict, engine: str) -> dict:
+    """The [run] overrides of a simulation engine in a preset: its base engine's ``sim_run``
+    entry, updated by the variant's own (e.g. ``dsmc_test`` takes ``dsmc``'s, then its own)."""
+    table = preset.get("sim_run", {})
+    return {**table.get(base_engine(engine), {}), **table.get(engine, {})}
+
+
 def fig_sweeps(preset: dict, engines) -> list:
     """The Figs. 2-4 sweeps of a preset: theory engines on the fine alpha_2 grid, each simulation
     engine on the coarse one with its own run length (``sim_run``: engine -> [run] overrides)."""
@@ -116,7 +127,7 @@ def fig_sweeps(preset: dict, engines) -> list:
                                   "grid": dict(grid, **{"object.restitution_right": preset["theory_alphas"]})}))
     for engine in (e for e in engines if is_simulation(e)):
         sweeps.append(load_sweep({"name": f"fig_{engine}", "base": base.to_dict(), "engines": [engine],
-                                  "set": preset.get("sim_run", {}).get(base_engine(engine), {}),
+                                  "set": sim_run(preset, engine),
                                   "replicas": preset["replicas"], "base_seed": 2012,
                                   "grid": dict(grid, **{"object.restitution_right": preset["sim_alphas"]})}))
     return sweeps

@@ -14,7 +14,7 @@ from granratchet_md.edmd.collision import GRAZE
 from granratchet_md.edmd.kernel import PREFETCH_MIN_ENTRIES, advance, initialise
 from granratchet_md.edmd.placement import maxwell_scale, maxwellian, object_mask, place_disks
 from granratchet_md.reductions import total
-from granratchet_md.spec import SpecError
+from granratchet_md.spec import RunSpec, SpecError
 from granratchet_md.stepper import Stepper as BaseStepper
 from granratchet_md.timescales import stationary_gas_temperature, timescales
 
@@ -27,17 +27,17 @@ BATH_BIAS = 1e-3
 BIAS_COEFFICIENT = 0.05
 BATH_EPSILON = 1.6e-2
 BATH_CAP = 0.05
-#: default near-object kick interval in units of tau_b: a kick changes a velocity by about
-#: sqrt(2 dt/tau_b) = 0.045 thermal velocities, below the default collision cut (0.05), so the
-#: collisions whose count the kicks' size decides come mostly below the cut (docs/edmd.md, "The
-#: bath near the object": halving both intervals moves a heavy object's collision rate by 0.2 %
-#: and its recollision fraction by -2.2 %, ~4 % above its limit; the cost of a finer default in
-#: the test suite's small systems decided against it)
-NEAR_FRACTION = 1e-3
-#: default reach of the near-object region beyond the object's contact extent, in sigma (6 sigma
-#: gives a heavy object's collision rate and recollision fraction within the errors of 3 sigma's,
-#: at the default intervals: docs/edmd.md)
-NEAR_MARGIN = 3.0
+#: default size of a near-object kick in units of the collision cut: a kick over dt changes a
+#: velocity by delta = sqrt(2 dt/tau_b) sqrt(T_b/m), and the kicks' size decides the count of the
+#: collisions approaching at speeds ~delta; with delta half the cut those lie below it, and the
+#: near interval is dt = (NEAR_KICK_OVER_CUT cut)^2 tau_b / 2 = 3.1e-4 tau_b at the default cut
+#: 0.05 (docs/edmd.md, "The bath near the object": halving both intervals then moves no object
+#: observable of the heavy and equal-mass triangles beyond its errors)
+NEAR_KICK_OVER_CUT = 0.5
+#: default reach of the near-object region beyond the object's contact extent, in sigma (a disk
+#: slowed by a face and leaving it at ~0.3 sqrt(T_b/m) stays under the near kicks for ~15 tau
+#: of its flight; 3 sigma left the recollision fraction 1 % high: docs/edmd.md)
+NEAR_MARGIN = 5.0
 #: default TC-model time t_c in units of tau_dd
 TC_FRACTION = 1e-5
 #: a gap below -OVERLAP_TOLERANCE * sigma is an overlap (round-off is ~1e-13)
@@ -55,8 +55,9 @@ def edmd_parameters(spec) -> dict:
     """Resolved ``[edmd]`` knobs: bath_interval, tc, cell grid (the "auto" defaults filled in).
 
     ``bath_interval = min(sqrt(epsilon tau_b tau_dd), BATH_CAP tau_b)`` with epsilon from the
-    bias rule (:func:`bath_epsilon`); ``near_interval = NEAR_FRACTION tau_b`` within
-    ``near_margin = NEAR_MARGIN`` sigma of an object with an inelastic face (none for an elastic
+    bias rule (:func:`bath_epsilon`); ``near_interval = (NEAR_KICK_OVER_CUT c)^2 tau_b / 2`` (c the
+    collision cut, or its default if the cut is 0) within ``near_margin = NEAR_MARGIN`` sigma of an
+    object with an inelastic face (none for an elastic
     object: it leaves no slowed disks, and elastic stationary states are exact for any kicks);
     ``tc = TC_FRACTION tau_dd``, tau_dd at T_g = T_b; the
     cell side follows the density and the kick rate (:func:`cells.cell_grid`, rescan ratio
@@ -70,7 +71,7 @@ def edmd_parameters(spec) -> dict:
         bath_interval = knobs.bath_interval or min(math.sqrt(bath_epsilon(spec) * tau_b * ts.tau_dd), BATH_CAP * tau_b)
         inelastic = spec.object is not None and min(spec.object.restitution_left, spec.object.restitution_right) < 1.0
         if spec.object is not None and (knobs.near_interval or inelastic):
-            near_interval = knobs.near_interval or NEAR_FRACTION * tau_b
+            near_interval = knobs.near_interval or near_kick_interval(spec)
             near_interval = None if near_interval >= bath_interval else near_interval
     near_margin = knobs.near_margin or NEAR_MARGIN
     tc = knobs.tc if knobs.tc is not None else TC_FRACTION * ts.tau_dd
@@ -80,6 +81,13 @@ def edmd_parameters(spec) -> dict:
     return {"bath_interval": bath_interval, "near_interval": near_interval, "near_margin": near_margin,
             "tc": tc, "ncx": ncx, "ncy": ncy,
             "cell_size": (spec.gas.box[0] / ncx, spec.gas.box[1] / ncy), "tau_dd": ts.tau_dd}
+
+
+def near_kick_interval(spec) -> float:
+    """The default near-object kick interval (time units): a kick of NEAR_KICK_OVER_CUT times the
+    collision cut, ``(NEAR_KICK_OVER_CUT c)^2 tau_b / 2`` with c in units of sqrt(T_b/m)."""
+    cut = spec.run.collision_cut or RunSpec.collision_cut
+    return 0.5 * (NEAR_KICK_OVER_CUT * cut) ** 2 * spec.bath.relaxation_time
 
 
 def bath_epsilon(spec) -> float:
