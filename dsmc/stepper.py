@@ -8,7 +8,6 @@ import math
 import numpy as np
 
 from granratchet_md import rng
-from granratchet_md.reductions import column_means, mean
 from granratchet_md.stepper import Stepper as BaseStepper
 
 from . import bath as B
@@ -158,9 +157,6 @@ class Stepper(BaseStepper):
         violations and the final velocity kurtosis."""
         c = self.counters()
         cand_dd, cand_obj = max(c["disk_candidates"], 1), max(c["object_candidates"], 1)
-        u = self.velocities()
-        u = u - column_means(u)
-        u2 = u * u
         scheme = ("exact: uniformisation + lazy exact Ornstein-Uhlenbeck bath" if self.bath_step is None
                   else f"Strang splitting of the bath, step {self.bath_step}")
         return {"counters": c,
@@ -170,7 +166,7 @@ class Stepper(BaseStepper):
                            "object_acceptance": c["object_collisions"] / cand_obj,
                            "disk_violation_fraction": c["disk_violations"] / cand_dd,
                            "object_violation_fraction": c["object_violations"] / cand_obj,
-                           "final_velocity_kurtosis": mean(u2 * u2) / mean(u2) ** 2}}
+                           "final_velocity_kurtosis": self.velocity_kurtosis()}}
 
     # ------------------------------------------------------------------ views (no state change)
     @property

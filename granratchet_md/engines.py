@@ -51,9 +51,9 @@ ENGINES = {e.name: e for e in (
            "DSMC with the collision rates scaled by Enskog contact values (EDMD's density)",
            {"dsmc.enskog": True}),
     Engine("edmd", "granratchet_md.edmd:run", True, 0.0, "exact event-driven molecular dynamics"),
-    Engine("edmd_decorrelated", "granratchet_md.edmd:run", True, 0.0,
-           "EDMD with every hit disk moved away: no recollisions (a control, not physics)",
-           {"edmd.decorrelate": True}),
+    Engine("edmd_swap", "granratchet_md.edmd:run", True, 0.0,
+           "EDMD with molecular chaos at the object: each hit disk swaps velocities with a far disk "
+           "(a control, not physics)", {"edmd.molecular_chaos": "swap"}),
 )}
 #: engines that sample a stochastic process, in display order
 SIMULATION_ENGINES = tuple(name for name, e in ENGINES.items() if e.simulation)

@@ -117,6 +117,15 @@ def auto_or_non_negative(name, x):
     return non_negative(name, x)
 
 
+def chaos_control(name, x):
+    """``"none"`` (stored as None: off) or ``"swap"``."""
+    if x is None or x == "none":
+        return None
+    if x != "swap":
+        raise SpecError(name, f'must be "none" or "swap", got {x!r}')
+    return x
+
+
 def shape_name(name, x):
     """One of SHAPES."""
     if x not in SHAPES:

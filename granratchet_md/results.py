@@ -61,6 +61,8 @@ COUNTERS = {
     "tc_activations": "EDMD: collisions made elastic by the TC guard",
     "region_updates": "EDMD: moves of the object's region of interest",
     "clock_shifts": "EDMD: shifts of the internal clock",
+    "swaps": "EDMD: velocity exchanges of the swap control ([edmd] molecular_chaos = \"swap\")",
+    "swap_failures": "EDMD: object collisions after which the swap control found no far disk leaving",
     "candidates": "DSMC: candidate events of the uniformised process (disk-disk and object, accepted or not)",
     "disk_candidates": "DSMC: disk-disk candidates", "object_candidates": "DSMC: object candidates",
     "disk_violations": "DSMC: disk-disk candidates above their majorant",

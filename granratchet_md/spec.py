@@ -27,7 +27,7 @@ from typing import Any
 
 import tomli_w
 
-from .fields import (SpecError, apex, auto_or_non_negative, auto_or_positive, auto_or_positive_or_inf, boolean, box_pair,
+from .fields import (SpecError, apex, auto_or_non_negative, chaos_control, auto_or_positive, auto_or_positive_or_inf, boolean, box_pair,
                      majorant_bound, non_negative, optional_positive, positive, positive_int, positive_or_inf, restitution,
                      schema_field, seed_int, shape_name, suggest, vertex_list)
 from .presets import preset_description, preset_names, preset_text
@@ -127,8 +127,14 @@ class EdmdSpec:
     cell_size: float | None = schema_field(auto_or_positive, None, 'cell side ("auto": from the density)')
     check_overlap: bool = schema_field(boolean, False, "exact overlap check after every chunk")
     frame_interval: float | None = schema_field(auto_or_positive, None, 'time between H5MD position frames ("auto" = none)')
-    decorrelate: bool = schema_field(boolean, False, "control experiment: after each object collision the disk "
-                                     "is moved (velocity kept) to a random free place outside the object's region")
+    molecular_chaos: str | None = schema_field(chaos_control, None, 'control experiment: "swap" = after each '
+                                               'object collision the hit disk exchanges its velocity with a '
+                                               'far disk leaving along the contact normal (flux-weighted)',
+                                               optional=True)
+    swap_distance: float | None = schema_field(optional_positive, None, 'partners of the swap control lie '
+                                               'farther than this from the object\'s reference point '
+                                               '(length; default: the object\'s reach plus two mean free '
+                                               'paths, at most 0.4 of the shorter box side)', optional=True)
 
 
 @dataclass(frozen=True)
@@ -277,6 +283,8 @@ class Spec:
                             f"{phi_free:.3g} of the free area; must be < {MAX_PACKING_FRACTION}")
         if self.dsmc.test_objects > 1 and self.object is None:
             raise SpecError("dsmc.test_objects", "test objects need an [object]")
+        if self.edmd.molecular_chaos and self.object is None:
+            raise SpecError("edmd.molecular_chaos", "the swap control needs an [object]")
         if self.run.sample_interval > self.run.duration:
             raise SpecError("run.sample_interval", f"{self.run.sample_interval} exceeds run.duration {self.run.duration}")
 

@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from .geometry import Body
+from .reductions import column_means, mean
 from .records import COLLISION_LOG_DTYPE, LOG_TIME, SAMPLE_DTYPE, RowBuffer
 
 #: kernel status codes: the target time reached; the log or the samples full (the stepper grows
@@ -111,6 +112,14 @@ class Stepper:
         return None
 
     # ------------------------------------------------------------------ shared
+    def velocity_kurtosis(self) -> float:
+        """<u^4> / <u^2>^2 of the disks' velocity components about their means, now (3 for a
+        Maxwellian; dimensionless)."""
+        u = self.velocities()
+        u = u - column_means(u)
+        u2 = u * u
+        return mean(u2 * u2) / mean(u2) ** 2
+
     def advance(self, t_target: float) -> None:
         """Run every event before simulation time ``t_target``; the state at the stop is left as
         it is, so the chunking never changes the trajectory.

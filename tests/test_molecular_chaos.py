@@ -1,8 +1,9 @@
-"""Molecular chaos, measured and imposed: DSMC test objects reach the Markov limit, EDMD's
-decorrelation control removes recollisions (and, at finite density, not only them)."""
+"""Molecular chaos, measured and imposed: DSMC test objects reach the Markov limit, EDMD's swap
+control imposes molecular chaos at the object and leaves an elastic equilibrium in place."""
 
 import math
 
+import pytest
 
 from granratchet_md.edmd.stepper import Stepper as EdmdStepper
 from granratchet_md.engines import get_engine
@@ -43,39 +44,57 @@ def test_dsmc_test_objects_cost_about_one_object():
     assert 1.0 < events[16] / events[1] < 1.25, events
 
 
-def elastic_object(n_disks, box, *, decorrelate, duration=2.0e4, tau_b="inf", alpha_2=1.0, seed=7):
+def elastic_object(n_disks, box, *, swap, duration=2.0e4, tau_b="inf", alpha_2=1.0, seed=7):
     return load_spec({"gas": {"n_disks": n_disks, "box": [box, box], "restitution": 1.0},
                       "bath": {"relaxation_time": tau_b},
                       "object": {"shape": "triangle", "side": 10.0, "mass_ratio": 1.0, "restitution_right": alpha_2},
                       "run": {"duration": duration, "equilibration": 500.0, "sample_interval": 2.0, "seed": seed},
-                      "edmd": {"decorrelate": decorrelate}})
+                      "edmd": {"molecular_chaos": "swap" if swap else "none"}})
 
 
-def test_decorrelation_removes_recollisions_and_keeps_the_invariants():
-    """With [edmd] decorrelate the disk that hit the object is moved to a free place outside the
-    object's region: nothing overlaps, energy and x-momentum stay exact, and recollisions fall
-    from ~9 % to below 1 % (the rest: moved disks that reach the object again unscattered)."""
-    spec = elastic_object(1000, 200.0, decorrelate=True).replace("edmd.check_overlap", True)
+def test_swap_keeps_the_invariants_and_removes_recollisions():
+    """With [edmd] molecular_chaos = "swap" the disk that hit the object exchanges its velocity
+    with a far disk: positions are untouched (nothing overlaps), energy and x-momentum stay exact,
+    every object collision makes one exchange, and no collision is a recollision (the exchanged
+    velocity has never met the object), against ~9 % without the control."""
+    spec = elastic_object(1000, 200.0, swap=True).replace("edmd.check_overlap", True)
     stepper = EdmdStepper(spec)
     e0, p0 = stepper.kinetic_energy(), stepper.momentum_x()
     stepper.advance(3000.0)                       # check_overlap: raises at any overlap
     assert abs(stepper.kinetic_energy() - e0) < 1e-10 * e0
     assert abs(stepper.momentum_x() - p0) < 1e-11 * spec.gas.n_disks
-    assert stepper.counters()["object_collisions"] > 1000
+    c = stepper.counters()
+    assert c["object_collisions"] > 1000 and c["swaps"] == c["object_collisions"] and c["swap_failures"] == 0, c
     with_control = get_engine("edmd")(spec.replace("run.duration", 6000.0), progress=False).summary
-    without = get_engine("edmd")(spec.replace({"run.duration": 6000.0, "edmd.decorrelate": False}),
+    without = get_engine("edmd")(spec.replace({"run.duration": 6000.0, "edmd.molecular_chaos": "none"}),
                                  progress=False).summary
     assert with_control["recollision_fraction"] < 0.01 < 0.05 < without["recollision_fraction"]
 
 
-def test_decorrelation_is_not_neutral_at_finite_density():
-    """The control experiment of removing recollisions is itself not equilibrium dynamics: with an
-    elastic object in an elastic gas (n = 0.025, where the real dynamics gives eta = 1), moving
-    every hit disk away empties the object's surroundings of outgoing disks, so incoming disks
-    reach it less scattered and the object runs hotter than the gas (measured eta = 1.22 +- 0.02;
-    the excess grows with the density and vanishes as n -> 0: docs/validation.md)."""
-    real = get_engine("edmd")(elastic_object(1000, 200.0, decorrelate=False), progress=False).summary
-    moved = get_engine("edmd")(elastic_object(1000, 200.0, decorrelate=True), progress=False).summary
-    assert real["eta_err"] < 0.03 and moved["eta_err"] < 0.03
-    assert abs(real["eta"] - 1.0) < 3 * real["eta_err"]
-    assert moved["eta"] - 1.0 > 5 * moved["eta_err"], (moved["eta"], moved["eta_err"])
+def _kurtosis_error(n_values):
+    """Standard error of the sample kurtosis of n Gaussian values (24 / n)^(1/2)."""
+    return math.sqrt(24.0 / n_values)
+
+
+@pytest.mark.parametrize("density, duration", [(0.006, 1.6e5), (0.0125, 8e4), (0.025, 6e4), (0.05, 3e4)])
+def test_swap_is_neutral_in_an_elastic_equilibrium(density, duration):
+    """An elastic object in an elastic gas without bath (N = 1000, eps^2 = 1): the swap control
+    leaves the equilibrium in place, where the move-away control gave eta = 1.06, 1.14, 1.22,
+    1.36 (+- 0.02) at these densities (docs/validation.md): eta = 1, the object's collision rate
+    of the contact theorem (contact density x flux at the measured temperatures) and the gas's
+    Gaussian kurtosis, each within 3 standard errors; eta's error below 0.015, so that 3 of them
+    lie below the smallest of those artefacts."""
+    from tests.test_edmd_object import equilibrium_rate
+
+    spec = elastic_object(1000, math.sqrt(1000 / density), swap=True, duration=duration)
+    result = get_engine("edmd_swap")(spec, progress=False)
+    s = result.summary
+    assert s["eta_err"] < 0.015, s["eta_err"]
+    assert abs(s["eta"] - 1.0) < 3 * s["eta_err"], (s["eta"], s["eta_err"])
+    predicted = equilibrium_rate(spec, s["T_g"], s["T_r"])
+    # the prediction's own error from T_g and T_r: the rate goes as sqrt(T) (weights below 1/2 each)
+    err = math.hypot(s["collision_rate_err"], 0.5 * predicted * math.hypot(s["T_g_err"] / s["T_g"], s["T_r_err"] / s["T_r"]))
+    assert abs(s["collision_rate"] - predicted) < 3 * err, (s["collision_rate"], predicted, err)
+    kurtosis = result.diagnostics["checks"]["final_velocity_kurtosis"]
+    assert abs(kurtosis - 3.0) < 3 * _kurtosis_error(2 * spec.gas.n_disks), kurtosis
+    assert s["recollision_fraction"] < 0.01

@@ -61,8 +61,10 @@ PAIRS = (
          "removed (EDMD at several N fitted as a + b/N)", ("gas temperature", "regime", "recollisions", "density")),
     Pair("dsmc_enskog", "edmd", "molecular chaos, at EDMD's collision rates (Enskog factors)",
          ("recollisions", "density")),
-    Pair("edmd_decorrelated", "edmd", "no recollisions (the control also empties the object's surroundings "
-         "of outgoing disks: not neutral at finite density)", ("recollisions", "density")),
+    Pair("edmd_swap", "edmd", "molecular chaos at the object, the exact gas otherwise (each hit disk swaps "
+         "velocities with a far disk)", ("recollisions",)),
+    Pair("dsmc_enskog", "edmd_swap", "the exact gas's spatial dynamics against DSMC at the contact density, "
+         "both with molecular chaos at the object", ("density",)),
 )
 PAIR_BY_ENGINES = {(p.a, p.b): p for p in PAIRS}
 

@@ -34,20 +34,20 @@ from numba import njit
 from granratchet_md import rng
 from granratchet_md.edmd.calendar import heap_build
 from granratchet_md.edmd.cells import cell_insert, cell_remove, region_cells
-from granratchet_md.edmd.decorrelation import decorrelate
 from granratchet_md.edmd.collision import contact_normal, object_impulse, object_time, surface_alpha
 from granratchet_md.edmd.layout import (ALPHA_DD, ALPHA_L, ALPHA_R, BATH_A, BATH_B, BATH_DT, CDIR, CNT,
-                                        CROSS, CX, CY, DD, DECORRELATE, E_BATH, E_DD, E_OBJ, EPS2, EVENTS,
+                                        CROSS, CX, CY, DD, E_BATH, E_DD, E_OBJ, EPS2, EVENTS,
                                         EXT_XMAX, EXT_XMIN, EXT_YMAX, EXT_YMIN, HAS_OBJ, LASTOBJ, NEAR_A, NEAR_B, NEAR_DT, NEAR_MARGIN,
                                         NEARKICK, NNEAR, SUMVX, TNEAR,
                                         INVALID, KICK, KICK_STEP, KNEXT, KROUND, LX, LY, MINUS_X, NCX,
                                         NCY, NEXT, NLOG, NROI, NSAMP, SBASE, OBJC, OT, OV, OX, OXREF, OY, PART,
                                         PCNT, PLUS_X, PLUS_Y, PREFETCH, R_E, ROIEV, SAMPLE_DT, SHIFT,
-                                        SHIFTS, T, TC, TCACT, TCELL, TDISK, TKICK, TLAST, TOBJ, TOFF,
+                                        SHIFTS, SWAP, T, TC, TCACT, TCELL, TDISK, TKICK, TLAST, TOBJ, TOFF,
                                         TSAMP, T_START, V_MIN, V_START, VX, VY, WX, WY, X, Y)
 from granratchet_md.edmd.predict import (cell_index, key, move, object_at, predict_all, predict_cell,
                                          predict_disks, predict_object, region_time, scan_cell,
                                          set_region, store_partner, update, wrap)
+from granratchet_md.edmd.swap import swap_velocity
 from granratchet_md.prefetch import prefetch_row
 from granratchet_md.records import (LOG_APPROACH, LOG_DISK, LOG_NX, LOG_NY, LOG_OBJECT, LOG_RECOLLISION,
                                     LOG_TIME, LOG_U, LOG_V_AFTER, LOG_V_BEFORE)
@@ -219,8 +219,8 @@ def _object_collision(s, i, t, log):
         cnt[OBJC] += 1
         R[i, TLAST] = t
         R[i, LASTOBJ] = 1.0
-        if s.ipar[DECORRELATE]:
-            decorrelate(s, i, t)
+        if s.ipar[SWAP]:
+            swap_velocity(s, i, t, nx, ny)
         _repredict_region(s, i, t)
         update(s, n, region_time(O, t, par))
     s.Q[i, CNT] += 1

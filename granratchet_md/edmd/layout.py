@@ -42,27 +42,29 @@ OX, OY, OV, OT, OXREF, TSAMP, TOFF, E_DD, E_OBJ, E_BATH, KROUND, TKICK, SUMVX, V
 O_LEN = 15
 # par entries (T_START: the start of the measured window, from which collisions are logged;
 # NEAR_DT, NEAR_A, NEAR_B: interval and OU constants of the near-object kick sweeps; NEAR_MARGIN:
-# how far beyond the object's contact extent the near-object region reaches)
+# how far beyond the object's contact extent the near-object region reaches; SWAP_R2: the square
+# of the distance beyond which a disk is a partner of the swap control)
 (LX, LY, WX, WY, SIGMA2, ALPHA_DD, EPS2, TC, BATH_DT, BATH_A, BATH_B, MARGIN, R_E,
  ALPHA_L, ALPHA_R, EXT_XMIN, EXT_XMAX, EXT_YMIN, EXT_YMAX, SAMPLE_DT, V_MIN, KICK_STEP, T_START,
- NEAR_DT, NEAR_A, NEAR_B, NEAR_MARGIN) = range(27)
-PAR_LEN = 27
+ NEAR_DT, NEAR_A, NEAR_B, NEAR_MARGIN, SWAP_R2) = range(28)
+PAR_LEN = 28
 # ipar entries (PREFETCH: software prefetch on, set from the state size, see kernel.py;
-# DECORRELATE: the control experiment [edmd] decorrelate)
-NCX, NCY, HAS_OBJ, HAS_BATH, PREFETCH, DECORRELATE = range(6)
+# SWAP: the molecular-chaos control [edmd] molecular_chaos = "swap")
+NCX, NCY, HAS_OBJ, HAS_BATH, PREFETCH, SWAP = range(6)
 IPAR_LEN = 6
 # cnt entries
 # (KNEXT: the disk kicked next; disk i is kicked at KROUND + (i + 1/2) KICK_STEP)
 # (NEARKICK: the kicks of near-object sweeps, also counted in KICK; NNEAR: cells of the
 # near-object region; SBASE: the index of the sample in row 0 of the sample buffer, which the
-# window statistics drain between chunks)
+# window statistics drain between chunks; SWAPS, SWAPFAIL: exchanges of the swap control, and
+# object collisions after which no far disk was leaving)
 (EVENTS, DD, OBJC, CROSS, KICK, INVALID, TCACT, ROIEV, SHIFTS, NLOG, NSAMP, NROI, KNEXT, NEARKICK,
- NNEAR, SBASE) = range(16)
-CNT_LEN = 16
+ NNEAR, SBASE, SWAPS, SWAPFAIL) = range(18)
+CNT_LEN = 18
 #: the counters a stepper reports, by name (granratchet_md.results.COUNTERS says what each counts)
 COUNTER_SLOTS = {"events": EVENTS, "collisions": DD, "object_collisions": OBJC, "cell_crossings": CROSS,
                  "bath_kicks": KICK, "near_kicks": NEARKICK, "invalidated": INVALID, "tc_activations": TCACT,
-                 "region_updates": ROIEV, "clock_shifts": SHIFTS}
+                 "region_updates": ROIEV, "clock_shifts": SHIFTS, "swaps": SWAPS, "swap_failures": SWAPFAIL}
 # crossing directions
 PLUS_X, MINUS_X, PLUS_Y, MINUS_Y = range(4)
 #: the clock is shifted back by SHIFT when the next event lies beyond 2 SHIFT (exact: Sterbenz)
@@ -72,5 +74,6 @@ SHIFT = 1024.0
 #: 3 = R[LASTOBJ], O[SUMVX] and the nine-column collision log; 4 = the log holds the measured
 #: window only, O[V_START], frames kept by the driver's writer; 5 = near-object kicks
 #: (near_flag, near_list, O[TNEAR], cnt[NEARKICK], cnt[NNEAR]) and the ten-column collision log;
-#: 6 = the sample buffer drained between chunks (cnt[SBASE])
-STATE_LAYOUT = 6
+#: 6 = the sample buffer drained between chunks (cnt[SBASE]); 7 = the swap control (par[SWAP_R2],
+#: ipar[SWAP], cnt[SWAPS], cnt[SWAPFAIL]) instead of the move-away control
+STATE_LAYOUT = 7

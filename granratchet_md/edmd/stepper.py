@@ -13,6 +13,7 @@ from granratchet_md.edmd.cells import cell_grid, morton_order
 from granratchet_md.edmd.collision import GRAZE
 from granratchet_md.edmd.kernel import PREFETCH_MIN_ENTRIES, advance, initialise
 from granratchet_md.edmd.placement import maxwell_scale, maxwellian, object_mask, place_disks
+from granratchet_md.geometry import Body
 from granratchet_md.reductions import total
 from granratchet_md.spec import SpecError
 from granratchet_md.stepper import Stepper as BaseStepper
@@ -38,6 +39,11 @@ NEAR_FRACTION = 1e-3
 #: gives a heavy object's collision rate and recollision fraction within the errors of 3 sigma's,
 #: at the default intervals: docs/edmd.md)
 NEAR_MARGIN = 3.0
+#: the swap control's partners lie beyond the object's reach plus this many mean free paths
+#: (they meet other disks before the object), ...
+SWAP_FREE_PATHS = 2.0
+#: ... but at most this fraction of the shorter box side from the object (pi 0.4^2 = half the box)
+SWAP_BOX_FRACTION = 0.4
 #: default TC-model time t_c in units of tau_dd
 TC_FRACTION = 1e-5
 #: a gap below -OVERLAP_TOLERANCE * sigma is an overlap (round-off is ~1e-13)
@@ -78,8 +84,23 @@ def edmd_parameters(spec) -> dict:
     ncx, ncy = cell_grid(spec.gas.box, spec.gas.diameter, spec.gas.number_density, knobs.cell_size,
                          rescan_ratio)
     return {"bath_interval": bath_interval, "near_interval": near_interval, "near_margin": near_margin,
-            "tc": tc, "ncx": ncx, "ncy": ncy,
+            "tc": tc, "ncx": ncx, "ncy": ncy, "swap_distance": swap_distance(spec),
             "cell_size": (spec.gas.box[0] / ncx, spec.gas.box[1] / ncy), "tau_dd": ts.tau_dd}
+
+
+def swap_distance(spec) -> float | None:
+    """The partners' distance of the swap control (length; None without it): ``[edmd]
+    swap_distance``, or the object's reach (farthest contact point from its reference point) plus
+    SWAP_FREE_PATHS mean free paths ``1 / (2 sqrt(2) n sigma)``, at most SWAP_BOX_FRACTION of the
+    shorter box side (so that half the box holds partners)."""
+    if not spec.edmd.molecular_chaos:
+        return None
+    if spec.edmd.swap_distance is not None:
+        return spec.edmd.swap_distance
+    body = Body.from_spec(spec)
+    reach = float(np.hypot(body.vertices[:, 0], body.vertices[:, 1]).max()) + body.r_e
+    free_path = 1.0 / (2.0 * math.sqrt(2.0) * spec.gas.number_density * spec.gas.diameter)
+    return min(reach + SWAP_FREE_PATHS * free_path, SWAP_BOX_FRACTION * min(spec.gas.box))
 
 
 def bath_epsilon(spec) -> float:
@@ -107,7 +128,9 @@ def _constants(spec, knobs: dict, body) -> tuple[np.ndarray, np.ndarray]:
     par[L.MARGIN] = max(knobs["cell_size"])
     ipar[L.NCX], ipar[L.NCY] = knobs["ncx"], knobs["ncy"]
     ipar[L.PREFETCH] = gas.n_disks + 1 >= PREFETCH_MIN_ENTRIES
-    ipar[L.DECORRELATE] = spec.edmd.decorrelate
+    if knobs["swap_distance"] is not None:
+        ipar[L.SWAP] = 1
+        par[L.SWAP_R2] = knobs["swap_distance"] ** 2
     if body is not None:
         xmin, xmax, ymin, ymax = body.contact_extent
         if (xmax - xmin) + 2 * par[L.MARGIN] + 2 * par[L.WX] > par[L.LX] or \
@@ -252,9 +275,10 @@ class Stepper(BaseStepper):
         return {"counters": self.counters(),
                 "knobs": {"bath_interval": k["bath_interval"], "near_interval": k["near_interval"],
                           "near_margin": k["near_margin"] if k["near_interval"] else None, "tc": k["tc"],
-                          "cell_size": list(k["cell_size"])},
+                          "cell_size": list(k["cell_size"]), "swap_distance": k["swap_distance"]},
                 "checks": {"min_gap_disks": gap_dd, "min_gap_object": gap_obj if math.isfinite(gap_obj) else None,
-                           "kinetic_energy": self.kinetic_energy(), "energy_ledger": self.energy_ledger()}}
+                           "kinetic_energy": self.kinetic_energy(), "energy_ledger": self.energy_ledger(),
+                           "final_velocity_kurtosis": self.velocity_kurtosis()}}
 
     def frame(self) -> dict:
         """Disk centres and the object's (X, Y) now (``RunResult.frames``)."""
