@@ -106,7 +106,7 @@ def test_the_reproduction_keeps_figures_and_tables_and_no_run_data(validated, tm
     repro = write_reproduction(out, tmp_path / "repro", command="granratchet validate --preset tiny",
                                commit="abc1234", wall_seconds=90.0)
     assert {p.name for p in repro.iterdir()} == {"README.md", "points.md", "fig2_W.png", "fig3_mean_V.png",
-                                                 "fig4_eta.png", "regime_map.png"}
+                                                 "fig4_eta.png", "regime_map.png", "ladder.json"}
     assert all(png_ok(p) for p in repro.glob("*.png"))
     readme = (repro / "README.md").read_text()
     assert "`granratchet validate --preset tiny` at commit `abc1234`: 2 min wall" in readme
@@ -161,3 +161,36 @@ def test_pooled_W_sums_counts_and_time_of_replicas():
     W = pooled_W([a, b])
     assert np.allclose(W.counts, [[4, 0], [4, 4]]) and np.allclose(W.time_at, [4, 4])
     assert np.allclose(W.rate, [[1.0, 0.0], [1.0, 1.0]])  # counts / (time_at * width 1)
+
+
+def test_the_ladder_json_is_recomputed_from_the_stored_runs(validated):
+    """ladder.json beside the report: every point run by master and DSMC has both rungs, in the
+    ladder's order, with the runs' own values and errors; each step is the value minus the rung
+    below, its error the two combined, ``within`` is |step| <= 3 errors, and the steps add up to
+    the last rung minus the first."""
+    import math
+
+    from validation.ladder import OBSERVABLES, RUNGS
+    from validation.store import load_runs
+
+    out, index, _ = validated
+    points = json.loads((index.parent / "ladder.json").read_text())
+    records = load_runs(out)[0]
+    by_key = {}
+    for r in records:
+        by_key.setdefault(r.physics_key, {})[r.engine] = r.summary
+    assert points and all(set(p["observables"]) == set(OBSERVABLES) for p in points)
+    for p in points:
+        runs = by_key[p["point"]]
+        rungs = p["observables"]["eta_gas"]
+        assert [r["engine"] for r in rungs] == [e for e in RUNGS if e in runs]
+        dsmc = next(r for r in rungs if r["engine"] == "dsmc")
+        assert dsmc["value"] == runs["dsmc"]["eta_gas"] and dsmc["error"] == runs["dsmc"]["eta_gas_err"]
+        for key, obs in p["observables"].items():
+            assert obs[0]["step"] is None
+            for below, rung in zip(obs, obs[1:]):
+                assert rung["step"] == rung["value"] - below["value"]
+                assert rung["step_error"] == math.hypot(rung["error"], below["error"])
+                assert rung["within"] == (abs(rung["step"]) <= 3 * rung["step_error"])
+            assert math.isclose(sum(r["step"] for r in obs[1:]), obs[-1]["value"] - obs[0]["value"],
+                                rel_tol=1e-12, abs_tol=1e-12)

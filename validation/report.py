@@ -1,7 +1,8 @@
 """The validation report: one static HTML page with PNG figures that a browser opens offline.
 
 ``build_report(DIR, REPORT)`` reads every sweep and regime map stored under DIR and writes
-REPORT/index.html with the paper's Figs. 2-4, the regime map(s), the pass/fail table per
+REPORT/index.html with the paper's Figs. 2-4, the ladder of descriptions (and REPORT/ladder.json),
+the regime map(s), the pass/fail table per
 engine pair with the worst deviations named, the failed runs, and the provenance (specs,
 seeds, versions, run times). Figures are files next to the page, referenced relatively.
 """
@@ -18,7 +19,7 @@ import numpy as np
 
 from granratchet_md.engines import available_engines, display_rank, is_simulation
 
-from . import figures, regime_map
+from . import figures, ladder, regime_map
 from .causes import AGREES, MEASURED, classify, format_causes
 from .compare import estimate_text, format_label, format_table, pair_summary, thresholds_text
 from .limit import every_comparison, size_free_key
@@ -222,6 +223,39 @@ def _ratio(s: dict, frame: str, M: float) -> str:
     return "-" if V is None or not T else f"{V / math.sqrt(T / M):+.4f}"
 
 
+def ladder_section(points) -> str:
+    """The ladders as one table: per point and observable, each rung's value and its step to the
+    rung below (steps beyond 3 errors in bold)."""
+    if not points:
+        return "<p>No point was run by two rungs of the ladder.</p>"
+    present = [e for e in ladder.RUNGS if any(r["engine"] == e for p in points for rs in p["observables"].values()
+                                               for r in rs)]
+    rows = []
+    for p in points:
+        for obs, rungs in p["observables"].items():
+            by = {r["engine"]: r for r in rungs}
+            cells = [format_label(p["label"]), p["regime"] or "-", obs]
+            for e in present:
+                r = by.get(e)
+                if r is None:
+                    cells.append("")
+                    continue
+                text = f"{r['value']:.4g} ± {r['error']:.2g}"
+                if r["step"] is not None:
+                    step = f"{r['step']:+.3g} ± {r['step_error']:.2g}"
+                    text += f"; step {step}" if r["within"] else f"; step <b>{step}</b>"
+                cells.append(text)
+            rows.append(cells)
+    head = "".join(f"<th>{_e(h)}</th>" for h in ["point", "regime", "observable"] + present)
+    body = "\n".join("<tr>" + "".join(f"<td>{c}</td>" for c in row) + "</tr>" for row in rows)
+    intro = ("<p>Each rung adds one ingredient to the rung on its left: "
+             + "; ".join(f"<b>{_e(e)}</b>: {_e(ladder.INGREDIENTS[e])}" for e in present)
+             + ". A step is the rung's value minus the value of the rung below it that was run, with the two "
+               "errors combined; bold: beyond 3 errors. <V>_gas in units of sqrt(T_r/M) of the lowest rung. "
+               "The numbers: <a href='ladder.json'>ladder.json</a>.</p>")
+    return intro + f"<table><tr>{head}</tr>\n{body}</table>"
+
+
 def build_report(root, report_dir) -> Path:
     """Write report_dir/index.html (and its PNG figures) from every run stored under `root`."""
     root, report_dir = Path(root), Path(report_dir)
@@ -254,6 +288,9 @@ def build_report(root, report_dir) -> Path:
     f4 = figures.fig4_eta(records, manifests, report_dir / "fig4_eta.png")
     figs.append(_figure("Fig. 4", f4, "eta = T_r/T_g vs alpha_2 for each eps^2; no V_th is used."))
     body.append("<h2>The paper's figures</h2>" + "\n".join(figs))
+    points = ladder.ladders(records)
+    (report_dir / "ladder.json").write_text(json.dumps(points, indent=1) + "\n")
+    body.append("<h2>The ladder of descriptions</h2>" + ladder_section(points))
     (report_dir / "points.md").write_text(points_markdown(records, comparisons) + "\n" + thresholds_text() + "\n")
     body.append("<p>Every simulated point, with its theory values and verdict: <a href='points.md'>points.md</a>.</p>")
 

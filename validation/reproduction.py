@@ -4,7 +4,8 @@ run distilled to its figures (PNG) and tables (Markdown) under ``docs/reproducti
     python -m validation.reproduction RUN_DIR docs/reproduction --wall SECONDS --command "..."
 
 writes ``fig2_W.png``, ``fig3_mean_V.png``, ``fig4_eta.png``, ``regime_map.png``, ``points.md``
-(every simulated point: values, errors, theory, verdict and causes) and ``README.md`` (the
+(every simulated point: values, errors, theory, verdict and causes), ``ladder.json`` (every
+point's ladder of descriptions, :mod:`validation.ladder`) and ``README.md`` (the
 command, the commit, the wall time, the worst error per engine and the pair summary). No run
 data is copied.
 """
@@ -22,7 +23,7 @@ from .limit import every_comparison
 from .report import build_report
 from .store import load_runs
 
-FIGURES = ("fig2_W.png", "fig3_mean_V.png", "fig4_eta.png", "regime_map_0.png", "points.md")
+FIGURES = ("fig2_W.png", "fig3_mean_V.png", "fig4_eta.png", "regime_map_0.png", "points.md", "ladder.json")
 
 
 def worst_errors(records) -> dict:

@@ -1,0 +1,127 @@
+"""The ladder of descriptions: each rung adds one ingredient of the physics to the one below, so
+the deviation between the Markov limit and the exact dynamics splits into measured steps.
+
+:data:`RUNGS`, in order (docs/validation.md, "The ladder"):
+
+* ``master``: the Markov limit (a Maxwellian gas at rest at the theory's T_g, N -> infinity);
+* ``dsmc_rest``: test objects in a DSMC gas whose bath noise has zero total momentum (the gas's
+  own velocity distribution and T_g);
+* ``dsmc_test``: test objects in the free gas (the finite gas's centre-of-mass noise);
+* ``dsmc``: one object acting on a finite gas (its feedback);
+* ``dsmc_enskog``: DSMC at the contact density (Enskog factors);
+* ``edmd_swap``: the exact gas's spatial dynamics, with molecular chaos at the object;
+* ``edmd``: the exact dynamics (the object's correlations with the disks that hit it).
+
+For every point run by at least two rungs and every observable of :data:`OBSERVABLES`, each
+present rung gets its value and error, and its step to the rung below it that is present:
+``step = value - value_below``, ``step_error = sqrt(err^2 + err_below^2)``, ``within`` when
+``|step| <= 3 step_error``. The steps add up to the last rung's value minus the first's.
+``mean_V_gas`` is in units of one ``sqrt(T_r/M)`` per point (the lowest rung's T_r_gas), so its
+steps add up too. Errors are the runs' statistical ones; a theory's value has none (its step to
+the rung above carries that rung's error only).
+"""
+
+from __future__ import annotations
+
+import math
+
+from granratchet_md.engines import is_simulation
+from granratchet_md.spec import SpecError
+from validation.compare import combine
+from validation.regimes import predict
+
+RUNGS = ("master", "dsmc_rest", "dsmc_test", "dsmc", "dsmc_enskog", "edmd_swap", "edmd")
+#: what each rung adds to the one below
+INGREDIENTS = {
+    "master": "the Markov limit: a Maxwellian gas at rest at the theory's T_g, N -> infinity",
+    "dsmc_rest": "the gas's own velocity distribution and temperature (test objects, gas at rest)",
+    "dsmc_test": "the finite gas's centre-of-mass noise",
+    "dsmc": "the object's feedback on a finite gas",
+    "dsmc_enskog": "the contact density (Enskog factors)",
+    "edmd_swap": "the exact gas's spatial dynamics, with molecular chaos at the object",
+    "edmd": "the object's correlations with the disks that hit it",
+}
+#: the observables of a ladder; mean_V_gas in units of sqrt(T_r/M)
+OBSERVABLES = ("eta_gas", "mean_V_gas", "collision_rate")
+#: a step is within its errors when |step| <= WITHIN step_error
+WITHIN = 3.0
+
+
+def _rung_value(summaries, key, engine, v_scale):
+    est = combine(summaries, key, engine)
+    if est is None:
+        return None
+    if key == "mean_V_gas":
+        return est.value / v_scale, est.err / v_scale
+    return est.value, est.err
+
+
+def _v_scale(by_engine, mass):
+    """sqrt(T_r_gas / M) of the lowest rung present (theory engines report T_r_gas = T_r)."""
+    for engine in RUNGS:
+        if engine in by_engine:
+            est = combine(by_engine[engine], "T_r_gas", engine)
+            if est is not None and est.value > 0:
+                return math.sqrt(est.value / mass)
+    return math.nan
+
+
+def rungs_of(by_engine: dict, key: str, v_scale: float) -> list:
+    """The ladder of one observable: a list of rung objects (``engine``, ``ingredient``,
+    ``value``, ``error``, ``step``, ``step_error``, ``within``) over the rungs present."""
+    out, below = [], None
+    for engine in RUNGS:
+        if engine not in by_engine:
+            continue
+        got = _rung_value(by_engine[engine], key, engine, v_scale)
+        if got is None:
+            continue
+        value, error = got
+        if not (math.isfinite(value) and math.isfinite(error)):
+            continue
+        rung = {"engine": engine, "ingredient": INGREDIENTS[engine], "value": value,
+                "error": error if is_simulation(engine) else 0.0,
+                "step": None, "step_error": None, "within": None}
+        if below is not None:
+            step = value - below["value"]
+            step_error = math.hypot(rung["error"], below["error"])
+            rung.update(step=step, step_error=step_error,
+                        within=bool(abs(step) <= WITHIN * step_error) if step_error > 0 else step == 0.0)
+        out.append(rung)
+        below = rung
+    return out
+
+
+def _regime(spec) -> str | None:
+    """The predicted regime (None where no stationary gas is predicted, e.g. without a bath)."""
+    try:
+        return predict(spec).regime
+    except SpecError:
+        return None
+
+
+def ladders(records) -> list:
+    """Every point's ladders (a list of JSON-able dicts): ``point`` (physics key), ``label``,
+    ``regime`` ("i", "ii" or "iii", predicted), ``spec`` (mass_ratio, restitution_right,
+    n_disks, packing_fraction, tau_b) and ``observables``: key -> :func:`rungs_of`. Points with
+    fewer than two rungs are left out."""
+    points = {}
+    for r in records:
+        if r.spec.object is None or r.engine not in RUNGS:
+            continue
+        entry = points.setdefault(r.physics_key, {"label": r.label, "spec": r.spec, "engines": {}})
+        entry["engines"].setdefault(r.engine, []).append(r.summary)
+    out = []
+    for key, entry in points.items():
+        if len(entry["engines"]) < 2:
+            continue
+        spec = entry["spec"]
+        v_scale = _v_scale(entry["engines"], spec.object.mass)
+        observables = {obs: rungs_of(entry["engines"], obs, v_scale) for obs in OBSERVABLES}
+        out.append({"point": key, "label": entry["label"], "regime": _regime(spec),
+                    "spec": {"mass_ratio": spec.mass_ratio, "restitution_right": spec.object.restitution_right,
+                             "n_disks": spec.gas.n_disks, "packing_fraction": spec.gas.packing_fraction,
+                             "tau_b": spec.bath.relaxation_time if spec.bath.enabled else None},
+                    "observables": observables})
+    out.sort(key=lambda p: (-p["spec"]["mass_ratio"], p["spec"]["restitution_right"], p["spec"]["n_disks"]))
+    return out
