@@ -69,7 +69,7 @@ from granratchet_md.stepper import LOG_FULL, NONFINITE, REACHED, SAMPLES_FULL
 from .bath import carried_weight, expected, ou, rebase, unsampled_variance
 from .layout import (C_CAND_DD, C_CAND_OBJ, C_COLL_DD, C_COLL_OBJ, C_KICK, C_NLOG, C_REBASES, C_RING, C_RING_HEAD,
                      C_SAMPLE, C_SAMPLE_BASE, C_VIOL_DD, C_VIOL_OBJ, P_ALPHA_DD, P_DT_SAMPLE, P_EPS2, P_GAMMA, P_K,
-                     P_KICK_A, P_KICK_H, P_KICK_S, P_N, P_N_INTERVALS, P_OBJECTS, P_PREFETCH, P_RATE_DD, P_RATE_OBJ,
+                     P_AT_REST, P_KICK_A, P_KICK_H, P_KICK_S, P_N, P_N_INTERVALS, P_OBJECTS, P_PREFETCH, P_RATE_DD, P_RATE_OBJ,
                      P_REACTION, P_REBASE, P_T_END, P_T_START, P_TB_M, PREFETCH_DEPTH, S_G_MAX, S_INV_W, S_S0,
                      S_S1X, S_S1Y, S_S2, S_T_NEXT, S_T_REF, S_T_W, S_TIME, S_W_MAX, S_W_NOW, Bounds, Consts, Counts,
                      Hit, Spread, Sums, Weight)
@@ -144,18 +144,35 @@ def _pair(rs, n):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _split_kick(gas, rs, kick_a, kick_s):
+def _split_kick(gas, rs, kick_a, kick_s, at_rest):
     """Split bath (Strang: C(h/2) OU(h) C(h/2) per step): exact OU(h) of every disk; returns the
-    new plain sums (weights are all 1 with the split bath)."""
-    s1x = s1y = s2 = 0.0
-    for i in range(gas.shape[0]):
-        vx = kick_a * gas[i, 0] + kick_s * normal(rs)
-        vy = kick_a * gas[i, 1] + kick_s * normal(rs)
+    new plain sums (weights are all 1 with the split bath). With ``at_rest`` the noise is
+    projected onto zero total momentum (each disk's noise minus the mean noise, a second pass):
+    the total momentum only decays, v_i <- a v_i + s (zeta_i - mean zeta)."""
+    n = gas.shape[0]
+    s1x = s1y = s2 = zx = zy = 0.0
+    for i in range(n):
+        ex, ey = normal(rs), normal(rs)
+        vx = kick_a * gas[i, 0] + kick_s * ex
+        vy = kick_a * gas[i, 1] + kick_s * ey
         gas[i, 0] = vx
         gas[i, 1] = vy
+        zx += ex
+        zy += ey
         s1x += vx
         s1y += vy
         s2 += vx * vx + vy * vy
+    if at_rest:
+        dx, dy = kick_s * zx / n, kick_s * zy / n
+        s1x = s1y = s2 = 0.0
+        for i in range(n):
+            vx = gas[i, 0] - dx
+            vy = gas[i, 1] - dy
+            gas[i, 0] = vx
+            gas[i, 1] = vy
+            s1x += vx
+            s1y += vy
+            s2 += vx * vx + vy * vy
     return s1x, s1y, s2
 
 
@@ -303,7 +320,7 @@ def _kick(s, c, t, t_ref, sums, samples, tie, coll_dd, spread):
     """Split-bath kick at time t, then the next candidate time; with ``tie`` the sample due at t
     is written as the mean of the values just before and after the kick (T_g jumps there).
     Returns (sums, bounds, t_next)."""
-    s1x, s1y, s2 = _split_kick(s.gas, s.rng, s.par[P_KICK_A], s.par[P_KICK_S])
+    s1x, s1y, s2 = _split_kick(s.gas, s.rng, s.par[P_KICK_A], s.par[P_KICK_S], s.par[P_AT_REST] != 0.0)
     if tie:
         _sample(s, samples, t, (0.5 * (sums.s1x + s1x), 0.5 * (sums.s1y + s1y), 0.5 * (sums.s2 + s2)),
                 coll_dd, 0.0)

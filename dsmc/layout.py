@@ -62,7 +62,8 @@ P_KICK_S = 16      # split bath: sqrt(T_b/m (1 - exp(-2 Gamma h)))
 P_PREFETCH = 17    # 1: prefetch the rows of the pre-drawn pairs (set from PREFETCH_MIN_DISKS)
 P_OBJECTS = 18     # K, the number of objects (0 without object)
 P_REACTION = 19    # 1: the object acts back on the gas (K = 1); 0: test objects (K >= 2)
-N_PAR = 20
+P_AT_REST = 20     # 1: the split bath's noise projected onto zero total momentum ([dsmc] gas_at_rest)
+N_PAR = 21
 
 # ------------------------------------------------------------------ scalar state slots (sc)
 #: version of the state layout below, stored with every checkpoint (another layout is refused):

@@ -8,7 +8,9 @@ import math
 import numpy as np
 
 from granratchet_md import rng
+from granratchet_md.reductions import column_means
 from granratchet_md.stepper import Stepper as BaseStepper
+from granratchet_md.timescales import timescales
 
 from . import bath as B
 from . import kernel as K
@@ -37,6 +39,21 @@ def n_sample_intervals(duration: float, dt: float) -> int:
     return max(1, int(round(q)) if abs(q - round(q)) < 1e-9 * max(q, 1.0) else int(math.ceil(q)))
 
 
+#: the default split step of a gas held at rest, in units of tau_dd(T_b)
+REST_STEP_FRACTION = 0.5
+
+
+def split_step(spec) -> float | None:
+    """The split bath's step h (None: the exact lazy bath, or no bath): ``[dsmc] bath_step``; a
+    gas held at rest (``gas_at_rest``) needs the split bath, by default at h = tau_dd(T_b)/2
+    (T_g bias below 0.1 %: docs/dsmc.md)."""
+    if not spec.bath.enabled:
+        return None
+    if spec.dsmc.bath_step is None and spec.dsmc.gas_at_rest:
+        return REST_STEP_FRACTION * timescales(spec, T_g=spec.bath.temperature).tau_dd
+    return spec.dsmc.bath_step
+
+
 def constants(spec, body, chi_dd: float, chi_wall: float) -> np.ndarray:
     """``par``: the gas, the bath (exact lazy OU, or the split step), the rates and the window."""
     gas, bath, run = spec.gas, spec.bath, spec.run
@@ -46,7 +63,8 @@ def constants(spec, body, chi_dd: float, chi_wall: float) -> np.ndarray:
     p[L.P_MASS] = gas.mass
     p[L.P_ALPHA_DD] = gas.restitution
     p[L.P_TB_M] = bath.temperature / gas.mass
-    bath_step = spec.dsmc.bath_step if bath.enabled else None
+    bath_step = split_step(spec)
+    p[L.P_AT_REST] = bool(spec.dsmc.gas_at_rest)
     if bath_step is None:
         p[L.P_GAMMA] = bath.gamma          # exact lazy OU (0: bath off)
     else:                                  # Strang splitting: OU(h) kicks of every disk
@@ -83,6 +101,8 @@ def initial_state(spec, seed: int, body, par) -> L.State:
                 epoch=np.zeros(spec.gas.n_disks if objects else 0, dtype=np.int32),
                 seen=np.zeros((spec.gas.n_disks if objects else 0, objects), dtype=np.int32))
     B.fill_maxwellian(s.gas, init, math.sqrt(par[L.P_TB_M]))
+    if par[L.P_AT_REST]:
+        s.gas[:, :2] -= column_means(s.gas[:, :2])
     for k in range(objects):
         s.V[k] = rng.normal(init) * math.sqrt(spec.bath.temperature / spec.object.mass)
     cnt[L.C_RING: L.C_RING + 2 * L.PREFETCH_DEPTH] = -1
@@ -113,7 +133,7 @@ class Stepper(BaseStepper):
         phi = spec.gas.packing_fraction
         self.chi_dd = henderson_contact(phi) if spec.dsmc.enskog else 1.0
         self.chi_wall = wall_contact(phi) if spec.dsmc.enskog else 1.0
-        self.bath_step = spec.dsmc.bath_step if spec.bath.enabled else None
+        self.bath_step = split_step(spec)
         super().__init__(spec, seed)
 
     def initial_state(self) -> L.State:

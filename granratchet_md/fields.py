@@ -163,6 +163,11 @@ def schema_field(check, default=dataclasses.MISSING, doc="", *, optional: bool =
     return field(default=default, metadata={"check": check, "doc": doc, "optional": optional})
 
 
+def optional_true(name, x):
+    """An optional switch: true, or false / unset (stored as None: absent from the canonical form)."""
+    return True if boolean(name, False if x is None else x) else None
+
+
 def optional_positive(name, x):
     """An optional positive number (None: not given)."""
     return None if x is None else positive(name, x)

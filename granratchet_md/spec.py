@@ -27,7 +27,7 @@ from typing import Any
 
 import tomli_w
 
-from .fields import (SpecError, apex, auto_or_non_negative, chaos_control, auto_or_positive, auto_or_positive_or_inf, boolean, box_pair,
+from .fields import (SpecError, apex, auto_or_non_negative, chaos_control, optional_true, auto_or_positive, auto_or_positive_or_inf, boolean, box_pair,
                      majorant_bound, non_negative, optional_positive, positive, positive_int, positive_or_inf, restitution,
                      schema_field, seed_int, shape_name, suggest, vertex_list)
 from .presets import preset_description, preset_names, preset_text
@@ -155,6 +155,10 @@ class DsmcSpec:
                                  '"auto" = exact lazy OU bath; a number = Strang splitting step h')
     test_objects: int = schema_field(positive_int, 1, "K: 1 = the object acting on the gas; K >= 2 = K test "
                                      "objects that do not act back (the N -> infinity limit of one object)")
+    gas_at_rest: bool | None = schema_field(optional_true, None, "control experiment for test objects: the gas "
+                                            "starts at zero total momentum and the bath's noise is projected "
+                                            "onto zero total momentum (split bath; bath_step \"auto\" = "
+                                            "tau_dd(T_b)/2)", optional=True)
 
 
 _SECTIONS = {"gas": GasSpec, "bath": BathSpec, "object": ObjectSpec, "run": RunSpec,
@@ -283,6 +287,9 @@ class Spec:
                             f"{phi_free:.3g} of the free area; must be < {MAX_PACKING_FRACTION}")
         if self.dsmc.test_objects > 1 and self.object is None:
             raise SpecError("dsmc.test_objects", "test objects need an [object]")
+        if self.dsmc.gas_at_rest and self.dsmc.test_objects < 2:
+            raise SpecError("dsmc.gas_at_rest", "a gas held at rest needs test objects (dsmc.test_objects >= 2): "
+                            "an object acting on the gas moves it")
         if self.edmd.molecular_chaos and self.object is None:
             raise SpecError("edmd.molecular_chaos", "the swap control needs an [object]")
         if self.run.sample_interval > self.run.duration:

@@ -98,3 +98,41 @@ def test_swap_is_neutral_in_an_elastic_equilibrium(density, duration):
     kurtosis = result.diagnostics["checks"]["final_velocity_kurtosis"]
     assert abs(kurtosis - 3.0) < 3 * _kurtosis_error(2 * spec.gas.n_disks), kurtosis
     assert s["recollision_fraction"] < 0.01
+
+
+def _rest_spec(mass_ratio, at_rest, n_disks=500, duration=1.0e5):
+    """16 test objects (triangle, alpha_2 = 0.6) in an elastic gas with a strong bath (phi =
+    0.025, tau_b = 50: the gas's centre of mass moves faster than a heavy object follows), held
+    at rest or free."""
+    return load_spec({"gas": {"n_disks": n_disks, "packing_fraction": 0.025, "restitution": 1.0},
+                      "bath": {"relaxation_time": 50.0},
+                      "object": {"shape": "triangle", "side": 10.0, "mass_ratio": mass_ratio, "restitution_right": 0.6},
+                      "run": {"duration": duration, "equilibration": 2000.0, "sample_interval": 5.0, "seed": 5},
+                      "dsmc": {"test_objects": 16, "gas_at_rest": at_rest}})
+
+
+def _z_against_master(spec):
+    s = get_engine("dsmc")(spec, progress=False).summary
+    m = get_engine("master")(spec).summary
+    drift = m["mean_V"] * math.sqrt(s["T_g"] / m["T_g"])
+    return s, (s["eta_gas"] - m["eta"]) / s["eta_gas_err"], (s["mean_V_gas"] - drift) / s["mean_V_gas_err"]
+
+
+@pytest.mark.parametrize("mass_ratio", [10.0, 1.0, 0.1, 0.01])
+def test_test_objects_in_a_gas_at_rest_meet_the_master_equation(mass_ratio):
+    """[dsmc] gas_at_rest: the bath's noise projected onto zero total momentum, so the gas's mean
+    velocity stays 0 (to round-off) and test objects in an elastic gas with a bath perform the
+    master equation's Markov process: eta_gas and <V>_gas within 3 s.e. of master at every mass
+    ratio of the paper (N = 500, M/(N m) up to 0.2)."""
+    s, z_eta, z_V = _z_against_master(_rest_spec(mass_ratio, True))
+    assert abs(s["mean_vx"]) < 1e-12, s["mean_vx"]
+    assert abs(z_eta) < 3 and abs(z_V) < 3, (z_eta, z_V, s["eta_gas"], s["eta_gas_err"])
+
+
+def test_test_objects_in_the_free_gas_feel_its_centre_of_mass_noise():
+    """The control: the same heavy test objects (eps^2 = 0.01) in the free gas, whose centre of
+    mass the bath moves, miss master's eta beyond 3 s.e. (the noise a heavy object cannot
+    follow: measured eta_gas = 1.053 +- 0.013 against master's 0.904), so the test above can
+    fail."""
+    s, z_eta, _ = _z_against_master(_rest_spec(0.01, False))
+    assert z_eta > 3, (z_eta, s["eta_gas"], s["eta_gas_err"])
