@@ -117,6 +117,15 @@ def auto_or_non_negative(name, x):
     return non_negative(name, x)
 
 
+def chaos_control(name, x):
+    """``"none"`` (stored as None: off) or ``"swap"``."""
+    if x is None or x == "none":
+        return None
+    if x != "swap":
+        raise SpecError(name, f'must be "none" or "swap", got {x!r}')
+    return x
+
+
 def shape_name(name, x):
     """One of SHAPES."""
     if x not in SHAPES:
@@ -152,6 +161,11 @@ def schema_field(check, default=dataclasses.MISSING, doc="", *, optional: bool =
     ``optional``: unset (None) means absent, and the canonical form leaves it out (so adding such
     a field changes no spec hash)."""
     return field(default=default, metadata={"check": check, "doc": doc, "optional": optional})
+
+
+def optional_true(name, x):
+    """An optional switch: true, or false / unset (stored as None: absent from the canonical form)."""
+    return True if boolean(name, False if x is None else x) else None
 
 
 def optional_positive(name, x):

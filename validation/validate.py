@@ -43,8 +43,10 @@ PRESETS = {
         "set": {"gas.n_disks": 400, "gas.box": [111.8, 111.8], "run.duration": 1.0e5,
                 "run.equilibration": 1.0e4, "run.sample_interval": 5.0},
         # DSMC samples every 50 (2e4 intervals: errors unchanged, files small), EDMD every 5
-        # (the 64 test objects of dsmc_test for a quarter of that: the same cost and errors)
+        # (the 64 test objects of dsmc_test and dsmc_rest for a quarter of that: the same cost
+        # and errors as 16 over the whole)
         "sim_run": {"dsmc": {"run.duration": 1.0e6, "run.sample_interval": 50.0}, "dsmc_test": {"run.duration": 2.5e5},
+                    "dsmc_rest": {"run.duration": 2.5e5},
                     "edmd": {"run.duration": 1.0e5}},
         "tau_b_over_tau_dd": 137.5,
         "theory_alphas": _THEORY_ALPHAS,
