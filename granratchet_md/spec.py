@@ -170,10 +170,20 @@ _SHAPE_KEYS = {"triangle": {"side"}, "isosceles": {"side", "apex_angle"}, "pisto
                "polygon": {"vertices"}}
 
 
+#: retired keys: (section, key) -> (the value that meant "off", what replaced it); files written
+#: before they retired (stored sweeps) load with that value, any other is refused
+_RETIRED = {("edmd", "decorrelate"): (False, 'the move-away control is retired; edmd.molecular_chaos = "swap" '
+                                             "is the molecular-chaos control")}
+
+
 def _build_section(name: str, cls, raw: dict) -> Any:
     if not isinstance(raw, dict):
         raise SpecError(name, f"must be a table, got {raw!r}")
     raw = dict(raw)
+    for (sec, key), (off, message) in _RETIRED.items():
+        if sec == name and key in raw:
+            if raw.pop(key) is not off:
+                raise SpecError(f"{name}.{key}", message)
     alternatives = {alt for sec, _, alt in _EXCLUSIVE if sec == name}
     valid = {f.name for f in fields(cls)} | alternatives
     for key in raw:

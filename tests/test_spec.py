@@ -178,3 +178,12 @@ def test_redundant_vertex_on_an_edge_is_dropped():
     from granratchet_md.geometry import Body
 
     assert Body.from_spec(spec).n_vertices == 4
+
+
+def test_a_retired_key_loads_off_and_is_refused_on():
+    """Stored sweeps written before [edmd] decorrelate retired still load (false: the same spec
+    as without it); true names its replacement."""
+    base = {"gas": {"n_disks": 10, "box": [20.0, 20.0]}}
+    assert load_spec({**base, "edmd": {"decorrelate": False}}) == load_spec(base)
+    with pytest.raises(SpecError, match="molecular_chaos"):
+        load_spec({**base, "edmd": {"decorrelate": True}})

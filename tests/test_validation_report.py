@@ -106,7 +106,8 @@ def test_the_reproduction_keeps_figures_and_tables_and_no_run_data(validated, tm
     repro = write_reproduction(out, tmp_path / "repro", command="granratchet validate --preset tiny",
                                commit="abc1234", wall_seconds=90.0)
     assert {p.name for p in repro.iterdir()} == {"README.md", "points.md", "fig2_W.png", "fig3_mean_V.png",
-                                                 "fig4_eta.png", "regime_map.png", "ladder.json"}
+                                                 "fig4_eta.png", "regime_map.png", "ladder.json",
+                                                 "ladder_eta_gas.png", "ladder_mean_V_gas.png"}
     assert all(png_ok(p) for p in repro.glob("*.png"))
     readme = (repro / "README.md").read_text()
     assert "`granratchet validate --preset tiny` at commit `abc1234`: 2 min wall" in readme
@@ -204,8 +205,14 @@ def test_the_ladder_json_is_recomputed_from_the_stored_runs(validated):
         for key, obs in p["observables"].items():
             assert obs[0]["step"] is None
             for below, rung in zip(obs, obs[1:]):
-                assert rung["step"] == rung["value"] - below["value"]
+                assert rung["below"] == below["engine"] and rung["step"] == rung["value"] - below["value"]
                 assert rung["step_error"] == math.hypot(rung["error"], below["error"])
                 assert rung["within"] == (abs(rung["step"]) <= 3 * rung["step_error"])
             assert math.isclose(sum(r["step"] for r in obs[1:]), obs[-1]["value"] - obs[0]["value"],
                                 rel_tol=1e-12, abs_tol=1e-12)
+    from validation.ladder import findings
+
+    sentences = findings(points)
+    assert sentences and all(s.startswith("master -> dsmc (adds ") for s in sentences), sentences
+    page = index.read_text()
+    assert page.index("<h2>Findings</h2>") < page.index("<h2>The paper's figures</h2>") < page.index("Pass/fail")

@@ -282,3 +282,62 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return Path(path)
+
+
+#: one colour per rung of the ladder (validation.ladder.RUNGS)
+RUNG_COLOURS = {"master": "k", "dsmc_rest": "tab:cyan", "dsmc_test": "tab:blue", "dsmc": "tab:purple",
+                "dsmc_enskog": "tab:olive", "edmd_swap": "tab:orange", "edmd": "tab:red"}
+LADDER_AXES = {"eta_gas": "eta_gas = T_r_gas / T_g", "mean_V_gas": "<V>_gas / sqrt(T_r/M)",
+               "collision_rate": "object collision rate (above the cut)"}
+
+
+def ladder_figure(points, observable, path) -> Path:
+    """The ladder of one observable (:mod:`validation.ladder`) over the Figs. 3-4 points, one
+    panel per eps^2: at each alpha_2 the rungs side by side in ladder order (left to right), joined
+    by a thin line, with one standard error; a filled symbol marks a step beyond 3 errors from the
+    rung before it, an open one a step within them (the first rung: filled)."""
+    from .ladder import RUNGS
+
+    figure_keys = {"object.mass_ratio", "object.restitution_right"}
+    by_eps = {}
+    for p in points:
+        if set(p["label"]) == figure_keys:
+            by_eps.setdefault(p["spec"]["mass_ratio"], []).append(p)
+    eps_all = sorted(by_eps, reverse=True) or [None]
+    cols = 2 if len(eps_all) > 1 else 1
+    rows = math.ceil(len(eps_all) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(5.4 * cols, 3.4 * rows), squeeze=False)
+    handles = {}
+    width = 0.012
+    for ax, eps2 in zip(axes.flat, eps_all):
+        if eps2 is None:
+            ax.text(0.5, 0.5, "no ladder over alpha_2 found", ha="center", transform=ax.transAxes)
+            continue
+        for p in by_eps[eps2]:
+            rungs = p["observables"][observable]
+            if not rungs:
+                continue
+            alpha = p["spec"]["restitution_right"]
+            xs = [alpha + width * (RUNGS.index(r["engine"]) - 3) for r in rungs]
+            ax.plot(xs, [r["value"] for r in rungs], "-", color="0.6", lw=0.7, zorder=1)
+            for x, r in zip(xs, rungs):
+                colour = RUNG_COLOURS.get(r["engine"], "0.3")
+                filled = r["within"] is not True
+                bar = ax.errorbar([x], [r["value"]], yerr=[r["error"]], fmt="o", ms=3.5, capsize=1.5,
+                                  color=colour, mfc=colour if filled else "white", zorder=2)
+                handles.setdefault(r["engine"], bar)
+        ax.set_title(f"eps^2 = {eps2:g}", fontsize=9)
+        ax.set_xlabel("alpha_2 (restitution of the right faces)")
+        ax.set_ylabel(LADDER_AXES.get(observable, observable), fontsize=8)
+    for ax in list(axes.flat)[len(eps_all):]:
+        ax.set_visible(False)
+    if handles:
+        order = [e for e in RUNGS if e in handles]
+        fig.legend([handles[e] for e in order], order, loc="lower center", ncol=len(order), fontsize=7,
+                   frameon=False)
+    fig.suptitle(f"The ladder of {observable}: each rung adds one ingredient (left to right); "
+                 "filled = a step beyond 3 errors", fontsize=9)
+    fig.tight_layout(rect=(0, 0.06, 1, 0.95))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)

@@ -68,7 +68,8 @@ def _v_scale(by_engine, mass):
 
 def rungs_of(by_engine: dict, key: str, v_scale: float) -> list:
     """The ladder of one observable: a list of rung objects (``engine``, ``ingredient``,
-    ``value``, ``error``, ``step``, ``step_error``, ``within``) over the rungs present."""
+    ``value``, ``error``, ``below`` (the rung the step is taken from), ``step``, ``step_error``,
+    ``within``) over the rungs present."""
     out, below = [], None
     for engine in RUNGS:
         if engine not in by_engine:
@@ -81,11 +82,11 @@ def rungs_of(by_engine: dict, key: str, v_scale: float) -> list:
             continue
         rung = {"engine": engine, "ingredient": INGREDIENTS[engine], "value": value,
                 "error": error if is_simulation(engine) else 0.0,
-                "step": None, "step_error": None, "within": None}
+                "below": None, "step": None, "step_error": None, "within": None}
         if below is not None:
             step = value - below["value"]
             step_error = math.hypot(rung["error"], below["error"])
-            rung.update(step=step, step_error=step_error,
+            rung.update(below=below["engine"], step=step, step_error=step_error,
                         within=bool(abs(step) <= WITHIN * step_error) if step_error > 0 else step == 0.0)
         out.append(rung)
         below = rung
@@ -124,4 +125,31 @@ def ladders(records) -> list:
                              "tau_b": spec.bath.relaxation_time if spec.bath.enabled else None},
                     "observables": observables})
     out.sort(key=lambda p: (-p["spec"]["mass_ratio"], p["spec"]["restitution_right"], p["spec"]["n_disks"]))
+    return out
+
+
+def findings(points, observables=("eta_gas", "mean_V_gas")) -> list:
+    """Sentences read off the ladders: per step (a rung and the rung below it that ran) and
+    observable, at how many points it lies beyond 3 errors, and its largest there (the point
+    named). A step over skipped rungs carries their ingredients too, and says so."""
+    out = []
+    for obs in observables:
+        steps = {}
+        for p in points:
+            for r in p["observables"][obs]:
+                if r["step"] is not None:
+                    steps.setdefault((r["below"], r["engine"]), []).append((p, r))
+        for (below, engine), found in sorted(steps.items(), key=lambda kv: (RUNGS.index(kv[0][1]),
+                                                                          RUNGS.index(kv[0][0]))):
+            skipped = RUNGS[RUNGS.index(below) + 1:RUNGS.index(engine)]
+            adds = "; ".join(INGREDIENTS[e] for e in skipped + (engine,))
+            head = f"{below} -> {engine} (adds {adds})"
+            beyond = [(p, r) for p, r in found if not r["within"]]
+            if not beyond:
+                out.append(f"{head}: the step in {obs} is within 3 errors at all {len(found)} points.")
+                continue
+            p, r = max(beyond, key=lambda pr: abs(pr[1]["step"]))
+            where = ", ".join(f"{k.split('.')[-1]} = {v:g}" for k, v in p["label"].items())
+            out.append(f"{head}: the step in {obs} lies beyond 3 errors at {len(beyond)} of {len(found)} "
+                       f"points, the largest {r['step']:+.3g} +- {r['step_error']:.2g} ({where}).")
     return out

@@ -1,7 +1,8 @@
 """The validation report: one static HTML page with PNG figures that a browser opens offline.
 
 ``build_report(DIR, REPORT)`` reads every sweep and regime map stored under DIR and writes
-REPORT/index.html with the paper's Figs. 2-4, the ladder of descriptions (and REPORT/ladder.json),
+REPORT/index.html: findings read off the ladder of descriptions first, then the paper's Figs. 2-4,
+the ladder (its figures, its table and REPORT/ladder.json),
 the regime map(s), the pass/fail table per
 engine pair with the worst deviations named, the failed runs, and the provenance (specs,
 seeds, versions, run times). Figures are files next to the page, referenced relatively.
@@ -268,7 +269,12 @@ def build_report(root, report_dir) -> Path:
     body = [f"<h1>granratchet validation report</h1><p>generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} "
             f"from <code>{_e(root.resolve())}</code>; {len(records)} finished runs, {len(errors)} failed; "
             f"engines available in this installation: {_e(', '.join(available_engines()) or 'none')}.</p>"]
-    body.append("<h2>Pass/fail per engine pair (every spec run by both engines)</h2>" + verdict_section(comparisons))
+    points = ladder.ladders(records)
+    found = ladder.findings(points)
+    if found:
+        body.append("<h2>Findings</h2><p>Read off the ladder of descriptions (below): each rung adds one "
+                    "ingredient of the physics, and its step is what that ingredient changes.</p><ul>"
+                    + "".join(f"<li>{_e(f)}</li>" for f in found) + "</ul>")
 
     figs = []
     f2 = figures.fig2_W(records, manifests, report_dir / "fig2_W.png")
@@ -288,9 +294,12 @@ def build_report(root, report_dir) -> Path:
     f4 = figures.fig4_eta(records, manifests, report_dir / "fig4_eta.png")
     figs.append(_figure("Fig. 4", f4, "eta = T_r/T_g vs alpha_2 for each eps^2; no V_th is used."))
     body.append("<h2>The paper's figures</h2>" + "\n".join(figs))
-    points = ladder.ladders(records)
     (report_dir / "ladder.json").write_text(json.dumps(points, indent=1) + "\n")
-    body.append("<h2>The ladder of descriptions</h2>" + ladder_section(points))
+    ladder_figs = [_figure(f"Ladder of {obs}", figures.ladder_figure(points, obs, report_dir / f"ladder_{obs}.png"),
+                           f"{obs} at every rung of the ladder over the Figs. 3-4 points (ladder order left to "
+                           "right at each alpha_2; filled: a step beyond 3 errors)") for obs in ("eta_gas", "mean_V_gas")]
+    body.append("<h2>The ladder of descriptions</h2>" + "\n".join(ladder_figs) + ladder_section(points))
+    body.append("<h2>Pass/fail per engine pair (every spec run by both engines)</h2>" + verdict_section(comparisons))
     (report_dir / "points.md").write_text(points_markdown(records, comparisons) + "\n" + thresholds_text() + "\n")
     body.append("<p>Every simulated point, with its theory values and verdict: <a href='points.md'>points.md</a>.</p>")
 

@@ -23,7 +23,8 @@ from .limit import every_comparison
 from .report import build_report
 from .store import load_runs
 
-FIGURES = ("fig2_W.png", "fig3_mean_V.png", "fig4_eta.png", "regime_map_0.png", "points.md", "ladder.json")
+FIGURES = ("fig2_W.png", "fig3_mean_V.png", "fig4_eta.png", "regime_map_0.png", "points.md", "ladder.json",
+           "ladder_eta_gas.png", "ladder_mean_V_gas.png")
 
 
 def worst_errors(records) -> dict:
