@@ -67,8 +67,10 @@ def write_reproduction(run_dir, out_dir, *, command: str, commit: str, wall_seco
              f"`{command}` at commit `{commit}`: {wall_seconds / 60:.0f} min wall on the 2-core machine, "
              f"{len(records)} runs. Figures: Fig. 2 (`fig2_W.png`), Fig. 3 (`fig3_mean_V.png`), "
              "Fig. 4 (`fig4_eta.png`), the regime map (`regime_map.png`); every simulated point in "
-             "`points.md`.", "",
+             "`points.md`; the ladder of descriptions in `ladder.json` (per point and observable, each rung's "
+             "value and its step to the rung below) and `ladder_eta_gas.png`, `ladder_mean_V_gas.png`.", "",
              "![Fig. 3](fig3_mean_V.png)", "", "![Fig. 4](fig4_eta.png)", "",
+             "![The ladder of eta](ladder_eta_gas.png)", "",
              "| sweep | engine | runs | target error | target met | worst error of <V>/sqrt(T_r/M) "
              "| worst relative error of eta | rms of <u>/err |",
              "|---|---|---|---|---|---|---|---|"]
