@@ -112,13 +112,14 @@ class Stepper:
         return None
 
     # ------------------------------------------------------------------ shared
-    def velocity_kurtosis(self) -> float:
+    def velocity_kurtosis(self) -> float | None:
         """<u^4> / <u^2>^2 of the disks' velocity components about their means, now (3 for a
-        Maxwellian; dimensionless)."""
+        Maxwellian; dimensionless); None where it is not defined (no spread: one disk)."""
         u = self.velocities()
         u = u - column_means(u)
         u2 = u * u
-        return mean(u2 * u2) / mean(u2) ** 2
+        second = mean(u2)
+        return mean(u2 * u2) / second ** 2 if second > 0.0 else None
 
     def advance(self, t_target: float) -> None:
         """Run every event before simulation time ``t_target``; the state at the stop is left as

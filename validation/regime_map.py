@@ -329,3 +329,63 @@ def write_outputs(out_dir) -> tuple:
     stored = json.loads((out_dir / MAP_FILE).read_text())
     write_json(out_dir / MAP_FILE, {**stored, "points": points})
     return png, md
+
+
+def plot_ladder_map(points, path) -> Path | None:
+    """PNG: the ladder on the regime map, one panel per step (a rung and the rung below it that
+    ran): at each map point a green circle where the step lies within 3 errors in every ladder
+    observable, a red cross where it does not (:mod:`validation.ladder`), with the regime
+    boundaries. None when no ladder point lies on a map."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .ladder import RUNGS
+
+    # the three log10 ratios add up to 0: any two of them place a point
+    names = ("log10_tau_b_over_tau_dd", "log10_tau_dd_over_tau_dr0", "log10_tau_dr0_over_tau_b")
+    steps = {}
+    for p in points:
+        given = {k: p["label"][k] for k in names if k in p["label"]}
+        if len(given) < 2:
+            continue
+        third = -sum(given.values())
+        x = given.get(names[0], third)
+        y = given.get(names[2], third)             # log10(tau_dr0/tau_b)
+        verdicts = {}
+        for rungs in p["observables"].values():
+            for r in rungs:
+                if r["step"] is not None:
+                    key = (r["below"], r["engine"])
+                    verdicts[key] = verdicts.get(key, True) and bool(r["within"])
+        for key, within in verdicts.items():
+            steps.setdefault(key, []).append((x, y, within))
+    if not steps:
+        return None
+    order = sorted(steps, key=lambda k: (RUNGS.index(k[1]), RUNGS.index(k[0])))
+    cols = min(len(order), 3)
+    rows = math.ceil(len(order) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.4 * cols, 3.8 * rows), squeeze=False)
+    xs = [x for k in order for x, _, _ in steps[k]]
+    ys = [y for k in order for _, y, _ in steps[k]]
+    xlim = (min(min(xs), 0.0) - 0.4, max(xs) + 0.4)
+    ylim = (min(min(ys), -max(xs)) - 0.4, max(max(ys), 0.0) + 0.4)
+    for ax, key in zip(axes.flat, order):
+        _boundaries(ax, xlim, ylim)
+        for x, y, within in steps[key]:
+            ax.plot([x], [y], "o" if within else "X", color="tab:green" if within else "tab:red", ms=8)
+        beyond = sum(not w for _, _, w in steps[key])
+        ax.set_title(f"{key[0]} -> {key[1]}: beyond 3 errors at {beyond} of {len(steps[key])}", fontsize=8)
+        ax.set_xlim(*xlim)
+        ax.set_ylim(*ylim)
+        ax.set_xlabel("log10(tau_b / tau_dd)", fontsize=8)
+        ax.set_ylabel("log10(tau_dr0 / tau_b)", fontsize=8)
+    for ax in list(axes.flat)[len(order):]:
+        ax.set_visible(False)
+    fig.suptitle("Where each step of the ladder holds: green, within 3 errors in eta_gas, <V>_gas and the "
+                 "collision rate; red, not", fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1, 0.94))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)

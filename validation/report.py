@@ -298,6 +298,12 @@ def build_report(root, report_dir) -> Path:
     ladder_figs = [_figure(f"Ladder of {obs}", figures.ladder_figure(points, obs, report_dir / f"ladder_{obs}.png"),
                            f"{obs} at every rung of the ladder over the Figs. 3-4 points (ladder order left to "
                            "right at each alpha_2; filled: a step beyond 3 errors)") for obs in ("eta_gas", "mean_V_gas")]
+    ladder_map = regime_map.plot_ladder_map(points, report_dir / "ladder_map.png")
+    if ladder_map is not None:
+        ladder_figs.append(_figure("The ladder on the regime map", ladder_map,
+                                   "one panel per step of the ladder at the map points: green where the step lies "
+                                   "within 3 errors in eta_gas, <V>_gas and the collision rate, red where not; "
+                                   "x = log10(tau_b/tau_dd), y = log10(tau_dr0/tau_b), the paper's regime boundaries"))
     body.append("<h2>The ladder of descriptions</h2>" + "\n".join(ladder_figs) + ladder_section(points))
     body.append("<h2>Pass/fail per engine pair (every spec run by both engines)</h2>" + verdict_section(comparisons))
     (report_dir / "points.md").write_text(points_markdown(records, comparisons) + "\n" + thresholds_text() + "\n")

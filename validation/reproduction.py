@@ -24,7 +24,7 @@ from .report import build_report
 from .store import load_runs
 
 FIGURES = ("fig2_W.png", "fig3_mean_V.png", "fig4_eta.png", "regime_map_0.png", "points.md", "ladder.json",
-           "ladder_eta_gas.png", "ladder_mean_V_gas.png")
+           "ladder_eta_gas.png", "ladder_mean_V_gas.png", "ladder_map.png")
 
 
 def worst_errors(records) -> dict:
@@ -68,7 +68,8 @@ def write_reproduction(run_dir, out_dir, *, command: str, commit: str, wall_seco
              f"{len(records)} runs. Figures: Fig. 2 (`fig2_W.png`), Fig. 3 (`fig3_mean_V.png`), "
              "Fig. 4 (`fig4_eta.png`), the regime map (`regime_map.png`); every simulated point in "
              "`points.md`; the ladder of descriptions in `ladder.json` (per point and observable, each rung's "
-             "value and its step to the rung below) and `ladder_eta_gas.png`, `ladder_mean_V_gas.png`.", "",
+             "value and its step to the rung below), `ladder_eta_gas.png`, `ladder_mean_V_gas.png` and "
+             "`ladder_map.png` (where on the regime map each step lies within its errors).", "",
              "![Fig. 3](fig3_mean_V.png)", "", "![Fig. 4](fig4_eta.png)", "",
              "![The ladder of eta](ladder_eta_gas.png)", "",
              "| sweep | engine | runs | target error | target met | worst error of <V>/sqrt(T_r/M) "
