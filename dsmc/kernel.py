@@ -3,12 +3,18 @@
 Time is exact by default (no time step). The process is a Markov jump process (disk-disk and
 object-disk collisions) on top of independent Ornstein-Uhlenbeck velocities (eq. "bath"). It is
 simulated by uniformisation: candidate events form a Poisson process of rate
-``R = R_dd + R_obj = sigma N (N-1) chi_dd g_max / A + C~ N chi_wall w_max / A``; a disk-disk
+``R = R_dd + R_obj = sigma N (N-1) chi_dd g_max / A + K W N chi_wall w_max / A``; a disk-disk
 candidate (a random pair) is accepted with probability ``|g| / g_max``, an object candidate (a
-random disk j and a surface element theta ~ F(theta)) with probability
-``max(0, -(v_j - V x).k_perp) / w_max``. This gives exactly the pair rate
+random disk j and one of the K objects) with probability ``Phi(w) / (W w_max)``, where
+``w = v_j - V x``, ``Phi(w) = C~ int F(theta) max(0, -w.k_perp) dtheta = |w| width(w)`` and W
+the body's largest width (:func:`granratchet_md.geometry.impact_flux`); the contact normal of
+an accepted candidate is drawn with density ``F(theta) max(0, -w.k_perp)``
+(:func:`granratchet_md.geometry.sample_impact`). This gives exactly the pair rate
 ``(2 sigma / A) |g|`` (impact direction then sampled with density ~ |g.n|) and the object rate
-``(C~ / A) F(theta) max(0, -(v_j - V x).k_perp)`` of issue 4 (eq. "trate", "trated").
+``(C~ / A) F(theta) max(0, -(v_j - V x).k_perp)`` of issue 4 (eq. "trate", "trated"). Testing
+the disk against the whole surface at once accepts ``<|w|> <width> / (W w_max)``, about 24 %
+for a triangle at k = 5, against ``<max(0, -w.n)> / w_max`` = 8 % for one surface element drawn
+from F (docs/dsmc.md, "Test objects").
 
 Bath, exact and lazy: every disk row stores its velocity at the time it was last touched and
 ``w_i = exp(Gamma (t_i - t_ref))``; whenever a disk takes part in a candidate at time t its
@@ -25,16 +31,16 @@ The gas sums are kept as conditional expectations given the lazy state (Rao-Blac
 ``S1 = sum w_i v_i``, ``S2 = sum w_i^2 |v_i|^2``, ``S0 = sum w_i^2`` give
 ``E sum v(t) = S1 / W`` and ``E sum |v(t)|^2 = S2 / W^2 + 2 T_b/m (N - S0 / W^2)`` in O(1), so
 samples and the majorants never advance every disk. The majorants follow the gas temperature
-``T_est`` from these sums: ``g_max = k sqrt(2 T_est/m)`` (the relative velocity of a Maxwellian
-pair exceeds it with probability exp(-k^2/2)) and ``w_max = k sqrt(T_est/m) + |u - V x|``
-(u = mean gas velocity; with K objects the largest |u - V| of them, which lies at the smallest
+``T_est`` from these sums: ``g_max = k sqrt(2 T_est/m)`` and ``w_max = k sqrt(T_est/m) + |u - V x|``
+(the relative speed of a Maxwellian pair exceeds g_max, and a disk's speed about the mean
+exceeds k sqrt(T_est/m), with probability exp(-k^2/2); u = mean gas velocity; with K objects the largest |u - V| of them, which lies at the smallest
 or the largest V: the kernel carries that spread (``Spread``) and rescans the K velocities only
 when an extreme one moves inwards, so an object collision costs O(1) on average, not O(K)); they
 are refreshed every few candidates and after every object collision, between candidates, so the
 thinning stays exact; a candidate that exceeds its bound is
 accepted and counted as a violation (reported in the diagnostics). For a Maxwellian gas at the
-default k = 5 violations occur at 4e-6 per candidate and cut the rate by 2 Q(k) = 6e-7 (Q the
-normal tail); the measured fraction is in ``RunResult.diagnostics``.
+default k = 5 violations occur at 4e-6 per candidate and cut either rate by at most 2 Q(k) = 6e-7
+(Q the normal tail); the measured fraction is in ``RunResult.diagnostics``.
 
 Optional split bath (``[dsmc] bath_step = h``): the lazy OU is switched off and every disk gets
 the exact OU(h) at the times (k + 1/2) h (Strang splitting, O(h^2) bias, docs/dsmc.md).
@@ -59,7 +65,7 @@ import math
 import numpy as np
 from numba import njit
 
-from granratchet_md.geometry import sample_surface
+from granratchet_md.geometry import impact_flux, sample_impact
 from granratchet_md.prefetch import prefetch_row
 from granratchet_md.records import (LOG_APPROACH, LOG_DISK, LOG_NX, LOG_NY, LOG_OBJECT, LOG_RECOLLISION,
                                     LOG_TIME, LOG_U, LOG_V_AFTER, LOG_V_BEFORE)
@@ -237,15 +243,15 @@ def _disk_candidate(s, c, sums, g_max, weight):
 
 @njit(cache=True, _nrt=False, inline="always")
 def _object_candidate(s, c, sums, V, w_max, weight):
-    """Eq. "rules" between a random disk and a surface element theta ~ F(theta), accepted with
-    probability max(0, -(v - V x).k_perp) / w_max; the disk gets the opposite impulse unless the
-    object is a test object (``c.reaction`` False). Returns (sums, :class:`layout.Hit`)."""
+    """Eq. "rules" between a random disk and the object, accepted with probability
+    Phi(w) / (W w_max) (:func:`geometry.impact_flux`, w = v - V x); the contact normal is then
+    drawn with density F(theta) max(0, -w.k_perp) (:func:`geometry.sample_impact`). The disk
+    gets the opposite impulse unless the object is a test object (``c.reaction`` False).
+    Returns (sums, :class:`layout.Hit`)."""
     gas, rs = s.gas, s.rng
     s1x, s1y, s2, s0 = sums
     w_now, inv_w = weight
     j = np.int64(uniform(rs) * gas.shape[0])
-    theta, alpha = sample_surface(s.table, uniform(rs), uniform(rs))
-    sin_t, cos_t = math.sin(theta), math.cos(theta)
     vx, vy, wj = gas[j, 0], gas[j, 1], gas[j, 2]
     u = uniform(rs) * w_max
     s1x -= wj * vx
@@ -254,23 +260,25 @@ def _object_candidate(s, c, sums, V, w_max, weight):
     s0 -= wj * wj
     if c.bath:
         vx, vy = ou(vx, vy, wj * inv_w, c.tb_m, rs)
-    w = (vx - V) * sin_t - vy * cos_t        # (v - V x) . k_perp, < 0 when approaching
-    violated = -w > w_max
-    accepted = u < -w
-    V_after = V
+    flux = impact_flux(s.table, vx - V, vy)
+    violated = flux > w_max
+    accepted = u < flux
+    V_after, nx, ny, approach = V, 0.0, 0.0, 0.0
     u_gas = (s1x * inv_w + vx) / gas.shape[0]   # E sum v_x of the others, plus this disk's v_x
     if accepted:
-        f = (1.0 + alpha) * w / (1.0 + c.eps2 * sin_t * sin_t)
-        V_after = V + c.eps2 * sin_t * f
+        nx, ny, alpha = sample_impact(s.table, vx - V, vy, flux, uniform(rs), uniform(rs))
+        approach = -((vx - V) * nx + vy * ny)
+        f = (1.0 + alpha) * approach / (1.0 + c.eps2 * nx * nx)
+        V_after = V - c.eps2 * nx * f
         if c.reaction:
-            vx -= sin_t * f
-            vy += cos_t * f
+            vx += nx * f
+            vy += ny * f
     gas[j, 0], gas[j, 1], gas[j, 2] = vx, vy, w_now
     s1x += w_now * vx
     s1y += w_now * vy
     s2 += w_now * w_now * (vx * vx + vy * vy)
     s0 += w_now * w_now
-    return Sums(s1x, s1y, s2, s0), Hit(V_after, accepted, violated, sin_t, -cos_t, j, u_gas, -w)
+    return Sums(s1x, s1y, s2, s0), Hit(V_after, accepted, violated, nx, ny, j, u_gas, approach)
 
 
 @njit(cache=True, _nrt=False, inline="always")

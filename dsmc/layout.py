@@ -5,8 +5,8 @@ of the time t_i the disk was last touched (:mod:`dsmc.kernel`). ``par`` float64:
 ``sc`` float64: the scalar state (time, next candidate, V, majorants, the lazy gas sums).
 ``cnt`` int64: counters, the sample and kick indices, the rows of the collision log in use, the
 ring of pre-drawn pairs. ``rng``: the
-xoshiro256** state of the dynamics. ``table``: the body's surface table
-(:attr:`granratchet_md.geometry.Body.surface_table`). ``V`` (K,): the velocities of the K
+xoshiro256** state of the dynamics. ``table``: the body's impact table
+(:attr:`granratchet_md.geometry.Body.impact_table`). ``V`` (K,): the velocities of the K
 objects (``[dsmc] test_objects``), ``V_start`` (K,) theirs at the start of the measured window.
 ``epoch`` (N,) int32: the disk-disk collisions of each disk so far; ``seen`` (N, K) int32:
 ``epoch + 1`` of disk j at its last collision with object k (0: none). An object collision is a
@@ -25,7 +25,7 @@ State = namedtuple("State", ["gas", "sc", "cnt", "par", "rng", "table", "V", "V_
 # ------------------------------------------------------------------ the kernel's registers
 #: the lazy gas sums S1 = sum w v (x, y), S2 = sum w^2 |v|^2, S0 = sum w^2 (:mod:`dsmc.bath`)
 Sums = namedtuple("Sums", ["s1x", "s1y", "s2", "s0"])
-#: the majorants of the disk-disk |g| and of an object's approach speed, and 1 / R
+#: the majorants of the disk-disk |g| and of a disk's speed relative to an object, and 1 / R
 Bounds = namedtuple("Bounds", ["g_max", "w_max", "inv_rate"])
 #: the OU weight W = exp(Gamma (t_w - t_ref)) of the last candidate and 1 / W
 Weight = namedtuple("Weight", ["w", "inv_w"])
@@ -49,7 +49,7 @@ P_TB_M = 3         # T_b / m
 P_GAMMA = 4        # Gamma = 1 / tau_b (0: bath off)
 P_EPS2 = 5         # eps^2 = m / M
 P_RATE_DD = 6      # sigma N (N-1) chi_dd / A: R_dd = P_RATE_DD * g_max
-P_RATE_OBJ = 7     # C~ N chi_wall / A: R_obj = P_RATE_OBJ * w_max (0 without object)
+P_RATE_OBJ = 7     # K W N chi_wall / A (W the body's largest width): R_obj = P_RATE_OBJ * w_max (0 without object)
 P_K = 8            # majorant factor k
 P_T_START = 9      # start of the measured window
 P_T_END = 10       # end of the measured window

@@ -18,8 +18,8 @@ from . import layout as L
 
 #: candidates per chunk (a chunk is the unit of progress reports, Ctrl-C and checkpoints)
 CANDIDATES_PER_CHUNK = 2.0e7
-#: the surface table of a gas without object (never sampled: its candidate rate is 0)
-NO_BODY_TABLE = np.array([1.0, 0.0, 1.0, 1.0, 1.0, 0.0, 1.0])
+#: the impact table of a gas without object (never sampled: its candidate rate is 0)
+NO_BODY_TABLE = np.array([1.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0])
 
 
 def henderson_contact(phi: float) -> float:
@@ -74,7 +74,7 @@ def constants(spec, body, chi_dd: float, chi_wall: float) -> np.ndarray:
     objects = spec.dsmc.test_objects if body is not None else 0
     p[L.P_EPS2] = spec.mass_ratio if body is not None else 0.0
     p[L.P_RATE_DD] = gas.diameter * n * (n - 1) * chi_dd / gas.area
-    p[L.P_RATE_OBJ] = objects * body.perimeter * n * chi_wall / gas.area if body is not None else 0.0
+    p[L.P_RATE_OBJ] = objects * body.impact_width * n * chi_wall / gas.area if body is not None else 0.0
     p[L.P_OBJECTS] = objects
     p[L.P_REACTION] = objects == 1
     p[L.P_K] = spec.dsmc.majorant_factor
@@ -96,7 +96,7 @@ def initial_state(spec, seed: int, body, par) -> L.State:
     objects = int(par[L.P_OBJECTS])
     s = L.State(gas=np.empty((spec.gas.n_disks, 3)), sc=sc, cnt=cnt, par=par,
                 rng=rng.seed_state(seed, rng.STREAM_DYNAMICS),
-                table=body.surface_table if body is not None else NO_BODY_TABLE,
+                table=body.impact_table if body is not None else NO_BODY_TABLE,
                 V=np.zeros(max(objects, 1)), V_start=np.full(max(objects, 1), math.nan),
                 epoch=np.zeros(spec.gas.n_disks if objects else 0, dtype=np.int32),
                 seen=np.zeros((spec.gas.n_disks if objects else 0, objects), dtype=np.int32))

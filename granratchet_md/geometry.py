@@ -284,35 +284,67 @@ class Body:
             dist = np.where(inside, -dist, dist)
         return dist - self.r_e
 
-    # ----------------------------------------------------------------- sampling (DSMC)
+    # ----------------------------------------------------------------- impacts (DSMC)
     @property
-    def surface_table(self) -> np.ndarray:
-        """Flat float64 table for :func:`sample_surface`.
+    def impact_width(self) -> float:
+        """The largest width of the contact surface (units of sigma): the polygon's diameter
+        (its largest vertex distance) plus ``2 r_e``. A disk with relative velocity w meets the
+        surface at the rate (per unit density) ``Phi(w) = |w| width(w)``, the width seen across
+        w, so ``Phi(w) <= |w| impact_width``: the DSMC object majorant."""
+        d = self.vertices[:, None, :] - self.vertices[None, :, :]
+        return float(np.max(np.hypot(d[..., 0], d[..., 1])) + 2.0 * self.r_e)
 
-        Layout: ``[n, arc_total, alpha_left, alpha_right, cum_weight[n], theta[n], alpha[n]]``
-        with ``arc_total = 2 pi r_e / C~`` the arcs' share of F.
+    @property
+    def impact_table(self) -> np.ndarray:
+        """Flat float64 table for :func:`impact_flux` and :func:`sample_impact`.
+
+        Layout: ``[n, 2 r_e / W, alpha_left, alpha_right, nx[n], ny[n], L[n] / W, alpha[n]]``
+        with ``W`` = :attr:`impact_width`, so fluxes come out in units of speed.
         """
-        n = self.n_vertices
-        cum = self.arc_density * TWO_PI + np.cumsum(self.face_weight)
-        cum[-1] = 1.0
-        return np.concatenate([[n, self.arc_density * TWO_PI, self.alpha_left, self.alpha_right],
-                               cum, self.face_theta, self.face_alpha])
+        w = self.impact_width
+        return np.concatenate([[self.n_vertices, 2.0 * self.r_e / w, self.alpha_left, self.alpha_right],
+                               self.normals[:, 0], self.normals[:, 1], self.edge_lengths / w,
+                               self.face_alpha])
 
 
 @njit(cache=True, _nrt=False)
-def sample_surface(table, u1, u2):
-    """Surface element drawn with probability F(theta) dtheta from two uniforms in [0, 1).
-
-    Returns ``(theta, alpha)``. ``table`` is :attr:`Body.surface_table`.
-    """
+def impact_flux(table, wx, wy):
+    """``Phi(w) / W`` (units of speed): the rate at which a disk with velocity ``w = v - V x``
+    relative to the body meets its contact surface, per unit density and per unit of the
+    largest width ``W`` (:attr:`Body.impact_width`); ``C~ int F(theta) max(0, -w.k_perp) dtheta``
+    (eq. "trate") = ``sum_i L_i max(0, -w.n_i) + 2 r_e |w|`` (the arcs cover every direction
+    once), at most ``|w|``. ``table`` is :attr:`Body.impact_table`."""
     n = int(table[0])
-    arc_total = table[1]
-    if u1 < arc_total:
-        theta = TWO_PI * u2
-        if math.sin(theta) >= -FLAT_TOLERANCE:
-            return theta, table[3]
-        return theta, table[2]
+    flux = table[1] * math.sqrt(wx * wx + wy * wy)
     for i in range(n):
-        if u1 < table[4 + i]:
-            return table[4 + n + i], table[4 + 2 * n + i]
-    return table[4 + 2 * n - 1], table[4 + 3 * n - 1]
+        approach = -(wx * table[4 + i] + wy * table[4 + n + i])
+        if approach > 0.0:
+            flux += table[4 + 2 * n + i] * approach
+    return flux
+
+
+@njit(cache=True, _nrt=False)
+def sample_impact(table, wx, wy, flux, u1, u2):
+    """The contact normal of a disk with relative velocity w that meets the surface, drawn with
+    density ``F(theta) max(0, -w.k_perp)`` (eq. "trate") from two uniforms in [0, 1); ``flux``
+    is :func:`impact_flux` of w. On an arc the normal is ``-w / |w|`` turned by phi with
+    ``sin(phi)`` uniform in [-1, 1] (density cos phi). Call it only for ``flux > 0``.
+    Returns ``(n_x, n_y, alpha)``."""
+    n = int(table[0])
+    s = math.sqrt(wx * wx + wy * wy)
+    pick = u1 * flux - table[1] * s
+    if pick < 0.0:
+        sin_p = 2.0 * u2 - 1.0
+        cos_p = math.sqrt(1.0 - sin_p * sin_p)
+        ax, ay = -wx / s, -wy / s
+        nx, ny = cos_p * ax - sin_p * ay, sin_p * ax + cos_p * ay
+        return nx, ny, table[3] if nx >= -FLAT_TOLERANCE else table[2]
+    last = 0
+    for i in range(n):
+        approach = -(wx * table[4 + i] + wy * table[4 + n + i])
+        if approach > 0.0:
+            last = i
+            pick -= table[4 + 2 * n + i] * approach
+            if pick < 0.0:
+                break
+    return table[4 + last], table[4 + n + last], table[4 + 3 * n + last]

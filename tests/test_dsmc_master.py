@@ -1,13 +1,22 @@
 """Regime (iii): DSMC against the exact master equation of the object (engine ``master``).
 
-The paper's triangle (alpha_1 = 1, alpha_2 = 0.5, alpha_dd = 0.9, tau_b = 137.5) with
-eps^2 = 1 so that V relaxes in a few collisions. The gas is barely touched by the object
-(tau_dd < tau_b < tau_dr0), so P(V) is the stationary solution of eq. "boleq" with a Maxwellian
-gas; the master equation is solved at the T_g measured by DSMC.
+The paper's triangle (alpha_1 = 1, alpha_2 = 0.5, tau_b = 137.5) with eps^2 = 1 so that V
+relaxes in a few collisions, as 16 test objects in an elastic gas held at rest (``[dsmc]
+gas_at_rest``): the gas is exactly Maxwellian at T_b with its centre of mass fixed, and each
+object performs exactly the master equation's Markov process (eq. "boleq"), which is solved at
+the T_g measured by DSMC. (With the paper's alpha_dd = 0.9 and one object acting on the gas, the
+gas's own non-Gaussian shape, its centre-of-mass noise and the object's feedback move eta by
+~1.5 standard errors of such a run on average, over ten seeds: the ladder's rungs above master.)
 
-The run (1.5e6 time units, ~600k object collisions, ~15 s) resolves every moment but xi to
-better than 1/3 of 5 %, so a 5 % defect fails by more than 3 standard errors; xi (a small third
-moment) is resolved to ~2.5 % (a 10 % defect fails).
+The run (3e5 time units, ~2.4M object collisions) resolves every moment but xi to better than
+1/3 of 5 %, so a 5 % defect fails by more than 3 standard errors; xi (a small third moment) is
+resolved to ~1.5 % (a 10 % defect fails). The collision rate compared is the uncut one
+(``collision_rate_all``), master's omega_c counting every collision.
+
+The jump counts' chi^2 assumes Poisson counts. Test objects share the gas's N disks: a disk's
+velocity serves about K omega_c tau_dd / N object collisions before a disk-disk collision
+renews it, and the summed counts are overdispersed by about that much (0.14 at K = 64, where
+mean z^2 - 1 is 0.02-0.15 over three seeds; 0.035 at K = 16, a third of the test's 3 sqrt(2/dof)).
 """
 
 import numpy as np
@@ -21,8 +30,9 @@ from theory.collision_integrals import CollisionModel
 
 @pytest.fixture(scope="module")
 def comparison():
-    spec = (load_spec("triangle").replace("object.mass", 1.0).replace("run.duration", 1.5e6)
-            .replace("run.equilibration", 500.0).replace("run.sample_interval", 5.0))
+    spec = load_spec("triangle").replace({"object.mass": 1.0, "gas.restitution": 1.0, "run.duration": 3.0e5,
+                                          "run.equilibration": 500.0, "run.sample_interval": 5.0,
+                                          "dsmc.test_objects": 16, "dsmc.gas_at_rest": True})
     result = dsmc.run(spec, progress=False)
     model = CollisionModel.from_spec(spec, n_theta=16)
     return spec, result, model, master.solve(model, result.summary["T_g"])
@@ -33,7 +43,7 @@ def test_regime_is_iii(comparison):
 
 
 @pytest.mark.parametrize("key, exact", [("mean_V", "mean_V"), ("eta", "eta"), ("T_r", "T_r"), ("xi", "xi"),
-                                        ("collision_rate", "omega_c")])
+                                        ("collision_rate_all", "omega_c")])
 def test_moments_agree_with_master(comparison, key, exact):
     """Within 3 standard errors, and the standard error small enough that a 5 % defect (10 % for
     xi) would fail."""
@@ -47,18 +57,14 @@ def test_moments_agree_with_master(comparison, key, exact):
 
 def expected_jumps(model, T_g, edges, time_at, n_points=6):
     """Expected jump counts from V' bin i to V bin j: time_at[i] x the average over V' in bin i
-    of the integral of W(V|V') (eq. "trate", ``theory.master.transition_rate``) over bin j."""
+    (Gauss-Legendre) of the rate of jumps landing in bin j, eq. "trate" integrated over the bin
+    in closed form (``theory.master.landing_rates``: the grazing kicks, far narrower than a
+    bin, stay in it; quadrature of W(V|V') over V misses them and undercounts the diagonal by 8 %)."""
     x, w = np.polynomial.legendre.leggauss(n_points)
     lo, hi = edges[:-1], edges[1:]
     nodes = 0.5 * (lo + hi)[:, None] + 0.5 * (hi - lo)[:, None] * x[None, :]   # (bins, points)
-    weights = 0.5 * (hi - lo)[:, None] * w[None, :]
-    V = nodes.reshape(-1)
-    out = np.zeros((len(lo), len(lo)))
-    for a in range(n_points):                          # V' nodes, averaged over the from-bin
-        Vp = nodes[:, a]
-        rate = master.transition_rate(model, T_g, V[None, :], Vp[:, None])   # (from, to nodes)
-        out += 0.5 * w[a] * (rate.reshape(len(lo), len(lo), n_points) * weights[None, :, :]).sum(axis=2)
-    return out * time_at[:, None]
+    rates = master.landing_rates(model, T_g, nodes, edges)                      # (bins, points, bins)
+    return time_at[:, None] * np.einsum("p,bpc->bc", 0.5 * w, rates)
 
 
 def test_measured_transition_rates_agree_with_master(comparison):

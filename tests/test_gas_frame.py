@@ -100,7 +100,7 @@ def test_logged_approach_speed_is_the_one_the_impulse_used(engine):
                       "bath": {"relaxation_time": 30.0},
                       "object": {"shape": "triangle", "side": 4.0, "mass_ratio": 0.5,
                                  "restitution_left": 1.0, "restitution_right": 1.0},
-                      "run": {"duration": 2000.0, "equilibration": 0.0, "sample_interval": 2.0, "seed": 4}})
+                      "run": {"duration": 3000.0, "equilibration": 0.0, "sample_interval": 2.0, "seed": 4}})
     log = get_engine(engine)(spec, progress=False, keep_logs=True).collision_log
     eps2, nx = spec.gas.mass / spec.object.mass, log["normal_x"]
     use = np.abs(nx) > 0.1                 # the left face and the two right faces (|n_x| = 1, 1/2)

@@ -1,5 +1,5 @@
-"""Object geometry: F(theta) closedness, perimeters, quadrature, sampling, and signed
-distances against pymunk as an independent oracle."""
+"""Object geometry: F(theta) closedness, perimeters, quadrature, the DSMC impact flux and its
+sampling, and signed distances and widths against pymunk as an independent oracle."""
 
 import math
 
@@ -8,7 +8,7 @@ import pymunk
 import pytest
 
 from granratchet_md import rng
-from granratchet_md.geometry import Body, sample_surface
+from granratchet_md.geometry import Body, impact_flux, sample_impact
 from granratchet_md.spec import Spec
 
 from .conftest import small_dict
@@ -83,22 +83,67 @@ def test_quadrature_is_exact_for_smooth_integrands_and_splits_alpha(body):
     assert body.integrate(lambda t, a: (1 + a) * np.sin(t) ** 2, n=16) == pytest.approx(exact, rel=1e-13)
 
 
-def test_sampling_follows_F(body):
-    table = body.surface_table
+DIRECTIONS = np.linspace(0.0, 2.0 * math.pi, 37)[:-1] + 0.1   # relative velocities w, |w| = 1.7
+
+
+def _flux_by_quadrature(body, wx, wy):
+    """C~ int F(theta) max(0, -w.k_perp) dtheta by the body's quadrature (eq. "trate")."""
+    return body.perimeter * body.integrate(lambda t, a: np.maximum(0.0, -(wx * np.sin(t) - wy * np.cos(t))),
+                                           n=512)
+
+
+def test_impact_flux_is_the_integral_over_F(body):
+    table, width = body.impact_table, body.impact_width
+    for phi in DIRECTIONS:
+        wx, wy = 1.7 * math.cos(phi), 1.7 * math.sin(phi)
+        assert impact_flux(table, wx, wy) * width == pytest.approx(_flux_by_quadrature(body, wx, wy), rel=1e-6)
+
+
+def test_impact_width_bounds_the_flux_and_is_reached(body):
+    table = body.impact_table
+    phis = np.linspace(0.0, 2.0 * math.pi, 20001)
+    ratio = np.array([impact_flux(table, math.cos(p), math.sin(p)) for p in phis])
+    assert ratio.max() <= 1.0 + 1e-12
+    assert ratio.max() > 1.0 - 1e-6
+
+
+def test_impact_width_seen_by_pymunk(body):
+    """Phi(w) / |w| is the width of the contact surface across w: pymunk's bounding box of the
+    body turned so that w points along -y."""
+    for phi in DIRECTIONS[:9]:
+        shape = _pymunk_shape(body)
+        shape.body.angle = -phi - math.pi / 2     # w = (cos phi, sin phi) turned onto (0, -1)
+        shape.cache_bb()
+        bb = shape.bb
+        ours = impact_flux(body.impact_table, math.cos(phi), math.sin(phi)) * body.impact_width
+        assert ours == pytest.approx(bb.right - bb.left, abs=1e-9)
+
+
+def test_sample_impact_follows_F_times_the_approach(body):
+    table = body.impact_table
     state = rng.seed_state(11)
-    n = 200_000
-    samples = np.array([sample_surface(table, rng.uniform(state), rng.uniform(state)) for _ in range(n)])
-    theta, alpha = samples[:, 0], samples[:, 1]
-    assert np.array_equal(alpha, body.alpha(theta))
-    # moments of sin/cos against the quadrature, within 4 standard errors
-    for g in (np.sin, np.cos, lambda t: np.sin(t) ** 3):
-        expect = body.integrate(lambda t, a: g(t))
-        values = g(theta)
+    n = 100_000
+    wx, wy = 1.7 * math.cos(2.0), 1.7 * math.sin(2.0)
+    flux = impact_flux(table, wx, wy)
+    samples = np.array([sample_impact(table, wx, wy, flux, rng.uniform(state), rng.uniform(state))
+                        for _ in range(n)])
+    nx, ny, alpha = samples.T
+    assert np.all(-(wx * nx + wy * ny) >= -1e-12)                 # only approaching elements
+    assert np.allclose(np.hypot(nx, ny), 1.0, atol=1e-12)
+    assert np.array_equal(alpha, np.where(nx >= -1e-12, body.alpha_right, body.alpha_left))
+    total = _flux_by_quadrature(body, wx, wy)
+    # moments of the normal against the quadrature, within 4 standard errors
+    for g in (lambda x, y: x, lambda x, y: y, lambda x, y: x ** 3):
+        expect = body.perimeter * body.integrate(
+            lambda t, a: g(np.sin(t), -np.cos(t)) * np.maximum(0.0, -(wx * np.sin(t) - wy * np.cos(t))),
+            n=512) / total
+        values = g(nx, ny)
         assert abs(values.mean() - expect) < 4 * values.std() / math.sqrt(n)
-    # each face atom is hit with probability L_i / C~
-    for t, w in zip(body.face_theta, body.face_weight):
-        hits = np.mean(theta == t)
-        assert abs(hits - w) < 4 * math.sqrt(w * (1 - w) / n)
+    # each face is hit with probability L_i max(0, -w.n_i) / Phi(w)
+    for (fx, fy), length in zip(body.normals, body.edge_lengths):
+        p = length * max(0.0, -(wx * fx + wy * fy)) / total
+        hits = np.mean((nx == fx) & (ny == fy))
+        assert abs(hits - p) < 4 * math.sqrt(p * (1 - p) / n) + 1e-12
 
 
 def _pymunk_shape(body):

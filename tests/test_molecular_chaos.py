@@ -11,7 +11,7 @@ from granratchet_md.spec import load_spec
 
 
 def test_dsmc_test_objects_reach_the_master_equation_for_a_heavy_object():
-    """16 test objects (eps^2 = 0.01) in an elastic gas without bath: they do not act back, so
+    """32 test objects (eps^2 = 0.01) in an elastic gas without bath: they do not act back, so
     the gas stays Maxwellian and its centre of mass fixed; in the gas frame each object performs
     exactly the Markov process of the master equation (eta is scale-free; <V> scales with
     sqrt(T_g), the gas keeping the temperature of its initial draw). Within 3 s.e. and 1 %."""
@@ -19,7 +19,7 @@ def test_dsmc_test_objects_reach_the_master_equation_for_a_heavy_object():
                       "bath": {"relaxation_time": "inf"},
                       "object": {"shape": "triangle", "side": 10.0, "mass_ratio": 0.01, "restitution_right": 0.3},
                       "run": {"duration": 6.0e5, "equilibration": 1000.0, "sample_interval": 5.0, "seed": 3},
-                      "dsmc": {"test_objects": 16}})
+                      "dsmc": {"test_objects": 32}})
     s = get_engine("dsmc")(spec, progress=False).summary
     m = get_engine("master")(spec).summary
     assert s["eta_gas_err"] < 0.005 * m["eta"]

@@ -13,7 +13,7 @@ from granratchet_md.results import SUMMARY_KEYS
 from granratchet_md.spec import load_spec
 from theory.collision_integrals import CollisionModel, rates
 from theory.limits import flat_face_eta
-from theory.master import cell_rates, escape_rate, solve, stationary_cells, transition_rate
+from theory.master import cell_rates, escape_rate, landing_rates, solve, stationary_cells, transition_rate
 
 T_G = 0.7
 
@@ -77,6 +77,20 @@ def test_transition_rate_against_collision_integrals():
         sharp = rates(mod, (Vp, 1e-16 * mod.M, 0.0, 0.0, 0.0, T_G), n_V=4)
         assert total == pytest.approx(sharp["omega_c"], rel=1e-7)
         assert drift == pytest.approx(sharp["dV"], rel=1e-6)
+
+
+def test_landing_rates_are_transition_rate_integrated_over_each_cell():
+    """landing_rates (closed form) against quad of transition_rate over cells near and far from
+    V', and summed over cells covering every jump, against escape_rate."""
+    spec = load_spec("triangle").replace({"object.mass_ratio": 1.0, "object.vertex_radius": 0.5})
+    mod = CollisionModel.from_spec(spec, n_theta=12)
+    edges = np.array([-8.0, -1.0, -0.35, 0.25, 0.32, 1.2, 8.0])
+    for Vp in (-0.4, 0.3):
+        got = landing_rates(mod, T_G, np.array([Vp]), edges)[0]
+        want = [quad(lambda V: transition_rate(mod, T_G, V, Vp), lo, hi, points=[Vp] if lo < Vp < hi else None,
+                     limit=400, epsrel=1e-11)[0] for lo, hi in zip(edges[:-1], edges[1:])]
+        np.testing.assert_allclose(got, want, rtol=1e-7, atol=1e-14)
+        assert got.sum() == pytest.approx(escape_rate(mod, T_G, np.array([Vp]))[0], rel=1e-10)
 
 
 def test_grid_rates_conserve_and_keep_the_drift_exact():

@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 from scipy import sparse
 from scipy.sparse.linalg import spsolve
+from scipy.special import erfc
 
 from granratchet_md.observables import lattice_edges, velocity_lattice
 from granratchet_md.results import Histogram, RunResult, TransitionRates, empty_summary, gas_at_rest
@@ -157,6 +158,24 @@ def cell_rates(model: CollisionModel, T_g: float, edges) -> sparse.csc_matrix:
                                         model.density * model.perimeter)
     n = len(centres)
     return sparse.csc_matrix((data, indices, indptr), shape=(n, n))
+
+
+def landing_rates(model: CollisionModel, T_g: float, V_prime, edges) -> np.ndarray:
+    """Rates (1/time) of the jumps from each V' that land in each cell [edges[j], edges[j+1]]:
+    eq. "trate" integrated over V in closed form (the antiderivative G of ``_cell_rates``), so
+    exact for kicks of any size, the grazing ones far narrower than a cell included (where
+    quadrature of :func:`transition_rate` over V misses them). Shape ``V_prime.shape + (cells,)``."""
+    Vp = np.asarray(V_prime, float)[..., None, None]
+    edges = np.asarray(edges, float)[:, None]
+    kick, sin, weight = _merged_nodes(model)
+    keep = np.abs(kick) > 1e-14
+    kick, sin, weight = kick[keep], sin[keep], weight[keep]
+    sigma = math.sqrt(T_g / model.m)
+    mu = -Vp * sin
+    t = (np.minimum((edges - Vp) / kick, 0.0) - mu) / sigma
+    G = sigma * np.exp(-0.5 * t * t) / SQRT2PI - mu * 0.5 * erfc(-t / SQRT2)
+    mass = np.sign(kick) * np.diff(G, axis=-2)                 # (..., cells, nodes)
+    return model.density * model.perimeter * np.sum(weight * mass, axis=-1)
 
 
 def escape_rate(model: CollisionModel, T_g: float, V) -> np.ndarray:
