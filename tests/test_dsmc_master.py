@@ -10,8 +10,10 @@ gas's own non-Gaussian shape, its centre-of-mass noise and the object's feedback
 
 The run (3e5 time units, ~2.4M object collisions) resolves every moment but xi to better than
 1/3 of 5 %, so a 5 % defect fails by more than 3 standard errors; xi (a small third moment) is
-resolved to ~1.5 % (a 10 % defect fails). The collision rate compared is the uncut one
-(``collision_rate_all``), master's omega_c counting every collision.
+resolved to ~1.5 % (a 10 % defect fails). Both collision rates are compared: the uncut one
+(``collision_rate_all``) with master's omega_c, and the one above the cut with master's rate of
+the collisions whose approach speed exceeds the same cut (``solve(..., cut=)``); they differ by
+0.09 % here, 1.2 of the run's standard errors (0.08 %).
 
 The jump counts' chi^2 assumes Poisson counts. Test objects share the gas's N disks: a disk's
 velocity serves about K omega_c tau_dd / N object collisions before a disk-disk collision
@@ -23,6 +25,7 @@ import numpy as np
 import pytest
 
 import dsmc
+from granratchet_md.observables import collision_cut
 from granratchet_md.spec import load_spec
 from theory import master
 from theory.collision_integrals import CollisionModel
@@ -35,7 +38,7 @@ def comparison():
                                           "dsmc.test_objects": 16, "dsmc.gas_at_rest": True})
     result = dsmc.run(spec, progress=False)
     model = CollisionModel.from_spec(spec, n_theta=16)
-    return spec, result, model, master.solve(model, result.summary["T_g"])
+    return spec, result, model, master.solve(model, result.summary["T_g"], cut=collision_cut(spec))
 
 
 def test_regime_is_iii(comparison):
@@ -43,7 +46,7 @@ def test_regime_is_iii(comparison):
 
 
 @pytest.mark.parametrize("key, exact", [("mean_V", "mean_V"), ("eta", "eta"), ("T_r", "T_r"), ("xi", "xi"),
-                                        ("collision_rate_all", "omega_c")])
+                                        ("collision_rate_all", "omega_c"), ("collision_rate", "omega_cut")])
 def test_moments_agree_with_master(comparison, key, exact):
     """Within 3 standard errors, and the standard error small enough that a 5 % defect (10 % for
     xi) would fail."""

@@ -93,6 +93,21 @@ def test_landing_rates_are_transition_rate_integrated_over_each_cell():
         assert got.sum() == pytest.approx(escape_rate(mod, T_G, np.array([Vp]))[0], rel=1e-10)
 
 
+@pytest.mark.parametrize("cut", [0.0, 0.05, 0.4])
+def test_escape_rate_above_a_cut(cut):
+    """escape_rate(cut) against quad over the approach speed -g > cut of each node's
+    (-g) phi(g; -V sin, T_g/m); at V = 0 every node keeps exp(-cut^2 m / 2 T_g) of its rate."""
+    spec = load_spec("triangle").replace({"object.mass_ratio": 1.0, "object.vertex_radius": 0.5})
+    mod = CollisionModel.from_spec(spec, n_theta=12)
+    sigma = math.sqrt(T_G / mod.m)
+    for V in (-0.7, 0.0, 0.45):
+        want = sum(w * quad(lambda g: -g * math.exp(-0.5 * ((g + V * s) / sigma) ** 2) / (sigma * math.sqrt(2 * math.pi)),
+                            -np.inf, -cut, epsabs=0.0, epsrel=1e-12)[0] for s, w in zip(mod.sin, mod.weight))
+        assert escape_rate(mod, T_G, np.array([V]), cut)[0] == pytest.approx(mod.density * mod.perimeter * want, rel=1e-9)
+    ratio = escape_rate(mod, T_G, np.array([0.0]), cut)[0] / escape_rate(mod, T_G, np.array([0.0]))[0]
+    assert ratio == pytest.approx(math.exp(-0.5 * cut ** 2 / sigma ** 2), rel=1e-12)
+
+
 def test_grid_rates_conserve_and_keep_the_drift_exact():
     spec = load_spec("triangle").replace({"object.mass_ratio": 0.05})
     mod = CollisionModel.from_spec(spec, n_theta=12)

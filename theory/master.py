@@ -27,11 +27,11 @@ from scipy import sparse
 from scipy.sparse.linalg import spsolve
 from scipy.special import erfc
 
-from granratchet_md.observables import lattice_edges, velocity_lattice
+from granratchet_md.observables import collision_cut, lattice_edges, velocity_lattice
 from granratchet_md.results import Histogram, RunResult, TransitionRates, empty_summary, gas_at_rest
 from granratchet_md.timescales import disk_collision_frequency, timescales
 
-from .collision_integrals import CollisionModel, half_moments
+from .collision_integrals import CollisionModel
 from .gas import gas_only_result, stationary_temperature
 
 SQRT2 = math.sqrt(2.0)
@@ -178,11 +178,16 @@ def landing_rates(model: CollisionModel, T_g: float, V_prime, edges) -> np.ndarr
     return model.density * model.perimeter * np.sum(weight * mass, axis=-1)
 
 
-def escape_rate(model: CollisionModel, T_g: float, V) -> np.ndarray:
-    """omega(V) = int W(V'|V) dV': collision frequency of an object at velocity V (eq. "coll")."""
+def escape_rate(model: CollisionModel, T_g: float, V, cut: float = 0.0) -> np.ndarray:
+    """omega(V) = int W(V'|V) dV' (1/time): collision frequency of an object at velocity V
+    (eq. "coll"); with ``cut`` > 0 (velocity units) only the collisions whose approach speed -g
+    exceeds it, ``n C~ sum F (G(-cut) - G(-inf))`` with G the antiderivative of (-g) phi(g)
+    (the simulations' ``collision_rate`` counts those: :func:`granratchet_md.observables.collision_cut`)."""
     mu = -np.asarray(V, float)[:, None] * model.sin[None, :]
-    H0 = half_moments(mu, math.sqrt(T_g / model.m), 0)[..., 0]
-    return model.density * model.perimeter * np.sum(model.weight * H0, axis=1)
+    sigma = math.sqrt(T_g / model.m)
+    t = (-cut - mu) / sigma
+    G = sigma * np.exp(-0.5 * t * t) / SQRT2PI - mu * 0.5 * erfc(-t / SQRT2)
+    return model.density * model.perimeter * np.sum(model.weight * G, axis=1)
 
 
 def stationary_cells(model: CollisionModel, T_g: float, edges):
@@ -209,18 +214,19 @@ def stationary_cells(model: CollisionModel, T_g: float, edges):
     return p / p.sum(), Q
 
 
-def _observables(model, T_g, edges, p):
+def _observables(model, T_g, edges, p, cut):
     c = 0.5 * (edges[1:] + edges[:-1])
     mean = float(np.sum(c * p))
     d = c - mean
     T_r = model.M * float(np.sum(d * d * p))
-    return np.array([mean, T_r, float(np.sum(d ** 3 * p)), float(np.sum(escape_rate(model, T_g, c) * p))])
+    return np.array([mean, T_r, float(np.sum(d ** 3 * p)), float(np.sum(escape_rate(model, T_g, c) * p)),
+                     float(np.sum(escape_rate(model, T_g, c, cut) * p))])
 
 
 LEVELS = (2, 4, 6)      #: grids of n, 2n, 3n cells (in units of n/2)
 
 
-def _richardson(model, T_g, lo, hi, n_cells):
+def _richardson(model, T_g, lo, hi, n_cells, cut):
     """Two h^2-Richardson extrapolations, from grids (n, 2n) and (2n, 3n).
 
     With X(h) = X + a h^2 + b h^4, the extrapolation from (h_c, h_f) has the error
@@ -231,7 +237,7 @@ def _richardson(model, T_g, lo, hi, n_cells):
     for k in LEVELS:
         edges = np.linspace(lo, hi, k * n_cells // 2 + 1)
         p, _ = stationary_cells(model, T_g, edges)
-        levels.append(_observables(model, T_g, edges, p))
+        levels.append(_observables(model, T_g, edges, p, cut))
         grids.append((edges, p))
     h = [1.0 / k for k in LEVELS]
     ext, prod = [], []
@@ -243,7 +249,7 @@ def _richardson(model, T_g, lo, hi, n_cells):
     return ext[1], err, grids[-1], np.array(levels)
 
 
-def solve(model: CollisionModel, T_g: float, *, tol: float = 2e-5, n_cells: int = 48,
+def solve(model: CollisionModel, T_g: float, *, cut: float = 0.0, tol: float = 2e-5, n_cells: int = 48,
           width: float = 10.0, cells_per_kick: float = 0.5, max_cells: int = 8192) -> dict:
     """Stationary P(V) of the master equation, extrapolated to zero cell size.
 
@@ -252,8 +258,9 @@ def solve(model: CollisionModel, T_g: float, *, tol: float = 2e-5, n_cells: int 
     least ``cells_per_kick`` cells per rms kick. Grids of n, 2n and 3n cells give two
     O(h^4) Richardson extrapolations, from (n, 2n) and (2n, 3n); the latter is returned, with
     an error estimate from their difference (:func:`_richardson`). n doubles until the
-    estimated errors of <V>/V_th and eta are below ``tol``. Returns ``mean_V``, ``T_r``, ``xi``, ``omega_c``
-    (each with ``*_err``), ``eta``, ``edges``/``p`` of the finest grid, ``tail_mass``.
+    estimated errors of <V>/V_th and eta are below ``tol``. Returns ``mean_V``, ``T_r``, ``xi``,
+    ``omega_c``, ``omega_cut`` (the collisions with approach speed above ``cut``, velocity units;
+    each with ``*_err``), ``eta``, ``edges``/``p`` of the finest grid, ``tail_mass``.
     """
     scale = math.sqrt(T_g / model.M)
     kick = math.sqrt(float(np.sum(model.weight * model.object_kick ** 2)) * T_g / model.m)
@@ -265,18 +272,18 @@ def solve(model: CollisionModel, T_g: float, *, tol: float = 2e-5, n_cells: int 
     for _ in range(2):                                  # locate the window
         edges = np.linspace(lo, hi, cells(lo, hi, 1.0) + 1)
         p, _ = stationary_cells(model, T_g, edges)
-        mean, T_r = _observables(model, T_g, edges, p)[:2]
+        mean, T_r = _observables(model, T_g, edges, p, cut)[:2]
         std = math.sqrt(T_r / model.M)
         lo, hi = mean - width * std, mean + width * std
     n_cells = cells(lo, hi, cells_per_kick)
     while True:
-        value, err, (edges, p), levels = _richardson(model, T_g, lo, hi, n_cells)
+        value, err, (edges, p), levels = _richardson(model, T_g, lo, hi, n_cells, cut)
         V_th = math.sqrt(2.0 * value[1] / model.M)
         converged = err[0] / V_th < tol and err[1] / T_g < tol
         if converged or 6 * n_cells > max_cells:
             break
         n_cells *= 2
-    names = ("mean_V", "T_r", "xi", "omega_c")
+    names = ("mean_V", "T_r", "xi", "omega_c", "omega_cut")
     out = {n: float(v) for n, v in zip(names, value)}
     out.update({n + "_err": float(e) for n, e in zip(names, err)})
     out["eta"] = out["T_r"] / T_g
@@ -298,17 +305,18 @@ def run(spec, *, seed=None, progress=None, checkpoint=None) -> RunResult:
     start = time.perf_counter()
     T_g = stationary_temperature(spec)
     model = CollisionModel.from_spec(spec, n_theta=16)
-    sol = solve(model, T_g)
+    sol = solve(model, T_g, cut=collision_cut(spec))
     edges, p = sol["edges"], sol["p"]
     h = np.diff(edges)
     ts = timescales(spec, T_g=T_g, T_r=sol["T_r"])
     summary = empty_summary("master", spec)
     summary.update(mean_V=sol["mean_V"], T_r=sol["T_r"], xi=sol["xi"], T_g=T_g, mean_vx=0.0,
-                   mean_vy=0.0, eta=sol["eta"], collision_rate=sol["omega_c"],
+                   mean_vy=0.0, eta=sol["eta"], collision_rate=sol["omega_cut"],
+                   collision_rate_all=sol["omega_c"],
                    disk_collision_rate=disk_collision_frequency(spec, T_g), tau_dd=ts.tau_dd,
                    tau_b=ts.tau_b, tau_rd0=ts.tau_rd0, tau_dr0=ts.tau_dr0, regime=ts.regime,
                    wall_seconds=time.perf_counter() - start)
-    diagnostics = {k: sol[k] for k in ("mean_V_err", "T_r_err", "xi_err", "omega_c_err", "eta_err",
+    diagnostics = {k: sol[k] for k in ("mean_V_err", "T_r_err", "xi_err", "omega_c_err", "omega_cut_err", "eta_err",
                                        "tail_mass", "converged")}
     V_th = math.sqrt(2.0 * sol["T_r"] / model.M)
     diagnostics.update(mean_V_over_V_th=sol["mean_V"] / V_th, n_cells=len(p))
