@@ -11,7 +11,8 @@ whole run with its analysis, and the process's), the counters, the error of eta_
   ``[(wall_K - wall_1) / (obj_K - obj_1)] / [wall_1 / dd_1]`` (the stepping time of
   ``diagnostics["seconds"]``; the first K's run costs mostly disk-disk collisions).
 
-    python benchmarks/dsmc_test_objects.py [--objects 1 16 64 256 1024] [--duration 4e4] [--repeat 1] [--json]
+    python benchmarks/dsmc_test_objects.py [--objects 1 16 64 256 1024] [--duration 4e4] [--repeat 1]
+        [--keep-logs] [--json]
 """
 
 from __future__ import annotations
@@ -32,17 +33,19 @@ def spec_for(objects: int, duration: float):
                                           "dsmc.test_objects": objects, "run.duration": duration})
 
 
-def measure(objects: int, duration: float) -> dict:
-    """One run in this process: wall times, counters, eta_gas and its error, peak memory."""
+def measure(objects: int, duration: float, keep_logs: bool = False) -> dict:
+    """One run in this process: wall times, counters, eta_gas and its error, peak memory (with
+    ``keep_logs`` also the kept log's size on disk)."""
     from granratchet_md.engines import get_engine
 
     start = time.perf_counter()
-    result = get_engine("dsmc")(spec_for(objects, duration), progress=False)
+    result = get_engine("dsmc")(spec_for(objects, duration), progress=False, keep_logs=keep_logs)
     counters, s = result.diagnostics["counters"], result.summary
     return {"objects": objects, "duration": duration, "process_seconds": time.perf_counter() - start,
             "wall_seconds": s["wall_seconds"], **result.diagnostics["seconds"],
             "collisions": counters["collisions"], "object_collisions": counters["object_collisions"],
             "eta_gas": s["eta_gas"], "eta_gas_err": s["eta_gas_err"],
+            "log_gb": result.collision_log.nbytes / 2 ** 30 if keep_logs else 0.0,
             "max_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2 ** 20}
 
 
@@ -52,16 +55,18 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, default=4e4)
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--json", action="store_true", help="one JSON object per run per line")
+    ap.add_argument("--keep-logs", action="store_true", help="keep the collision log and series (on disk)")
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)   # the child: one run of K objects
     args = ap.parse_args(argv)
     if args.one is not None:
-        print(json.dumps(measure(args.one, args.duration)))
+        print(json.dumps(measure(args.one, args.duration, args.keep_logs)))
         return
     measure(1, 200.0)                                            # compile once, in the parent
     rows = {}
     for k in args.objects:
         for _ in range(args.repeat):
-            out = subprocess.run([sys.executable, __file__, "--one", str(k), "--duration", str(args.duration)],
+            out = subprocess.run([sys.executable, __file__, "--one", str(k), "--duration", str(args.duration)]
+                                 + (["--keep-logs"] if args.keep_logs else []),
                                  capture_output=True, text=True, check=True)
             row = json.loads(out.stdout.strip().splitlines()[-1])
             rows.setdefault(k, []).append(row)
@@ -74,7 +79,7 @@ def main(argv=None):
     dd_1, obj_1 = base[0]["collisions"], base[0]["object_collisions"]
     fom_1 = 1.0 / (base[0]["eta_gas_err"] ** 2 * statistics.median(r["wall_seconds"] for r in base))
     print(f"{'K':>5}{'wall s (every repeat)':>28}{'process s':>11}{'analysis s':>11}{'obj/dd coll':>12}"
-          f"{'eta_gas err':>12}{'merit':>8}{'obj coll cost':>14}{'peak GB':>9}")
+          f"{'eta_gas err':>12}{'merit':>8}{'obj coll cost':>14}{'peak GB':>9}{'log GB':>8}")
     for k, rs in rows.items():
         wall = statistics.median(r["wall_seconds"] for r in rs)
         stepping = statistics.median(r["stepping"] for r in rs)
@@ -86,7 +91,7 @@ def main(argv=None):
         print(f"{k:>5}{walls:>28}{statistics.median(r['process_seconds'] for r in rs):>11.1f}"
               f"{statistics.median(r['analysis'] for r in rs):>11.1f}"
               f"{r0['object_collisions'] / r0['collisions']:>12.4f}{r0['eta_gas_err']:>12.5f}{merit:>8.2f}"
-              f"{cost:>14.2f}{max(r['max_rss_gb'] for r in rs):>9.2f}")
+              f"{cost:>14.2f}{max(r['max_rss_gb'] for r in rs):>9.2f}{r0['log_gb']:>8.2f}")
 
 
 if __name__ == "__main__":

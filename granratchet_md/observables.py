@@ -26,7 +26,8 @@ The statistics stream (:class:`WindowStatistics`): the run hands over its sample
 collisions chunk by chunk, and what is kept does not grow with the window: the series as block
 means (:class:`granratchet_md.statistics.BlockSeries`, at most 4096 blocks per series), exact
 totals, and P(V) and W(V|V') counted on a fine lattice that every bin choice coarsens exactly.
-The collision log and the full series are kept only when asked for (``keep_logs``). Every sum
+The collision log and the full series are kept only when asked for (``keep_logs``), and then
+on disk as the run goes (:class:`granratchet_md.spill.Spill`), handed back memory-mapped. Every sum
 runs in an order independent of the chunking, so a window added in chunks gives the numbers of
 the window added at once (:func:`measure`).
 """
@@ -42,6 +43,7 @@ from .paths import (COUNTS, COUNTS_ALL, COMP_V, COMP_V2, INT_V, INT_V2, M1, M2, 
                     RECOLLISIONS, W1, W2, fine_index, integrate_paths)
 from .records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE
 from .reductions import column_means, mean, total
+from .spill import Spill
 from .results import Histogram, TransitionRates
 from .statistics import BlockSeries, block_average, jackknife
 from .timescales import timescales
@@ -144,8 +146,9 @@ class WindowStatistics:
     totals of the collision counts and of the integrals of V and V^2, the time spent at V on a
     fine lattice of step h/2 (h: :func:`velocity_lattice`; the bins of every coarser lattice
     :func:`lattice_edges` can choose are unions of these) and the jumps V' -> V counted on the
-    same lattice. With ``keep_logs`` also the collision log and the full gas series (memory then
-    grows with the window). A checkpoint holds :meth:`get_state` (name ``window``).
+    same lattice. With ``keep_logs`` also the collision log and the full gas series, written to
+    disk as they come (:class:`Spill`; memory does not grow with the window either). A
+    checkpoint holds :meth:`get_state` (name ``window``).
     """
 
     name = "window"
@@ -163,7 +166,9 @@ class WindowStatistics:
         self.totals = np.zeros(N_COUNTS + 1, dtype=np.int64)   # the N_COUNTS counts; recollisions, uncut
         self.hist_lo, self.hist = 0, np.zeros(0)
         self.jump_keys, self.jump_counts = np.zeros(0, np.int64), np.zeros(0, np.int64)
-        self.kept_logs, self.kept_samples, self.kept_V = [], [], []
+        self.kept_log = Spill(COLLISION_LOG_DTYPE, "log") if self.keep_logs else None
+        self.kept_samples = Spill(SAMPLE_DTYPE, "samples") if self.keep_logs else None
+        self.kept_V = Spill(np.float64, "V") if self.keep_logs else None
 
     # ------------------------------------------------------------------ streaming
     def take(self, stepper) -> None:
@@ -184,8 +189,8 @@ class WindowStatistics:
             self._start(samples[:1], V_start)
             samples = samples[1:]
         if self.keep_logs:
-            self.kept_logs.append(log.copy())
-            self.kept_samples.append(samples.copy())
+            self.kept_log.append(log)
+            self.kept_samples.append(samples)
         if len(samples) == 0:
             if len(log):
                 raise ValueError("collisions handed over without a gas sample after them")
@@ -213,7 +218,7 @@ class WindowStatistics:
             self.objects = len(self.V_start)
         self.series = BlockSeries(N_GAS + (N_MOMENTS * self.objects + N_COUNTS if self.has_object else 0))
         if self.keep_logs:
-            self.kept_samples.append(sample.copy())
+            self.kept_samples.append(sample)
 
     def _integrate(self, log, grid_samples) -> list:
         """The objects' interval series over the samples ``grid_samples`` (the previous last one
@@ -386,21 +391,18 @@ class WindowStatistics:
         every sample; empty without."""
         if not self.keep_logs:
             return {}
-        samples = np.concatenate(self.kept_samples)
+        samples = self.kept_samples.rows()
         N, m = self.spec.gas.n_disks, self.spec.gas.mass
         series = {"time": samples["time"],
                   "T_g": 0.5 * m * (samples["sum_v2"] / N - (samples["sum_vx"] ** 2 + samples["sum_vy"] ** 2) / N ** 2),
                   "mean_vx": samples["sum_vx"] / N, "mean_vy": samples["sum_vy"] / N}
         if self.has_object:
-            series["V"] = np.concatenate([self.V_start[:1], *self.kept_V])
+            series["V"] = np.concatenate([self.V_start[:1], self.kept_V.rows()])
         return series
 
     def _kept_log(self):
         """The collision log of the window (with ``keep_logs`` and an object), else None."""
-        return self._all_kept_rows() if self.keep_logs and self.has_object else None
-
-    def _all_kept_rows(self) -> np.ndarray:
-        return np.concatenate(self.kept_logs) if self.kept_logs else np.zeros(0, COLLISION_LOG_DTYPE)
+        return self.kept_log.rows() if self.keep_logs and self.has_object else None
 
     # ------------------------------------------------------------------ checkpoint
     def get_state(self) -> dict:
@@ -413,10 +415,11 @@ class WindowStatistics:
                      jump_counts=self.jump_counts)
         if self.has_object:
             state.update(V_start=self.V_start, V_now=self.V_now)
-        if self.keep_logs:
-            state.update(kept_log=self._all_kept_rows(), kept_samples=np.concatenate(self.kept_samples),
-                         kept_V=np.concatenate(self.kept_V) if self.kept_V else np.zeros(0))
-        return {k: np.array(v, copy=True) for k, v in state.items()}
+        state = {k: np.array(v, copy=True) for k, v in state.items()}
+        if self.keep_logs:          # append-only: the maps are snapshots already
+            state.update(kept_log=self.kept_log.rows(), kept_samples=self.kept_samples.rows(),
+                         kept_V=self.kept_V.rows())
+        return state
 
     def set_state(self, state: dict) -> None:
         """Restore :meth:`get_state` (an empty state: nothing measured yet)."""
@@ -430,8 +433,9 @@ class WindowStatistics:
         if self.has_object:
             self.V_now = state["V_now"]
         if self.keep_logs:
-            self.kept_logs, self.kept_samples = [state["kept_log"]], [state["kept_samples"]]
-            self.kept_V = [state["kept_V"]]
+            self.kept_log.reset(state["kept_log"])
+            self.kept_samples.reset(state["kept_samples"])
+            self.kept_V.reset(state["kept_V"])
 
 
 def measure(spec, log, samples, window: Window, keep_logs: bool = True) -> Measurement:

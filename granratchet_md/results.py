@@ -33,6 +33,8 @@ from .records import COLLISION_LOG_DTYPE
 
 #: the collision log's columns stored as the value of /observables/collision_log (time is its time)
 LOG_VALUE_COLUMNS = COLLISION_LOG_DTYPE.names[1:]
+#: rows of the collision log written at a time
+LOG_SLAB = 1 << 20
 
 #: keys every summary carries (contract); ``None`` where not applicable
 SUMMARY_KEYS = (
@@ -190,10 +192,7 @@ class RunResult:
                     continue
                 shared = _time_series(obs, name, _series_values(values, lean), times, shared)
             if self.collision_log is not None and not lean:
-                log = self.collision_log
-                value = np.column_stack([log[name].astype(float) for name in LOG_VALUE_COLUMNS])
-                g = _time_series(obs, "collision_log", value, log["time"])
-                g["value"].attrs["columns"] = list(LOG_VALUE_COLUMNS)
+                _write_collision_log(obs, self.collision_log)
             if "time" in self.series:
                 if shared is None:
                     obs.create_dataset("sample_time", data=np.asarray(times, dtype=float), **_compressed(len(times)))
@@ -286,6 +285,24 @@ def _time_series(parent, name, value, times, shared=None):
                          **_compressed(n))
     g.create_dataset("value", data=value, **_compressed(np.size(value)))
     return g
+
+
+def _write_collision_log(parent, log) -> None:
+    """/observables/collision_log (step, time, value with the columns ``LOG_VALUE_COLUMNS``),
+    written in slabs of ``LOG_SLAB`` rows: a log kept on disk (memory-mapped) is never held whole
+    in memory."""
+    n, columns = len(log), list(LOG_VALUE_COLUMNS)
+    g = parent.create_group("collision_log")
+    step = g.create_dataset("step", shape=(n,), dtype=np.int64, **_compressed(n))
+    time = g.create_dataset("time", shape=(n,), dtype=float, **_compressed(n))
+    value = g.create_dataset("value", shape=(n, len(columns)), dtype=float, **_compressed(n * len(columns)))
+    for a in range(0, n, LOG_SLAB):
+        rows = np.asarray(log[a:a + LOG_SLAB])
+        b = a + len(rows)
+        step[a:b] = np.arange(a, b, dtype=np.int64)
+        time[a:b] = rows["time"]
+        value[a:b] = np.column_stack([rows[name].astype(float) for name in columns])
+    value.attrs["columns"] = columns
 
 
 def _compressed(size: int) -> dict:

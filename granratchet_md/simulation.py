@@ -13,7 +13,8 @@ module does everything else, the same way for both. :func:`run` does, in this or
    checkpoint (carrying :func:`checkpoint_meta`; resumed if it exists; Ctrl-C);
    and the window statistics (:class:`granratchet_md.observables.WindowStatistics`), which
    take the gas samples and collisions of the measured window after every chunk, so memory
-   does not grow with the run (unless ``keep_logs``) and the progress ETA includes the analysis;
+   does not grow with the run (with ``keep_logs`` the log and series go to disk as they come)
+   and the progress ETA includes the analysis;
 4. the measured window is ``[t_start, t_stop]``: ``t_start = run.equilibration``, ``t_stop``
    the last gas sample reached (``t_end`` unless interrupted or stopped);
 5. read the window statistics: summary values and errors, P(V), W(V|V') and, with
@@ -162,8 +163,9 @@ def run(engine: str, stepper_class, spec, *, seed: int | None = None, progress=N
 
     ``seed``: of every random stream (None: ``run.seed``); ``progress``: None or True (report on
     stderr), False (silent); ``checkpoint``: a path, resumed if it exists and rewritten between
-    chunks; ``keep_logs``: keep the collision log and the full series in the result (memory then
-    grows with the window; without, it does not). An interrupted run (Ctrl-C) returns the partial
+    chunks; ``keep_logs``: keep the collision log and the full series in the result (written to
+    a temporary file as the run goes, in ``TMPDIR``, and handed back memory-mapped; memory does
+    not grow with the window either way). An interrupted run (Ctrl-C) returns the partial
     window; :class:`driver.RunInterrupted` if that holds fewer than two samples.
     """
     wall0 = time.perf_counter()
