@@ -266,12 +266,14 @@ class WindowStatistics:
         """Add the jumps V_before -> V_after of ``log`` to the counts on the fine lattice."""
         if not len(log):
             return
-        keys = ((fine_index(log["V_before"], self.fine_step) + _KEY_OFFSET) * _KEY_SCALE
-                + fine_index(log["V_after"], self.fine_step) + _KEY_OFFSET)
-        keys = np.concatenate([self.jump_keys, keys])
-        weights = np.concatenate([self.jump_counts, np.ones(len(log), np.int64)])
+        keys = np.sort((fine_index(log["V_before"], self.fine_step) + _KEY_OFFSET) * _KEY_SCALE
+                       + fine_index(log["V_after"], self.fine_step) + _KEY_OFFSET)
+        starts = np.flatnonzero(np.concatenate([[True], keys[1:] != keys[:-1]]))   # runs of one key
+        counts = np.diff(np.append(starts, len(keys)))
+        keys = np.concatenate([self.jump_keys, keys[starts]])       # few distinct keys: a small merge
         self.jump_keys, where = np.unique(keys, return_inverse=True)
-        self.jump_counts = np.bincount(where, weights=weights).astype(np.int64)
+        self.jump_counts = np.bincount(where, weights=np.concatenate([self.jump_counts, counts]),
+                                       minlength=len(self.jump_keys)).astype(np.int64)
 
     # ------------------------------------------------------------------ reading
     @property
