@@ -183,7 +183,7 @@ def test_the_ladder_json_is_recomputed_from_the_stored_runs(validated):
     """ladder.json beside the report: every point run by master and DSMC has both rungs, in the
     ladder's order, with the runs' own values and errors; each step is the value minus the rung
     below, its error the two combined, ``within`` is |step| <= 3 errors, and the steps add up to
-    the last rung minus the first."""
+    the last rung minus the first; the point's context sizes the DSMC rung's ingredient."""
     import math
 
     from validation.ladder import OBSERVABLES, RUNGS
@@ -202,6 +202,10 @@ def test_the_ladder_json_is_recomputed_from_the_stored_runs(validated):
         assert [r["engine"] for r in rungs] == [e for e in RUNGS if e in runs]
         dsmc = next(r for r in rungs if r["engine"] == "dsmc")
         assert dsmc["value"] == runs["dsmc"]["eta_gas"] and dsmc["error"] == runs["dsmc"]["eta_gas_err"]
+        # the context of the feedback rung: M/(N m) = 1/(eps^2 N); a theory rung has none
+        assert set(p["context"]) == {"dsmc"}
+        assert math.isclose(p["context"]["dsmc"]["finite N"], 1.0 / (p["spec"]["mass_ratio"] * p["spec"]["n_disks"]),
+                            rel_tol=1e-12)
         for key, obs in p["observables"].items():
             assert obs[0]["step"] is None
             for below, rung in zip(obs, obs[1:]):

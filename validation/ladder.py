@@ -18,7 +18,8 @@ present rung gets its value and error, and its step to the rung below it that is
 ``|step| <= 3 step_error``. The steps add up to the last rung's value minus the first's.
 ``mean_V_gas`` is in units of one ``sqrt(T_r/M)`` per point (the lowest rung's T_r_gas), so its
 steps add up too. Errors are the runs' statistical ones; a theory's value has none (its step to
-the rung above carries that rung's error only).
+the rung above carries that rung's error only). Each point also gives, per rung present, the
+measured size of the rung's ingredient (:data:`CONTEXT`, :func:`validation.causes.measure`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ import math
 
 from granratchet_md.engines import is_simulation
 from granratchet_md.spec import SpecError
+from validation.causes import measure
 from validation.compare import combine
 from validation.regimes import predict
 
@@ -41,6 +43,11 @@ INGREDIENTS = {
     "edmd_swap": "the exact gas's spatial dynamics, with molecular chaos at the object",
     "edmd": "the object's correlations with the disks that hit it",
 }
+#: the measured quantity (:func:`validation.causes.measure`) that sizes each rung's ingredient:
+#: |kurtosis/3 - 1| of the gas, M/(N m) (the centre-of-mass noise and the feedback of a finite
+#: gas scale with it), chi - 1 at contact, the rung's own recollision fraction
+CONTEXT = {"dsmc_rest": "gas shape", "dsmc_test": "finite N", "dsmc": "finite N", "dsmc_enskog": "density",
+           "edmd_swap": "recollisions", "edmd": "recollisions"}
 #: the observables of a ladder; mean_V_gas in units of sqrt(T_r/M)
 OBSERVABLES = ("eta_gas", "mean_V_gas", "collision_rate")
 #: a step is within its errors when |step| <= WITHIN step_error
@@ -93,6 +100,15 @@ def rungs_of(by_engine: dict, key: str, v_scale: float) -> list:
     return out
 
 
+def context_of(by_engine: dict, spec) -> dict:
+    """Per rung present with a :data:`CONTEXT` quantity: ``{engine: {name: size}}`` (size None
+    where its runs do not report it), measured on that rung's runs alone."""
+    numbers = {"M": spec.object.mass, "m": spec.gas.mass, "N": spec.gas.n_disks, "phi": spec.gas.packing_fraction,
+               "tau_b": spec.bath.relaxation_time if spec.bath.enabled else math.inf}
+    return {engine: {CONTEXT[engine]: measure(CONTEXT[engine], {"a": by_engine[engine], "b": [], **numbers})}
+            for engine in RUNGS if engine in CONTEXT and engine in by_engine}
+
+
 def _regime(spec) -> str | None:
     """The predicted regime (None where no stationary gas is predicted, e.g. without a bath)."""
     try:
@@ -104,8 +120,8 @@ def _regime(spec) -> str | None:
 def ladders(records) -> list:
     """Every point's ladders (a list of JSON-able dicts): ``point`` (physics key), ``label``,
     ``regime`` ("i", "ii" or "iii", predicted), ``spec`` (mass_ratio, restitution_right,
-    n_disks, packing_fraction, tau_b) and ``observables``: key -> :func:`rungs_of`. Points with
-    fewer than two rungs are left out."""
+    n_disks, packing_fraction, tau_b), ``observables``: key -> :func:`rungs_of`, and ``context``
+    (:func:`context_of`). Points with fewer than two rungs are left out."""
     points = {}
     for r in records:
         if r.spec.object is None or r.engine not in RUNGS:
@@ -123,7 +139,7 @@ def ladders(records) -> list:
                     "spec": {"mass_ratio": spec.mass_ratio, "restitution_right": spec.object.restitution_right,
                              "n_disks": spec.gas.n_disks, "packing_fraction": spec.gas.packing_fraction,
                              "tau_b": spec.bath.relaxation_time if spec.bath.enabled else None},
-                    "observables": observables})
+                    "observables": observables, "context": context_of(entry["engines"], spec)})
     out.sort(key=lambda p: (-p["spec"]["mass_ratio"], p["spec"]["restitution_right"], p["spec"]["n_disks"]))
     return out
 
