@@ -147,7 +147,8 @@ def ladders(records) -> list:
 def findings(points, observables=("eta_gas", "mean_V_gas")) -> list:
     """Sentences read off the ladders: per step (a rung and the rung below it that ran) and
     observable, at how many points it lies beyond 3 errors, and its largest there (the point
-    named). A step over skipped rungs carries their ingredients too, and says so."""
+    named, with the measured sizes of the step's ingredients there: the point's ``context``). A
+    step over skipped rungs carries their ingredients too, and says so."""
     out = []
     for obs in observables:
         steps = {}
@@ -166,6 +167,9 @@ def findings(points, observables=("eta_gas", "mean_V_gas")) -> list:
                 continue
             p, r = max(beyond, key=lambda pr: abs(pr[1]["step"]))
             where = ", ".join(f"{k.split('.')[-1]} = {v:g}" for k, v in p["label"].items())
+            sizes = [f"{name} {size:.3g}" for e in skipped + (engine,)
+                     for name, size in p.get("context", {}).get(e, {}).items() if size is not None]
+            measured = f"; there {', '.join(sizes)}" if sizes else ""
             out.append(f"{head}: the step in {obs} lies beyond 3 errors at {len(beyond)} of {len(found)} "
-                       f"points, the largest {r['step']:+.3g} +- {r['step_error']:.2g} ({where}).")
+                       f"points, the largest {r['step']:+.3g} +- {r['step_error']:.2g} ({where}{measured}).")
     return out
