@@ -58,10 +58,16 @@ def test_bath_interval_convergence():
 
     The steps are small on purpose: at dt = 0.2-0.4 tau_b the bias is no longer a pure power
     (measured with 1.2e5-long runs: local exponent 1.67 +- 0.04 between 0.2 and 0.4, 2.12 +- 0.16
-    over 0.1-0.2). Runs: 1.2e5 time units per step (~6 s each), the default 6e4 (~8 s).
+    over 0.1-0.2). Runs: 1.2e5 time units per step (~6 s each), the default 6e4 (~8 s), on two
+    processes.
     """
-    runs = {f: _gas_T_g(f) for f in STEPS}
-    t0, e0, f0 = _gas_T_g(None, duration=6e4)
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(2) as pool:
+        default = pool.submit(_gas_T_g, None, duration=6e4)
+        steps = {f: pool.submit(_gas_T_g, f) for f in STEPS}
+        runs = {f: future.result() for f, future in steps.items()}
+        t0, e0, f0 = default.result()
     assert f0 < 0.05
     bias = {f: (t0 - t, math.hypot(e, e0)) for f, (t, e, _) in runs.items()}
     b20, s20 = bias[0.2]

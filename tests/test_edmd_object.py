@@ -12,6 +12,12 @@ from granratchet_md.geometry import Body
 from granratchet_md.spec import load_spec
 
 
+def _summary(engine, spec):
+    from granratchet_md.engines import get_engine
+
+    return get_engine(engine)(spec, progress=False).summary
+
+
 def henderson_contact(phi):
     """Henderson's contact value of the 2D hard-disk pair correlation, g(sigma)."""
     return (1.0 - 7.0 * phi / 16.0) / (1.0 - phi) ** 2
@@ -116,12 +122,12 @@ def test_inelastic_piston_departs_from_molecular_chaos():
     tau_b = 10 the default's (every 3.1e-4 tau_b within 5 sigma) cost 3.3x the test's time, and
     every assertion here holds at the default too (checked when the default changed).
     """
-    import dsmc
+    from concurrent.futures import ProcessPoolExecutor
 
     spec = piston_spec(0.5, duration=2.0e5).replace({"edmd.near_interval": 1e-3 * 10.0, "edmd.near_margin": 3.0})
     target = piston_eta(0.5, 0.1)
-    e = run(spec, progress=False).summary
-    d = dsmc.run(spec, progress=False).summary
+    with ProcessPoolExecutor(2) as pool:                  # the two engines side by side
+        e, d = (future.result() for future in [pool.submit(_summary, engine, spec) for engine in ("edmd", "dsmc")])
     print(f"EDMD eta = {e['eta']:.4f} +- {e['eta_err']:.4f}, DSMC {d['eta']:.4f} +- {d['eta_err']:.4f}, "
           f"formula {target:.4f}; rates {e['collision_rate']:.4f} vs {d['collision_rate']:.4f}")
     for s in (e, d):
