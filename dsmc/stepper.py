@@ -18,6 +18,9 @@ from . import layout as L
 
 #: candidates per chunk (a chunk is the unit of progress reports, Ctrl-C and checkpoints)
 CANDIDATES_PER_CHUNK = 2.0e7
+#: and at most this many object candidates: ~1e6 logged collisions, whose buffer (80 MB) stays
+#: in memory until the chunk ends (with 1024 test objects 2e7 candidates held 2e6 of them)
+OBJECT_CANDIDATES_PER_CHUNK = 5.0e6
 #: the impact table of a gas without object (never sampled: its candidate rate is 0)
 NO_BODY_TABLE = np.array([1.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0])
 
@@ -147,9 +150,13 @@ class Stepper(BaseStepper):
         return self.state.V_start.copy()
 
     def chunk_time(self) -> float:
-        """About CANDIDATES_PER_CHUNK candidates (at most the whole run)."""
+        """About CANDIDATES_PER_CHUNK candidates, of them at most OBJECT_CANDIDATES_PER_CHUNK
+        object candidates (at most the whole run)."""
         t_end = self.spec.run.equilibration + self.spec.run.duration
-        return min(t_end, CANDIDATES_PER_CHUNK / total_rate(self.state))
+        s = self.state
+        object_rate = float(s.par[L.P_RATE_OBJ] * s.sc[L.S_W_MAX])
+        by_objects = OBJECT_CANDIDATES_PER_CHUNK / object_rate if object_rate > 0.0 else math.inf
+        return min(t_end, CANDIDATES_PER_CHUNK / total_rate(s), by_objects)
 
     def nonfinite_cause(self) -> str:
         """Names the first disk (or object) whose velocity is not finite."""
