@@ -7,6 +7,7 @@ whole run with its analysis, and the process's), the counters, the error of eta_
 
 * the figure of merit ``1 / (err(eta_gas)^2 wall)`` relative to the first K of the list, at the
   same duration;
+* the object candidates' acceptance (object collisions / object candidates);
 * the cost of one object collision relative to one disk-disk collision,
   ``[(wall_K - wall_1) / (obj_K - obj_1)] / [wall_1 / dd_1]`` (the stepping time of
   ``diagnostics["seconds"]``; the first K's run costs mostly disk-disk collisions).
@@ -44,6 +45,7 @@ def measure(objects: int, duration: float, keep_logs: bool = False) -> dict:
     return {"objects": objects, "duration": duration, "process_seconds": time.perf_counter() - start,
             "wall_seconds": s["wall_seconds"], **result.diagnostics["seconds"],
             "collisions": counters["collisions"], "object_collisions": counters["object_collisions"],
+            "object_candidates": counters["object_candidates"],
             "eta_gas": s["eta_gas"], "eta_gas_err": s["eta_gas_err"],
             "log_gb": result.collision_log.nbytes / 2 ** 30 if keep_logs else 0.0,
             "max_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2 ** 20}
@@ -79,7 +81,7 @@ def main(argv=None):
     dd_1, obj_1 = base[0]["collisions"], base[0]["object_collisions"]
     fom_1 = 1.0 / (base[0]["eta_gas_err"] ** 2 * statistics.median(r["wall_seconds"] for r in base))
     print(f"{'K':>5}{'wall s (every repeat)':>28}{'process s':>11}{'analysis s':>11}{'obj/dd coll':>12}"
-          f"{'eta_gas err':>12}{'merit':>8}{'obj coll cost':>14}{'peak GB':>9}{'log GB':>8}")
+          f"{'eta_gas err':>12}{'merit':>8}{'obj coll cost':>14}{'obj accept':>11}{'peak GB':>9}{'log GB':>8}")
     for k, rs in rows.items():
         wall = statistics.median(r["wall_seconds"] for r in rs)
         stepping = statistics.median(r["stepping"] for r in rs)
@@ -91,7 +93,8 @@ def main(argv=None):
         print(f"{k:>5}{walls:>28}{statistics.median(r['process_seconds'] for r in rs):>11.1f}"
               f"{statistics.median(r['analysis'] for r in rs):>11.1f}"
               f"{r0['object_collisions'] / r0['collisions']:>12.4f}{r0['eta_gas_err']:>12.5f}{merit:>8.2f}"
-              f"{cost:>14.2f}{max(r['max_rss_gb'] for r in rs):>9.2f}{r0['log_gb']:>8.2f}")
+              f"{cost:>14.2f}{r0['object_collisions'] / max(r0['object_candidates'], 1):>11.3f}"
+              f"{max(r['max_rss_gb'] for r in rs):>9.2f}{r0['log_gb']:>8.2f}")
 
 
 if __name__ == "__main__":

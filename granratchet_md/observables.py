@@ -43,8 +43,8 @@ from .paths import (COUNTS, COUNTS_ALL, COMP_V, COMP_V2, INT_V, INT_V2, M1, M2, 
                     RECOLLISIONS, W1, W2, fine_index, integrate_paths)
 from .records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE
 from .reductions import column_means, mean, total
-from .spill import Spill
 from .results import Histogram, TransitionRates
+from .spill import Spill
 from .statistics import BlockSeries, block_average, jackknife
 from .timescales import timescales
 

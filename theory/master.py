@@ -160,6 +160,12 @@ def cell_rates(model: CollisionModel, T_g: float, edges) -> sparse.csc_matrix:
     return sparse.csc_matrix((data, indices, indptr), shape=(n, n))
 
 
+def _flux_antiderivative(g, mu, sigma):
+    """G(g) = int_-inf^g (-x) phi(x; mu, sigma) dx for arrays (the first of :func:`_antiderivatives`)."""
+    t = (g - mu) / sigma
+    return sigma * np.exp(-0.5 * t * t) / SQRT2PI - mu * 0.5 * erfc(-t / SQRT2)
+
+
 def landing_rates(model: CollisionModel, T_g: float, V_prime, edges) -> np.ndarray:
     """Rates (1/time) of the jumps from each V' that land in each cell [edges[j], edges[j+1]]:
     eq. "trate" integrated over V in closed form (the antiderivative G of ``_cell_rates``), so
@@ -170,10 +176,7 @@ def landing_rates(model: CollisionModel, T_g: float, V_prime, edges) -> np.ndarr
     kick, sin, weight = _merged_nodes(model)
     keep = np.abs(kick) > 1e-14
     kick, sin, weight = kick[keep], sin[keep], weight[keep]
-    sigma = math.sqrt(T_g / model.m)
-    mu = -Vp * sin
-    t = (np.minimum((edges - Vp) / kick, 0.0) - mu) / sigma
-    G = sigma * np.exp(-0.5 * t * t) / SQRT2PI - mu * 0.5 * erfc(-t / SQRT2)
+    G = _flux_antiderivative(np.minimum((edges - Vp) / kick, 0.0), -Vp * sin, math.sqrt(T_g / model.m))
     mass = np.sign(kick) * np.diff(G, axis=-2)                 # (..., cells, nodes)
     return model.density * model.perimeter * np.sum(weight * mass, axis=-1)
 
@@ -184,9 +187,7 @@ def escape_rate(model: CollisionModel, T_g: float, V, cut: float = 0.0) -> np.nd
     exceeds it, ``n C~ sum F (G(-cut) - G(-inf))`` with G the antiderivative of (-g) phi(g)
     (the simulations' ``collision_rate`` counts those: :func:`granratchet_md.observables.collision_cut`)."""
     mu = -np.asarray(V, float)[:, None] * model.sin[None, :]
-    sigma = math.sqrt(T_g / model.m)
-    t = (-cut - mu) / sigma
-    G = sigma * np.exp(-0.5 * t * t) / SQRT2PI - mu * 0.5 * erfc(-t / SQRT2)
+    G = _flux_antiderivative(-cut, mu, math.sqrt(T_g / model.m))
     return model.density * model.perimeter * np.sum(model.weight * G, axis=1)
 
 
