@@ -2,15 +2,19 @@
 
 The spec of issue 20: the ``triangle`` preset with ``mass_ratio = 1``, ``restitution_right = 0.3``,
 ``[dsmc] test_objects = K``. Each K runs in a fresh process (one core; its peak memory is that
-process's), ``--repeat`` times; the table prints every repeat's wall time (``wall_seconds``, the
-whole run with its analysis, and the process's), the counters, the error of eta_gas and
+process's), ``--repeat`` times with the seeds 1, 2, ... (an error estimate scatters by 10-20 %
+from seed to seed: the merit averages err^2 over the repeats); the table prints every repeat's
+wall time (``wall_seconds``, the whole run with its analysis), the process's, the counters, the
+rms error of eta_gas over the repeats and
 
-* the figure of merit ``1 / (err(eta_gas)^2 wall)`` relative to the first K of the list, at the
-  same duration;
+* the figure of merit ``1 / (<err(eta_gas)^2> wall)`` relative to the first K of the list, at the
+  same duration (wall: the median);
 * the object candidates' acceptance (object collisions / object candidates);
 * the cost of one object collision relative to one disk-disk collision,
   ``[(wall_K - wall_1) / (obj_K - obj_1)] / [wall_1 / dd_1]`` (the stepping time of
-  ``diagnostics["seconds"]``; the first K's run costs mostly disk-disk collisions).
+  ``diagnostics["seconds"]``; the first K's run costs mostly disk-disk collisions), and below the
+  table the same from a straight-line fit of the stepping time against the object collisions
+  over every K (:func:`object_cost_fit`).
 
     python benchmarks/dsmc_test_objects.py [--objects 1 16 64 256 1024] [--duration 4e4] [--repeat 1]
         [--keep-logs] [--json]
@@ -27,20 +31,21 @@ import sys
 import time
 
 
-def spec_for(objects: int, duration: float):
+def spec_for(objects: int, duration: float, seed: int = 1):
     from granratchet_md.spec import load_spec
 
     return load_spec("triangle").replace({"object.mass_ratio": 1.0, "object.restitution_right": 0.3,
-                                          "dsmc.test_objects": objects, "run.duration": duration})
+                                          "dsmc.test_objects": objects, "run.duration": duration,
+                                          "run.seed": seed})
 
 
-def measure(objects: int, duration: float, keep_logs: bool = False) -> dict:
+def measure(objects: int, duration: float, keep_logs: bool = False, seed: int = 1) -> dict:
     """One run in this process: wall times, counters, eta_gas and its error, peak memory (with
     ``keep_logs`` also the kept log's size on disk)."""
     from granratchet_md.engines import get_engine
 
     start = time.perf_counter()
-    result = get_engine("dsmc")(spec_for(objects, duration), progress=False, keep_logs=keep_logs)
+    result = get_engine("dsmc")(spec_for(objects, duration, seed), progress=False, keep_logs=keep_logs)
     counters, s = result.diagnostics["counters"], result.summary
     return {"objects": objects, "duration": duration, "process_seconds": time.perf_counter() - start,
             "wall_seconds": s["wall_seconds"], **result.diagnostics["seconds"],
@@ -59,15 +64,17 @@ def main(argv=None):
     ap.add_argument("--json", action="store_true", help="one JSON object per run per line")
     ap.add_argument("--keep-logs", action="store_true", help="keep the collision log and series (on disk)")
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)   # the child: one run of K objects
+    ap.add_argument("--seed", type=int, default=1, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.one is not None:
-        print(json.dumps(measure(args.one, args.duration, args.keep_logs)))
+        print(json.dumps(measure(args.one, args.duration, args.keep_logs, args.seed)))
         return
     measure(1, 200.0)                                            # compile once, in the parent
     rows = {}
     for k in args.objects:
-        for _ in range(args.repeat):
-            out = subprocess.run([sys.executable, __file__, "--one", str(k), "--duration", str(args.duration)]
+        for seed in range(1, args.repeat + 1):
+            out = subprocess.run([sys.executable, __file__, "--one", str(k), "--duration", str(args.duration),
+                                  "--seed", str(seed)]
                                  + (["--keep-logs"] if args.keep_logs else []),
                                  capture_output=True, text=True, check=True)
             row = json.loads(out.stdout.strip().splitlines()[-1])
@@ -79,22 +86,40 @@ def main(argv=None):
     base = rows[args.objects[0]]
     wall_1 = statistics.median(r["stepping"] for r in base)
     dd_1, obj_1 = base[0]["collisions"], base[0]["object_collisions"]
-    fom_1 = 1.0 / (base[0]["eta_gas_err"] ** 2 * statistics.median(r["wall_seconds"] for r in base))
+    def err2(rs):
+        return statistics.fmean(r["eta_gas_err"] ** 2 for r in rs)
+
+    fom_1 = 1.0 / (err2(base) * statistics.median(r["wall_seconds"] for r in base))
     print(f"{'K':>5}{'wall s (every repeat)':>28}{'process s':>11}{'analysis s':>11}{'obj/dd coll':>12}"
           f"{'eta_gas err':>12}{'merit':>8}{'obj coll cost':>14}{'obj accept':>11}{'peak GB':>9}{'log GB':>8}")
     for k, rs in rows.items():
         wall = statistics.median(r["wall_seconds"] for r in rs)
         stepping = statistics.median(r["stepping"] for r in rs)
         r0 = rs[0]
-        merit = 1.0 / (r0["eta_gas_err"] ** 2 * wall) / fom_1
+        merit = 1.0 / (err2(rs) * wall) / fom_1
         extra = r0["object_collisions"] - obj_1
         cost = (stepping - wall_1) / extra / (wall_1 / dd_1) if extra > 0 else float("nan")
         walls = " ".join(f"{r['wall_seconds']:.1f}" for r in rs)
         print(f"{k:>5}{walls:>28}{statistics.median(r['process_seconds'] for r in rs):>11.1f}"
               f"{statistics.median(r['analysis'] for r in rs):>11.1f}"
-              f"{r0['object_collisions'] / r0['collisions']:>12.4f}{r0['eta_gas_err']:>12.5f}{merit:>8.2f}"
+              f"{r0['object_collisions'] / r0['collisions']:>12.4f}{err2(rs) ** 0.5:>12.5f}{merit:>8.2f}"
               f"{cost:>14.2f}{r0['object_collisions'] / max(r0['object_candidates'], 1):>11.3f}"
               f"{max(r['max_rss_gb'] for r in rs):>9.2f}{r0['log_gb']:>8.2f}")
+    if len(rows) >= 3:
+        print(object_cost_fit(rows))
+
+
+def object_cost_fit(rows) -> str:
+    """The object collision's cost from all K at once: the median stepping time of each K fitted
+    as ``a + b * object_collisions`` (least squares), ``b / (a / disk-disk collisions)``; less
+    exposed to one K's noise than the column, which divides by the first K's time alone."""
+    x = [rs[0]["object_collisions"] for rs in rows.values()]
+    y = [statistics.median(r["stepping"] for r in rs) for rs in rows.values()]
+    dd = statistics.fmean(rs[0]["collisions"] for rs in rows.values())
+    slope, intercept = statistics.linear_regression(x, y)
+    return (f"object collision cost from the fit over K = {', '.join(map(str, rows))}: "
+            f"{slope / (intercept / dd):.2f} disk-disk collisions "
+            f"({slope * 1e9:.0f} ns per object collision, {intercept / dd * 1e9:.0f} ns per disk-disk collision)")
 
 
 if __name__ == "__main__":

@@ -3,9 +3,10 @@
 Time is exact by default (no time step). The process is a Markov jump process (disk-disk and
 object-disk collisions) on top of independent Ornstein-Uhlenbeck velocities (eq. "bath"). It is
 simulated by uniformisation: candidate events form a Poisson process of rate
-``R = R_dd + R_obj = sigma N (N-1) chi_dd g_max / A + K W N chi_wall w_max / A``; a disk-disk
+``R = R_dd + R_obj = sigma N (N-1) chi_dd g_max / A + sum_k W N chi_wall w_k / A``; a disk-disk
 candidate (a random pair) is accepted with probability ``|g| / g_max``, an object candidate (a
-random disk j and one of the K objects) with probability ``Phi(w) / (W w_max)``, where
+random disk j and object k, drawn with probability ``w_k / sum w``) with probability
+``Phi(w) / (W w_k)``, where
 ``w = v_j - V x``, ``Phi(w) = C~ int F(theta) max(0, -w.k_perp) dtheta = |w| width(w)`` and W
 the body's largest width (:func:`granratchet_md.geometry.impact_flux`); the contact normal of
 an accepted candidate is drawn with density ``F(theta) max(0, -w.k_perp)``
@@ -31,13 +32,16 @@ The gas sums are kept as conditional expectations given the lazy state (Rao-Blac
 ``S1 = sum w_i v_i``, ``S2 = sum w_i^2 |v_i|^2``, ``S0 = sum w_i^2`` give
 ``E sum v(t) = S1 / W`` and ``E sum |v(t)|^2 = S2 / W^2 + 2 T_b/m (N - S0 / W^2)`` in O(1), so
 samples and the majorants never advance every disk. The majorants follow the gas temperature
-``T_est`` from these sums: ``g_max = k sqrt(2 T_est/m)`` and ``w_max = k sqrt(T_est/m) + |u - V x|``
-(the relative speed of a Maxwellian pair exceeds g_max, and a disk's speed about the mean
-exceeds k sqrt(T_est/m), with probability exp(-k^2/2); u = mean gas velocity; with K objects the largest |u - V| of them, which lies at the smallest
-or the largest V: the kernel carries that spread (``Spread``) and rescans the K velocities only
-when an extreme one moves inwards, so an object collision costs O(1) on average, not O(K)); they
-are refreshed every few candidates and after every object collision, between candidates, so the
-thinning stays exact; a candidate that exceeds its bound is
+``T_est`` from these sums: ``g_max = k sqrt(2 T_est/m)`` and, for object k,
+``w_k = c0 + q m_k`` with ``c0 = k sqrt(T_est/m) + |u|`` and ``q m_k > |V_k|`` (the relative
+speed of a Maxwellian pair exceeds g_max, and a disk's speed about the mean exceeds
+k sqrt(T_est/m), with probability exp(-k^2/2); u = mean gas velocity, and
+``|v - V_k x| <= |v - u| + |u| + |V_k|``). An object candidate picks object k with probability
+``w_k / sum w``: uniformly with the share ``K c0`` of the rate, by its speed quanta m_k (a
+Fenwick tree, :mod:`dsmc.speed_tree`) with the share ``q sum m``, so each object's candidates
+follow its own speed, not the fastest object's. The majorants are refreshed every few candidates
+and after every object collision, between candidates, so the thinning stays exact; a candidate
+that exceeds its bound is
 accepted and counted as a violation (reported in the diagnostics). For a Maxwellian gas at the
 default k = 5 violations occur at 4e-6 per candidate and cut either rate by at most 2 Q(k) = 6e-7
 (Q the normal tail); the measured fraction is in ``RunResult.diagnostics``.
@@ -72,13 +76,14 @@ from granratchet_md.records import (LOG_APPROACH, LOG_DISK, LOG_NX, LOG_NY, LOG_
 from granratchet_md.rng import exponential, next_uint64, normal, uniform
 from granratchet_md.stepper import LOG_FULL, NONFINITE, REACHED, SAMPLES_FULL
 
+from . import speed_tree
 from .bath import carried_weight, expected, ou, rebase, unsampled_variance
 from .layout import (C_CAND_DD, C_CAND_OBJ, C_COLL_DD, C_COLL_OBJ, C_KICK, C_NLOG, C_REBASES, C_RING, C_RING_HEAD,
                      C_SAMPLE, C_SAMPLE_BASE, C_VIOL_DD, C_VIOL_OBJ, P_ALPHA_DD, P_DT_SAMPLE, P_EPS2, P_GAMMA, P_K,
-                     P_AT_REST, P_KICK_A, P_KICK_H, P_KICK_S, P_N, P_N_INTERVALS, P_OBJECTS, P_PREFETCH, P_RATE_DD, P_RATE_OBJ,
-                     P_REACTION, P_REBASE, P_T_END, P_T_START, P_TB_M, PREFETCH_DEPTH, S_G_MAX, S_INV_W, S_S0,
-                     S_S1X, S_S1Y, S_S2, S_T_NEXT, S_T_REF, S_T_W, S_TIME, S_W_MAX, S_W_NOW, Bounds, Consts, Counts,
-                     Hit, Spread, Sums, Weight)
+                     P_AT_REST, P_KICK_A, P_KICK_H, P_KICK_S, P_N, P_N_INTERVALS, P_OBJECTS, P_PREFETCH, P_QUANTUM,
+                     P_RATE_DD, P_RATE_OBJ, P_REACTION, P_REBASE, P_T_END, P_T_START, P_TB_M, P_TREE_TOP,
+                     PREFETCH_DEPTH, S_G_MAX, S_INV_W, S_S0, S_S1X, S_S1Y, S_S2, S_T_NEXT, S_T_REF, S_T_W, S_TIME,
+                     S_W_MAX, S_W_NOW, Bounds, Consts, Counts, Hit, Sums, Weight)
 
 REFRESH_EVERY = 16          # candidates between refreshes of the majorants
 RESUM_EVERY = 1 << 24       # candidates between exact recomputations of the gas sums
@@ -89,53 +94,47 @@ def consts(par, n):
     """The constants of a kernel call (:class:`layout.Consts`) from ``par`` and N."""
     return Consts(par[P_RATE_DD], par[P_RATE_OBJ], par[P_TB_M], 0.5 * (1.0 + par[P_ALPHA_DD]), par[P_EPS2],
                   par[P_GAMMA], par[P_GAMMA] > 0.0, par[P_PREFETCH] != 0.0, np.int64(par[P_OBJECTS]),
-                  par[P_REACTION] != 0.0, float(n), par[P_K])
+                  par[P_REACTION] != 0.0, float(n), par[P_K], par[P_QUANTUM], np.int64(par[P_TREE_TOP]))
 
 
 @njit(cache=True, inline="always")
-def _majorants(c, sums, t, t_ref, spread):
-    """(g_max, w_max) from the current estimate of T_g (kinetic energy about the mean); w_max
-    bounds every object: k sqrt(T_est/m) + max |u - V x|, the maximum over the objects taken at
-    the ends of their ``spread`` ((u - V)^2 is largest at the smallest or the largest V)."""
+def _majorants(c, sums, t, t_ref):
+    """(g_max, c0) from the current estimate of T_g (kinetic energy about the mean):
+    g_max = k sqrt(2 T_est/m), c0 = k sqrt(T_est/m) + |u| (object k's majorant is c0 + q m_k)."""
     sx, sy, sv2 = expected(sums, t, t_ref, c.gamma, c.tb_m, c.n)
     ux, uy = sx / c.n, sy / c.n
     t_m = max(0.5 * (sv2 / c.n - ux * ux - uy * uy), 1e-300)   # T_est / m
-    d_lo, d_hi = ux - spread.lo, ux - spread.hi
-    d2 = max(0.0, max(d_lo * d_lo, d_hi * d_hi))
-    return c.k * math.sqrt(2.0 * t_m), c.k * math.sqrt(t_m) + math.sqrt(d2 + uy * uy)
+    return c.k * math.sqrt(2.0 * t_m), c.k * math.sqrt(t_m) + math.sqrt(ux * ux + uy * uy)
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _rates(c, sums, t, t_ref, spread):
-    """The majorants and 1/R (:class:`layout.Bounds`) from the current estimate of the gas."""
-    g_max, w_max = _majorants(c, sums, t, t_ref, spread)
-    return Bounds(g_max, w_max, 1.0 / (c.rate_dd * g_max + c.rate_obj * w_max))
-
-
-@njit(cache=True, _nrt=False)
-def velocity_spread(Vs):
-    """The smallest and the largest object velocity (:class:`layout.Spread`)."""
-    lo, hi = Vs[0], Vs[0]
-    for o in range(1, Vs.shape[0]):
-        lo, hi = min(lo, Vs[o]), max(hi, Vs[o])
-    return Spread(lo, hi)
+def _bounds(c, g_max, c0, quanta):
+    """:class:`layout.Bounds` from the majorants and the objects' speed quanta ``quanta = sum m``."""
+    rate_obj = c.rate_obj * (c.objects * c0 + c.quantum * quanta)
+    return Bounds(g_max, c0, rate_obj, 1.0 / (c.rate_dd * g_max + rate_obj))
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _moved(spread, Vs, V_before, V_after):
-    """The spread after one object went from ``V_before`` to ``V_after`` (``Vs`` already holds
-    it): widened in O(1), rescanned only when an extreme moved inwards."""
-    if (V_before == spread.lo and V_after > V_before) or (V_before == spread.hi and V_after < V_before):
-        return velocity_spread(Vs)
-    return Spread(min(spread.lo, V_after), max(spread.hi, V_after))
+def _rates(c, sums, t, t_ref, quanta):
+    """The majorants, R_obj and 1/R (:class:`layout.Bounds`) from the current estimate of the gas."""
+    g_max, c0 = _majorants(c, sums, t, t_ref)
+    return _bounds(c, g_max, c0, quanta)
 
 
 @njit(cache=True, _nrt=False)
-def refresh_bounds(sc, par, Vs, t):
-    """Set g_max and w_max from the current estimate of T_g and the objects' velocities."""
+def refresh_bounds(sc, par, t):
+    """Set g_max and c0 from the current estimate of T_g."""
     c = consts(par, par[P_N])
     sums = Sums(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0])
-    sc[S_G_MAX], sc[S_W_MAX] = _majorants(c, sums, t, sc[S_T_REF], velocity_spread(Vs))
+    sc[S_G_MAX], sc[S_W_MAX] = _majorants(c, sums, t, sc[S_T_REF])
+
+
+@njit(cache=True, _nrt=False)
+def candidate_rate(sc, par, tree, Vs):
+    """R = R_dd + R_obj (1/time) of the state's majorants; fills ``tree`` from ``Vs``."""
+    c = consts(par, par[P_N])
+    quanta = speed_tree.build(tree, Vs, c.quantum) if c.objects else 0
+    return 1.0 / _bounds(c, sc[S_G_MAX], sc[S_W_MAX], quanta).inv_rate
 
 
 @njit(cache=True, inline="always")
@@ -243,10 +242,11 @@ def _disk_candidate(s, c, sums, g_max, weight):
 
 @njit(cache=True, _nrt=False, inline="always")
 def _object_candidate(s, c, sums, V, w_max, weight):
-    """Eq. "rules" between a random disk and the object, accepted with probability
-    Phi(w) / (W w_max) (:func:`geometry.impact_flux`, w = v - V x); the contact normal is then
-    drawn with density F(theta) max(0, -w.k_perp) (:func:`geometry.sample_impact`). The disk
-    gets the opposite impulse unless the object is a test object (``c.reaction`` False).
+    """Eq. "rules" between a random disk and an object of velocity V, accepted with probability
+    Phi(w) / (W w_max) (``w_max``: this object's majorant; :func:`geometry.impact_flux`,
+    w = v - V x); the contact normal is then drawn with density F(theta) max(0, -w.k_perp)
+    (:func:`geometry.sample_impact`). The disk gets the opposite impulse unless the object is a
+    test object (``c.reaction`` False).
     Returns (sums, :class:`layout.Hit`)."""
     gas, rs = s.gas, s.rng
     s1x, s1y, s2, s0 = sums
@@ -324,7 +324,7 @@ def _sample(s, samples, t, moments, coll_dd, var_x):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _kick(s, c, t, t_ref, sums, samples, tie, coll_dd, spread):
+def _kick(s, c, t, t_ref, sums, samples, tie, coll_dd, quanta):
     """Split-bath kick at time t, then the next candidate time; with ``tie`` the sample due at t
     is written as the mean of the values just before and after the kick (T_g jumps there).
     Returns (sums, bounds, t_next)."""
@@ -333,7 +333,7 @@ def _kick(s, c, t, t_ref, sums, samples, tie, coll_dd, spread):
         _sample(s, samples, t, (0.5 * (sums.s1x + s1x), 0.5 * (sums.s1y + s1y), 0.5 * (sums.s2 + s2)),
                 coll_dd, 0.0)
     sums = Sums(s1x, s1y, s2, sums.s0)
-    bounds = _rates(c, sums, t, t_ref, spread)
+    bounds = _rates(c, sums, t, t_ref, quanta)
     s.cnt[C_KICK] += 1
     return sums, bounds, t + exponential(s.rng) * bounds.inv_rate
 
@@ -351,19 +351,38 @@ def _rebase(s, t, sums, t_ref):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log, spread):
+def _pick_object(s, c, x, bounds):
+    """The object of an object candidate, its V, its speed quanta m and its majorant c0 + q m,
+    from ``x`` uniform in [0, sum w) (units of speed): uniform below ``K c0``, by the speed tree
+    above."""
+    c0 = bounds.w_max
+    if c.objects == 1:
+        obj = 0
+    elif x < c.objects * c0:
+        obj = min(np.int64(x / c0), c.objects - 1)
+    else:
+        obj = speed_tree.find(s.speed_tree, np.int64((x - c.objects * c0) / c.quantum), c.top)
+        obj = min(obj, c.objects - 1)
+    V = s.V[obj]
+    m = speed_tree.quanta(V, c.quantum)
+    return obj, V, m, c0 + c.quantum * m
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log, quanta):
     """One candidate at time t: disk-disk with probability R_dd / R, else an object candidate on
-    one of the K objects (logged if accepted in the measured window; the spread and the
-    majorants follow the new V). Returns the updated (sums, bounds, counts, spread)."""
+    object k with probability ``w_k / sum w`` (logged if accepted in the measured window; the
+    speed tree and the majorants follow the new V). Returns the updated (sums, bounds, counts,
+    quanta)."""
     rs = s.rng
     r_dd = c.rate_dd * bounds.g_max
-    if c.rate_obj == 0.0 or uniform(rs) * (r_dd + c.rate_obj * bounds.w_max) < r_dd:
+    x = uniform(rs) * (r_dd + bounds.rate_obj) if c.rate_obj != 0.0 else 0.0
+    if c.rate_obj == 0.0 or x < r_dd:
         sums, accepted, violated = _disk_candidate(s, c, sums, bounds.g_max, weight)
         return sums, bounds, Counts(counts.cand_dd + 1, counts.coll_dd + accepted, counts.cand_obj,
-                                    counts.coll_obj, counts.viol_dd + violated, counts.viol_obj), spread
-    obj = 0 if c.objects == 1 else np.int64(uniform(rs) * c.objects)
-    V = s.V[obj]
-    sums, hit = _object_candidate(s, c, sums, V, bounds.w_max, weight)
+                                    counts.coll_obj, counts.viol_dd + violated, counts.viol_obj), quanta
+    obj, V, m, w_max = _pick_object(s, c, (x - r_dd) / c.rate_obj, bounds)
+    sums, hit = _object_candidate(s, c, sums, V, w_max, weight)
     counts = Counts(counts.cand_dd, counts.coll_dd, counts.cand_obj + 1, counts.coll_obj + hit.accepted,
                     counts.viol_dd, counts.viol_obj + hit.violated)
     if hit.accepted:
@@ -372,9 +391,12 @@ def _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log, spread):
             _log_collision(s, log, t, obj, V, hit)
         s.seen[hit.disk, obj] = s.epoch[hit.disk] + 1
         s.V[obj] = hit.V_after
-        spread = _moved(spread, s.V, V, hit.V_after)
-        bounds = _rates(c, sums, t, t_ref, spread)
-    return sums, bounds, counts, spread
+        delta = speed_tree.quanta(hit.V_after, c.quantum) - m
+        if delta != 0:
+            speed_tree.add(s.speed_tree, obj, delta)
+            quanta += delta
+        bounds = _rates(c, sums, t, t_ref, quanta)
+    return sums, bounds, counts, quanta
 
 
 @njit(cache=True, _nrt=False)
@@ -397,9 +419,9 @@ def advance(s, log, samples, t_target):
     n_intervals, kick_h = int(par[P_N_INTERVALS]), par[P_KICK_H]
     t, t_next, t_ref = sc[S_TIME], sc[S_T_NEXT], sc[S_T_REF]
     sums = Sums(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0])
-    bounds = Bounds(sc[S_G_MAX], sc[S_W_MAX], 1.0 / (c.rate_dd * sc[S_G_MAX] + c.rate_obj * sc[S_W_MAX]))
+    quanta = speed_tree.build(s.speed_tree, s.V, c.quantum) if c.objects else 0
+    bounds = _bounds(c, sc[S_G_MAX], sc[S_W_MAX], quanta)
     weight, t_w = Weight(sc[S_W_NOW], sc[S_INV_W]), sc[S_T_W]
-    spread = velocity_spread(s.V)
     if cnt[C_RING] < 0:
         for k in range(PREFETCH_DEPTH):
             cnt[C_RING + 2 * k], cnt[C_RING + 2 * k + 1] = _pair(rs, gas.shape[0])
@@ -424,7 +446,7 @@ def advance(s, log, samples, t_target):
                 status = SAMPLES_FULL
                 break
             t = t_kick
-            sums, bounds, t_next = _kick(s, c, t, t_ref, sums, samples, tie, counts.coll_dd, spread)
+            sums, bounds, t_next = _kick(s, c, t, t_ref, sums, samples, tie, counts.coll_dd, quanta)
             if tie:
                 t_sample = _sample_time(par, cnt[C_SAMPLE])
             t_kick = (cnt[C_KICK] + 0.5) * kick_h
@@ -439,12 +461,12 @@ def advance(s, log, samples, t_target):
         if c.bath:
             w_now, inv_w = carried_weight(c.gamma, t, t_w, t_ref, weight.w, weight.inv_w)
             weight, t_w = Weight(w_now, inv_w), t
-        sums, bounds, counts, spread = _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log, spread)
+        sums, bounds, counts, quanta = _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log, quanta)
         candidates = counts.cand_dd + counts.cand_obj
         if candidates % RESUM_EVERY == 0 or c.gamma * (t - t_ref) > par[P_REBASE]:
             sums, t_ref, weight, t_w = _rebase(s, t, sums, t_ref)
         if candidates % REFRESH_EVERY == 0:
-            bounds = _rates(c, sums, t, t_ref, spread)
+            bounds = _rates(c, sums, t, t_ref, quanta)
         t_next = t + exponential(rs) * bounds.inv_rate
         if not t_next >= t:
             status = NONFINITE

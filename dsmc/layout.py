@@ -13,6 +13,8 @@ objects (``[dsmc] test_objects``), ``V_start`` (K,) theirs at the start of the m
 recollision when ``seen[j, k] == epoch[j] + 1``: the disk's previous collision among its
 disk-disk collisions and those with this object was with this object (other test objects, which
 are not part of this object's system, do not interrupt it). Both empty without object.
+``speed_tree`` (K + 1,) int64: the Fenwick tree of the objects' speed quanta
+(:mod:`dsmc.speed_tree`), a function of V rebuilt by every kernel call (not checkpointed).
 """
 
 from collections import namedtuple
@@ -20,26 +22,28 @@ from collections import namedtuple
 import numpy as np
 
 #: every array of a DSMC state, handed to the kernels as one container
-State = namedtuple("State", ["gas", "sc", "cnt", "par", "rng", "table", "V", "V_start", "epoch", "seen"])
+State = namedtuple("State", ["gas", "sc", "cnt", "par", "rng", "table", "V", "V_start", "epoch", "seen",
+                             "speed_tree"])
 
 # ------------------------------------------------------------------ the kernel's registers
 #: the lazy gas sums S1 = sum w v (x, y), S2 = sum w^2 |v|^2, S0 = sum w^2 (:mod:`dsmc.bath`)
 Sums = namedtuple("Sums", ["s1x", "s1y", "s2", "s0"])
-#: the majorants of the disk-disk |g| and of a disk's speed relative to an object, and 1 / R
-Bounds = namedtuple("Bounds", ["g_max", "w_max", "inv_rate"])
+#: the majorant of the disk-disk |g|, the part c0 = k sqrt(T_est/m) + |u| common to every
+#: object's majorant of a disk's speed relative to it (object k's is c0 + q m_k,
+#: :mod:`dsmc.speed_tree`), the object candidates' rate R_obj and 1 / R
+Bounds = namedtuple("Bounds", ["g_max", "w_max", "rate_obj", "inv_rate"])
 #: the OU weight W = exp(Gamma (t_w - t_ref)) of the last candidate and 1 / W
 Weight = namedtuple("Weight", ["w", "inv_w"])
-#: the smallest and the largest velocity of the K objects (the object majorant's max |u - V|)
-Spread = namedtuple("Spread", ["lo", "hi"])
 #: candidates, collisions and bound violations, disk-disk and object
 Counts = namedtuple("Counts", ["cand_dd", "coll_dd", "cand_obj", "coll_obj", "viol_dd", "viol_obj"])
 #: an object candidate: V after it, accepted, above its bound, the contact normal, the disk, u
 #: (the disks' mean x-velocity just before it) and the disk's approach speed -(v - V x).n
 Hit = namedtuple("Hit", ["V_after", "accepted", "violated", "nx", "ny", "disk", "u", "approach"])
-#: the constants of a kernel call, from ``par``: R_dd / g_max, R_obj / w_max, T_b / m,
-#: (1 + alpha_dd) / 2, eps^2, Gamma, bath on, prefetch on, K, reaction, N (float), majorant factor
+#: the constants of a kernel call, from ``par``: R_dd / g_max, one object's candidate rate per
+#: unit of its majorant, T_b / m, (1 + alpha_dd) / 2, eps^2, Gamma, bath on, prefetch on, K,
+#: reaction, N (float), majorant factor, the speed quantum q and the speed tree's first step
 Consts = namedtuple("Consts", ["rate_dd", "rate_obj", "tb_m", "half_1pa", "eps2", "gamma", "bath", "prefetch",
-                               "objects", "reaction", "n", "k"])
+                               "objects", "reaction", "n", "k", "quantum", "top"])
 
 # ------------------------------------------------------------------ parameter slots (par)
 P_N = 0            # number of disks
@@ -49,7 +53,8 @@ P_TB_M = 3         # T_b / m
 P_GAMMA = 4        # Gamma = 1 / tau_b (0: bath off)
 P_EPS2 = 5         # eps^2 = m / M
 P_RATE_DD = 6      # sigma N (N-1) chi_dd / A: R_dd = P_RATE_DD * g_max
-P_RATE_OBJ = 7     # K W N chi_wall / A (W the body's largest width): R_obj = P_RATE_OBJ * w_max (0 without object)
+P_RATE_OBJ = 7     # W N chi_wall / A (W the body's largest width): object k's candidate rate is
+                   # P_RATE_OBJ (c0 + q m_k), R_obj their sum over the K objects (0 without object)
 P_K = 8            # majorant factor k
 P_T_START = 9      # start of the measured window
 P_T_END = 10       # end of the measured window
@@ -63,7 +68,9 @@ P_PREFETCH = 17    # 1: prefetch the rows of the pre-drawn pairs (set from PREFE
 P_OBJECTS = 18     # K, the number of objects (0 without object)
 P_REACTION = 19    # 1: the object acts back on the gas (K = 1); 0: test objects (K >= 2)
 P_AT_REST = 20     # 1: the split bath's noise projected onto zero total momentum ([dsmc] gas_at_rest)
-N_PAR = 21
+P_QUANTUM = 21     # q: the speed quantum of the objects' majorants (:mod:`dsmc.speed_tree`)
+P_TREE_TOP = 22    # the largest power of two <= K (the speed tree's first step)
+N_PAR = 23
 
 # ------------------------------------------------------------------ scalar state slots (sc)
 #: version of the state layout below, stored with every checkpoint (another layout is refused):
@@ -71,12 +78,14 @@ N_PAR = 21
 #: (last) and the nine-column collision log; 4 = the log's rows in use in cnt (C_NLOG);
 #: 5 = ``last`` int32 (int8 wrapped: it missed the recollisions of objects 127 and up and took
 #: objects 256 apart for one another); 6 = the sample buffer drained between chunks (C_SAMPLE_BASE);
-#: 7 = the recollision memory per object (``epoch``, ``seen`` instead of ``last``)
-STATE_LAYOUT = 7
+#: 7 = the recollision memory per object (``epoch``, ``seen`` instead of ``last``);
+#: 8 = a majorant per object (S_W_MAX holds their common part c0)
+STATE_LAYOUT = 8
 S_TIME = 0         # current time (all events before it are done)
 S_T_NEXT = 1       # time of the next candidate (drawn, not yet processed)
 S_G_MAX = 2        # disk-disk majorant of |g|
-S_W_MAX = 3        # object majorant of the approach speed
+S_W_MAX = 3        # c0 = k sqrt(T_est/m) + |u|: every object's majorant of a disk's speed
+                   # relative to it is c0 + q m_k
 S_T_REF = 4        # reference time of the OU weights w_i
 S_S1X = 5          # sum_i w_i v_x,i   (gas sums of the lazy state, see the module docstring)
 S_S1Y = 6          # sum_i w_i v_y,i

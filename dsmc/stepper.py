@@ -15,12 +15,16 @@ from granratchet_md.timescales import timescales
 from . import bath as B
 from . import kernel as K
 from . import layout as L
+from . import speed_tree
 
 #: candidates per chunk (a chunk is the unit of progress reports, Ctrl-C and checkpoints)
 CANDIDATES_PER_CHUNK = 2.0e7
 #: and at most this many object candidates: ~1e6 logged collisions, whose buffer (80 MB) stays
 #: in memory until the chunk ends (with 1024 test objects 2e7 candidates held 2e6 of them)
 OBJECT_CANDIDATES_PER_CHUNK = 5.0e6
+#: the speed quantum q of the objects' majorants (:mod:`dsmc.speed_tree`), in units of
+#: sqrt(T_b/m): each object's majorant exceeds c0 + |V_k| by less than q
+SPEED_QUANTUM = 2.0 ** -20
 #: the impact table of a gas without object (never sampled: its candidate rate is 0)
 NO_BODY_TABLE = np.array([1.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0])
 
@@ -77,8 +81,10 @@ def constants(spec, body, chi_dd: float, chi_wall: float) -> np.ndarray:
     objects = spec.dsmc.test_objects if body is not None else 0
     p[L.P_EPS2] = spec.mass_ratio if body is not None else 0.0
     p[L.P_RATE_DD] = gas.diameter * n * (n - 1) * chi_dd / gas.area
-    p[L.P_RATE_OBJ] = objects * body.impact_width * n * chi_wall / gas.area if body is not None else 0.0
+    p[L.P_RATE_OBJ] = body.impact_width * n * chi_wall / gas.area if body is not None else 0.0
     p[L.P_OBJECTS] = objects
+    p[L.P_QUANTUM] = SPEED_QUANTUM * math.sqrt(p[L.P_TB_M])
+    p[L.P_TREE_TOP] = speed_tree.top_power(max(objects, 1))
     p[L.P_REACTION] = objects == 1
     p[L.P_K] = spec.dsmc.majorant_factor
     p[L.P_T_START] = run.equilibration
@@ -102,7 +108,8 @@ def initial_state(spec, seed: int, body, par) -> L.State:
                 table=body.impact_table if body is not None else NO_BODY_TABLE,
                 V=np.zeros(max(objects, 1)), V_start=np.full(max(objects, 1), math.nan),
                 epoch=np.zeros(spec.gas.n_disks if objects else 0, dtype=np.int32),
-                seen=np.zeros((spec.gas.n_disks if objects else 0, objects), dtype=np.int32))
+                seen=np.zeros((spec.gas.n_disks if objects else 0, objects), dtype=np.int32),
+                speed_tree=np.zeros(max(objects, 1) + 1, dtype=np.int64))
     B.fill_maxwellian(s.gas, init, math.sqrt(par[L.P_TB_M]))
     if par[L.P_AT_REST]:
         s.gas[:, :2] -= column_means(s.gas[:, :2])
@@ -110,14 +117,14 @@ def initial_state(spec, seed: int, body, par) -> L.State:
         s.V[k] = rng.normal(init) * math.sqrt(spec.bath.temperature / spec.object.mass)
     cnt[L.C_RING: L.C_RING + 2 * L.PREFETCH_DEPTH] = -1
     B.rebase(s.gas, sc, par, 0.0)
-    K.refresh_bounds(sc, par, s.V, 0.0)
+    K.refresh_bounds(sc, par, 0.0)
     sc[L.S_T_NEXT] = rng.exponential(s.rng) / total_rate(s)
     return s
 
 
 def total_rate(s: L.State) -> float:
     """Current candidate rate R = R_dd + R_obj (1/time)."""
-    return float(s.par[L.P_RATE_DD] * s.sc[L.S_G_MAX] + s.par[L.P_RATE_OBJ] * s.sc[L.S_W_MAX])
+    return float(K.candidate_rate(s.sc, s.par, s.speed_tree, s.V))
 
 
 class Stepper(BaseStepper):
@@ -154,9 +161,10 @@ class Stepper(BaseStepper):
         object candidates (at most the whole run)."""
         t_end = self.spec.run.equilibration + self.spec.run.duration
         s = self.state
-        object_rate = float(s.par[L.P_RATE_OBJ] * s.sc[L.S_W_MAX])
+        rate = total_rate(s)
+        object_rate = rate - float(s.par[L.P_RATE_DD] * s.sc[L.S_G_MAX])
         by_objects = OBJECT_CANDIDATES_PER_CHUNK / object_rate if object_rate > 0.0 else math.inf
-        return min(t_end, CANDIDATES_PER_CHUNK / total_rate(s), by_objects)
+        return min(t_end, CANDIDATES_PER_CHUNK / rate, by_objects)
 
     def nonfinite_cause(self) -> str:
         """Names the first disk (or object) whose velocity is not finite."""

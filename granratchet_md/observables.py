@@ -39,9 +39,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .paths import (COUNTS, COUNTS_ALL, COMP_V, COMP_V2, INT_V, INT_V2, M1, M2, M3, N_COUNTS, N_MOMENTS,
-                    RECOLLISIONS, W1, W2, fine_index, integrate_paths)
-from .records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE
+from .paths import (COUNTS, COUNTS_ALL, COMP_V, COMP_V2, INT_V, INT_V2, JUMP_KEY_OFFSET, JUMP_KEY_SCALE, M1, M2, M3,
+                    N_COUNTS, N_MOMENTS, RECOLLISIONS, W1, W2, fine_index, integrate_paths, log_views)
+from .records import COLLISION_LOG_DTYPE, LOG_OBJECT, LOG_RECOLLISION, LOG_V_AFTER, SAMPLE_DTYPE
 from .reductions import column_means, mean, total
 from .results import Histogram, TransitionRates
 from .spill import Spill
@@ -105,8 +105,6 @@ N_GAS = 4
 HIST_PAD = 64
 #: the most bins the fine histogram may span (an object this fast is a broken run)
 HIST_MAX = 1 << 26
-_KEY_OFFSET = np.int64(1 << 30)
-_KEY_SCALE = np.int64(1 << 31)
 
 
 @dataclass(frozen=True)
@@ -199,14 +197,13 @@ class WindowStatistics:
         if len(log) and not (log["time"][0] >= grid[0] and log["time"][-1] < grid[-1]):
             raise ValueError(f"collisions outside [{grid[0]}, {grid[-1]}) handed over with these samples")
         N = self.spec.gas.n_disks
-        gas = np.empty((len(samples), N_GAS))
-        gas[:, GAS_VX], gas[:, GAS_VY] = samples["sum_vx"] / N, samples["sum_vy"] / N
-        gas[:, GAS_V2] = samples["sum_v2"] / N
-        gas[:, GAS_VX2] = gas[:, GAS_VX] * gas[:, GAS_VX]
-        columns = [gas]
+        values = np.empty((len(samples), self.series.series))      # one row per interval
+        values[:, GAS_VX], values[:, GAS_VY] = samples["sum_vx"] / N, samples["sum_vy"] / N
+        values[:, GAS_V2] = samples["sum_v2"] / N
+        values[:, GAS_VX2] = values[:, GAS_VX] * values[:, GAS_VX]
         if self.has_object:
-            columns += self._integrate(log, np.concatenate([self.last, samples]))
-        self.series.add(np.concatenate(columns, axis=1))
+            self._integrate(log, np.concatenate([self.last, samples]), values[:, N_GAS:])
+        self.series.add(values)
         self.last = samples[-1:]
 
     def _start(self, sample, V_start) -> None:
@@ -220,34 +217,40 @@ class WindowStatistics:
         if self.keep_logs:
             self.kept_samples.append(sample)
 
-    def _integrate(self, log, grid_samples) -> list:
+    def _integrate(self, log, grid_samples, values) -> None:
         """The objects' interval series over the samples ``grid_samples`` (the previous last one
-        first), one row per interval: the moments (N_MOMENTS x K columns) and the collision rates
-        (N_COUNTS columns)."""
+        first) into ``values``, one row per interval: the moments (N_MOMENTS x K columns) and the
+        collision rates (N_COUNTS columns)."""
         K, N = self.objects, self.spec.gas.n_disks
-        if len(log) and not (log["object"].min() >= 0 and log["object"].max() < K):
-            raise ValueError(f"collision log names objects outside 0 ... {K - 1}")
-        if not np.all(np.isfinite(log["V_after"])):
-            raise FloatingPointError("a non-finite object velocity in the collision log")
-        self._cover(np.concatenate([self.V_now, log["V_after"]]))
-        column = {name: np.ascontiguousarray(log[name]) for name in
-                  ("time", "object", "V_before", "V_after", "u", "approach_speed", "recollision")}
+        log_f, log_i = log_views(log)
+        if len(log):
+            objects, V_after = log_i[:, LOG_OBJECT], log_f[:, LOG_V_AFTER]
+            if not (objects.min() >= 0 and objects.max() < K):
+                raise ValueError(f"collision log names objects outside 0 ... {K - 1}")
+            ends = np.array([V_after.min(), V_after.max()])
+            if not np.all(np.isfinite(ends)):
+                raise FloatingPointError("a non-finite object velocity in the collision log")
+            self._cover(np.concatenate([self.V_now, ends]))
+        else:
+            self._cover(self.V_now)
         grid = np.ascontiguousarray(grid_samples["time"])
         n = len(grid) - 1
-        moments, counts, V_end = np.empty((n, N_MOMENTS, K)), np.empty((n, N_COUNTS)), np.empty(n)
+        moments = values[:, : N_MOMENTS * K].reshape(n, N_MOMENTS, K)     # a view: written in place
+        counts, V_end = np.empty((n, N_COUNTS)), np.empty(n)
+        keys = np.empty(len(log), dtype=np.int64)
         reaction = -(self.spec.object.mass / self.spec.gas.mass) / N if K == 1 else 0.0
-        bad = integrate_paths(grid, grid_samples["sum_vx"] / N, *column.values(), self.V_now, reaction, self.cut,
-                              self.fine_step, self.hist_lo, self.hist, moments, counts, self.integrals, V_end)
+        bad = integrate_paths(grid, grid_samples["sum_vx"] / N, log_f, log_i, self.V_now, reaction, self.cut,
+                              self.fine_step, self.hist_lo, self.hist, moments, counts, self.integrals, V_end, keys)
         if bad:
             raise ValueError("collision log is inconsistent: V_before differs from the previous V_after")
         u_variance = grid_samples["var_vx"] / N ** 2      # DSMC's undrawn bath noise adds to <W^2>
         moments[:, W2] += 0.5 * (u_variance[:-1] + u_variance[1:])[:, None]
         self.totals[:N_COUNTS] += counts.sum(axis=0).astype(np.int64)
-        self.totals[N_COUNTS] += int(np.sum(log["recollision"]))
-        self._count_jumps(log)
+        self.totals[N_COUNTS] += int(np.sum(log_i[:, LOG_RECOLLISION]))
+        self._count_jumps(keys)
         if self.keep_logs:
             self.kept_V.append(V_end)
-        return [moments.reshape(n, N_MOMENTS * K), counts / np.diff(grid)[:, None]]
+        values[:, N_MOMENTS * K:] = counts / np.diff(grid)[:, None]
 
     def _cover(self, V) -> None:
         """Grow the fine histogram to cover every V in ``V``."""
@@ -262,12 +265,11 @@ class WindowStatistics:
         grown[self.hist_lo - new_lo: self.hist_lo - new_lo + self.hist.size] = self.hist
         self.hist_lo, self.hist = new_lo, grown
 
-    def _count_jumps(self, log) -> None:
-        """Add the jumps V_before -> V_after of ``log`` to the counts on the fine lattice."""
-        if not len(log):
+    def _count_jumps(self, keys) -> None:
+        """Add the jumps ``keys`` (:func:`integrate_paths`'s jump keys) to the counts on the fine lattice."""
+        if not len(keys):
             return
-        keys = np.sort((fine_index(log["V_before"], self.fine_step) + _KEY_OFFSET) * _KEY_SCALE
-                       + fine_index(log["V_after"], self.fine_step) + _KEY_OFFSET)
+        keys = np.sort(keys)
         starts = np.flatnonzero(np.concatenate([[True], keys[1:] != keys[:-1]]))   # runs of one key
         counts = np.diff(np.append(starts, len(keys)))
         keys = np.concatenate([self.jump_keys, keys[starts]])       # few distinct keys: a small merge
@@ -378,8 +380,8 @@ class WindowStatistics:
         j = coarse(self.hist_lo + np.arange(self.hist.size))
         time_at = np.bincount(j[j >= 0], weights=self.hist[j >= 0], minlength=bins).astype(float)
         p_V = Histogram(edges, time_at / (weight * np.diff(edges)))
-        j_from = coarse(self.jump_keys // _KEY_SCALE - _KEY_OFFSET)
-        j_to = coarse(self.jump_keys % _KEY_SCALE - _KEY_OFFSET)
+        j_from = coarse(self.jump_keys // JUMP_KEY_SCALE - JUMP_KEY_OFFSET)
+        j_to = coarse(self.jump_keys % JUMP_KEY_SCALE - JUMP_KEY_OFFSET)
         inside = (j_from >= 0) & (j_to >= 0)
         counts = np.bincount(j_from[inside] * bins + j_to[inside], weights=self.jump_counts[inside],
                              minlength=bins * bins).astype(float).reshape(bins, bins)

@@ -21,7 +21,11 @@ import math
 import numpy as np
 from numba import njit
 
+from .records import (COLLISION_LOG_DTYPE, LOG_APPROACH, LOG_OBJECT, LOG_RECOLLISION, LOG_TIME, LOG_U,
+                      LOG_V_AFTER, LOG_V_BEFORE)
 from .reductions import neumaier
+
+LOG_COLUMNS = len(COLLISION_LOG_DTYPE.names)
 
 #: rows of ``moments``: interval means of V, V^2, V^3, W, W^2
 M1, M2, M3, W1, W2 = range(5)
@@ -32,6 +36,18 @@ N_COUNTS = 3
 #: entries of ``integrals``: the integrals of V and V^2 over the window, summed over the objects
 #: (Neumaier sums and their compensations)
 INT_V, INT_V2, COMP_V, COMP_V2 = range(4)
+#: a jump V_before -> V_after on the fine lattice as one integer:
+#: ``(bin(V_before) + JUMP_KEY_OFFSET) * JUMP_KEY_SCALE + bin(V_after) + JUMP_KEY_OFFSET``
+JUMP_KEY_OFFSET = np.int64(1 << 30)
+JUMP_KEY_SCALE = np.int64(1 << 31)
+
+
+def log_views(log) -> tuple:
+    """The collision log (``records.COLLISION_LOG_DTYPE``, every field 8 bytes) as two (rows, 10)
+    views of its memory, float64 and int64, indexed by the ``records.LOG_*`` columns: what
+    :func:`integrate_paths` reads, without copying a column."""
+    log = np.ascontiguousarray(log, dtype=COLLISION_LOG_DTYPE)
+    return log.view(np.float64).reshape(-1, LOG_COLUMNS), log.view(np.int64).reshape(-1, LOG_COLUMNS)
 
 
 @njit(cache=True, inline="always")
@@ -45,17 +61,18 @@ def _segment(acc, k, V, a, b, dt):
 
 
 @njit(cache=True)
-def integrate_paths(grid, u_grid, time, obj, V_before, V_after, u, approach, recollision, V_now,
-                    reaction, cut, fine_step, hist_lo, hist, moments, counts, integrals, V_end):
+def integrate_paths(grid, u_grid, log_f, log_i, V_now, reaction, cut, fine_step, hist_lo, hist, moments,
+                    counts, integrals, V_end, jump_keys):
     """Integrate K objects' paths over the ``n = len(grid) - 1`` intervals of ``grid``.
 
-    ``u_grid``: u at the grid times; the log columns (``time`` ... ``recollision``) hold the
-    collisions ``grid[0] <= t < grid[n]`` in time order, ``obj`` naming each one's object;
-    ``V_now`` (K,): every V at ``grid[0]``, left at V at ``grid[n]``. ``reaction``: the disk's
-    share of an impulse on u per unit Delta V (-(M/m)/N; 0 for test objects); ``cut``: the
-    approach speed a collision must exceed to count in ``COUNTS`` and ``RECOLLISIONS``. Written:
-    ``moments`` (n, N_MOMENTS, K), ``counts`` (n, N_COUNTS), ``V_end`` (n,) (object 0's V at the
-    end of each interval); added to: ``hist`` (time at V in the bin ``floor(V / fine_step) -
+    ``u_grid``: u at the grid times; ``log_f``, ``log_i``: the collisions ``grid[0] <= t <
+    grid[n]`` in time order (:func:`log_views`), each naming its object; ``V_now`` (K,): every V
+    at ``grid[0]``, left at V at ``grid[n]``. ``reaction``: the disk's share of an impulse on u
+    per unit Delta V (-(M/m)/N; 0 for test objects); ``cut``: the approach speed a collision
+    must exceed to count in ``COUNTS`` and ``RECOLLISIONS``. Written: ``moments`` (n,
+    N_MOMENTS, K), ``counts`` (n, N_COUNTS), ``V_end`` (n,) (object 0's V at the end of each
+    interval), ``jump_keys`` (rows,) (each collision's jump on the fine lattice,
+    ``JUMP_KEY_*``); added to: ``hist`` (time at V in the bin ``floor(V / fine_step) -
     hist_lo``) and ``integrals``. Each object's segments are added in time order, the segments
     that close an interval object by object after its collisions.
 
@@ -63,7 +80,7 @@ def integrate_paths(grid, u_grid, time, obj, V_before, V_after, u, approach, rec
     """
     K = V_now.shape[0]
     n = grid.shape[0] - 1
-    rows = time.shape[0]
+    rows = log_f.shape[0]
     t_a = np.empty(K)              # start of each object's current segment ...
     a = np.empty(K)                # ... and W there
     acc = np.zeros((K, N_MOMENTS))
@@ -81,22 +98,27 @@ def integrate_paths(grid, u_grid, time, obj, V_before, V_after, u, approach, rec
         kept = 0
         every = 0
         again = 0
-        while j < rows and time[j] < g1:
-            k = obj[j]
+        while j < rows and log_f[j, LOG_TIME] < g1:
+            time = log_f[j, LOG_TIME]
+            k = log_i[j, LOG_OBJECT]
+            V_before, V_after, u = log_f[j, LOG_V_BEFORE], log_f[j, LOG_V_AFTER], log_f[j, LOG_U]
             V = V_now[k]
-            dt = time[j] - t_a[k]
-            _segment(acc, k, V, a[k], V - u[j], dt)
-            hist[int(math.floor(V / fine_step)) - hist_lo] += dt
-            if abs(V_before[j] - V) > 1e-9 * (1.0 + abs(V)):
+            dt = time - t_a[k]
+            _segment(acc, k, V, a[k], V - u, dt)
+            bin_V = int(math.floor(V / fine_step))
+            hist[bin_V - hist_lo] += dt
+            if abs(V_before - V) > 1e-9 * (1.0 + abs(V)):
                 bad += 1
+            jump_keys[j] = ((np.int64(math.floor(V_before / fine_step)) + JUMP_KEY_OFFSET) * JUMP_KEY_SCALE
+                            + np.int64(math.floor(V_after / fine_step)) + JUMP_KEY_OFFSET)
             every += 1
-            if approach[j] > cut:
+            if log_f[j, LOG_APPROACH] > cut:
                 kept += 1
-                if recollision[j] == 1:
+                if log_i[j, LOG_RECOLLISION] == 1:
                     again += 1
-            V_now[k] = V_after[j]
-            a[k] = V_after[j] - (u[j] + reaction * (V_after[j] - V_before[j]))
-            t_a[k] = time[j]
+            V_now[k] = V_after
+            a[k] = V_after - (u + reaction * (V_after - V_before))
+            t_a[k] = time
             j += 1
         width = g1 - g0
         for k in range(K):

@@ -22,35 +22,62 @@ import numpy as np
 
 from numba import njit
 
-from .reductions import mean, neumaier, row_means, row_sums, variance
+from .reductions import _total, mean, neumaier, row_means, row_sums, variance
 
 #: blocking stops when fewer blocks than this are left
 MIN_BLOCKS = 16
 
 
+@njit(cache=True)
+def _levels(x, lengths, sems, errs) -> int:
+    """The blocking levels of the contiguous series ``x`` into the arrays ``lengths``, ``sems``,
+    ``errs`` (each at least 64 long: one level per halving); returns how many. The sums are :func:`reductions._total`'s, in the order
+    :func:`reductions.variance` adds them."""
+    levels = 0
+    block = 1
+    while x.shape[0] >= MIN_BLOCKS:
+        n = x.shape[0]
+        centred = x - _total(x) / n
+        sem = math.sqrt(_total(centred * centred) / (n - 1) / n)
+        lengths[levels], sems[levels], errs[levels] = block, sem, sem / math.sqrt(2.0 * (n - 1))
+        levels += 1
+        x = 0.5 * (x[0:n - 1:2] + x[1:n:2])
+        block *= 2
+    return levels
+
+
+@njit(cache=True)
+def _plateau_level(sems, errs) -> int:
+    """The first level whose estimate, within twice its error, no later level exceeds (else the
+    largest)."""
+    for k in range(sems.shape[0]):
+        top = sems[k] + 2.0 * errs[k]
+        if np.all(sems[k:] <= top):
+            return k
+    return int(np.argmax(sems))
+
+
+@njit(cache=True)
+def _largest_plateau_block(data) -> int:
+    """The largest plateau block length (:func:`correlation_block`) over the rows of ``data``."""
+    lengths, sems, errs = np.empty(64, np.int64), np.empty(64), np.empty(64)
+    largest = 1
+    for r in range(data.shape[0]):
+        levels = _levels(np.ascontiguousarray(data[r]), lengths, sems, errs)
+        if levels:
+            largest = max(largest, lengths[_plateau_level(sems[:levels], errs[:levels])])
+    return largest
+
+
 def blocking_levels(x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Blocking analysis: ``(block_length, sem, sem_error)`` at each halving level."""
-    x = np.asarray(x, dtype=float)
-    lengths, sems, errs = [], [], []
-    block = 1
-    while len(x) >= MIN_BLOCKS:
-        n = len(x)
-        sem = math.sqrt(variance(x, ddof=1) / n)
-        lengths.append(block)
-        sems.append(sem)
-        errs.append(sem / math.sqrt(2.0 * (n - 1)))
-        if n % 2:
-            x = x[:-1]
-        x = 0.5 * (x[0::2] + x[1::2])
-        block *= 2
-    return np.array(lengths), np.array(sems), np.array(errs)
+    lengths, sems, errs = np.empty(64, np.int64), np.empty(64), np.empty(64)
+    levels = _levels(np.ascontiguousarray(x, dtype=float).reshape(-1), lengths, sems, errs)
+    return lengths[:levels], sems[:levels], errs[:levels]
 
 
 def _plateau(sems: np.ndarray, errs: np.ndarray) -> int:
-    for k in range(len(sems)):
-        if np.all(sems[k:] <= sems[k] + 2.0 * errs[k]):
-            return k
-    return int(np.argmax(sems))
+    return int(_plateau_level(np.asarray(sems, dtype=float), np.asarray(errs, dtype=float)))
 
 
 def block_average(x) -> tuple[float, float]:
@@ -88,7 +115,7 @@ def jackknife(f, *series, block: int | None = None, means=None) -> tuple[float, 
     if n < MIN_BLOCKS:
         return value, math.nan
     if block is None:
-        block = 2 * max(correlation_block(s) for s in data)
+        block = 2 * int(_largest_plateau_block(data))
     block = max(1, min(block, n // MIN_BLOCKS))
     n_blocks = n // block
     blocks = row_means(data[:, : n_blocks * block].reshape(len(data), n_blocks, block))
@@ -148,6 +175,11 @@ class BlockSeries:
         """Append the rows of ``values`` (n x series): n more samples of every series."""
         values = np.ascontiguousarray(values, dtype=float)
         _add_samples(values, self.blocks, self.pending, self.totals, self.compensations, self.shape)
+
+    @property
+    def series(self) -> int:
+        """The number of series."""
+        return self.blocks.shape[1]
 
     @property
     def count(self) -> int:

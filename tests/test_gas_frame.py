@@ -8,7 +8,7 @@ from granratchet_md.edmd import layout as L
 from granratchet_md.edmd.stepper import Stepper as EdmdStepper
 from dsmc.stepper import Stepper as DsmcStepper
 from granratchet_md.engines import get_engine
-from granratchet_md.paths import W1, W2, integrate_paths
+from granratchet_md.paths import W1, W2, integrate_paths, log_views
 from granratchet_md.records import COLLISION_LOG_DTYPE
 from granratchet_md.spec import load_spec
 
@@ -27,9 +27,8 @@ def test_gas_frame_means_integrate_the_piecewise_path_exactly():
     # u is linear between known points; at a collision it is log["u"] just before, and jumps
     log["u"] = [0.1 + 0.4 * (-0.3), -0.2, -0.2 + 0.5 * 0.5]
     moments, counts, V_end = np.empty((3, 5, 1)), np.empty((3, 3)), np.empty(3)
-    bad = integrate_paths(grid, u_at, *(np.ascontiguousarray(log[c]) for c in (
-        "time", "object", "V_before", "V_after", "u", "approach_speed", "recollision")), np.array([0.5]),
-        reaction, 0.0, 0.01, -100, np.zeros(200), moments, counts, np.zeros(4), V_end)
+    bad = integrate_paths(grid, u_at, *log_views(log), np.array([0.5]), reaction, 0.0, 0.01, -100, np.zeros(200),
+                          moments, counts, np.zeros(4), V_end, np.empty(len(log), dtype=np.int64))
     w1, w2 = moments[:, W1, 0], moments[:, W2, 0]
     assert bad == 0 and list(counts[:, 1]) == [1, 1, 1] and list(V_end) == [-0.3, 0.7, 0.2]
     t = np.linspace(0.0, 3.0, 3_000_001)[:-1] + 0.5e-6
@@ -67,13 +66,14 @@ def test_edmd_u_is_the_exact_mean_x_velocity():
     assert stepper.counters()["object_collisions"] > 50 and stepper.counters()["bath_kicks"] > 1000
 
 
-@pytest.mark.parametrize("engine, duration", [("dsmc", 1.2e6), ("edmd", 5e5)])
+@pytest.mark.parametrize("engine, duration", [("dsmc", 2e6), ("edmd", 5e5)])
 def test_equilibrium_gas_frame_temperature_carries_the_centre_of_mass_noise(engine, duration):
     """Everything elastic, bath on: the stationary state is canonical, so V and u are independent
     Maxwellians and T_r = T_b in the lab while T_r_gas = M Var(V - u) = T_b (1 + M/(N m)) (here
     1.5: a 1/N effect of the gas's centre-of-mass motion, docs/derivations.md). For DSMC this
-    holds only because the undrawn bath noise of its lazily updated disks is added (0.105 here:
-    the run is long enough for that to be 6 errors)."""
+    holds only because the undrawn bath noise of its lazily updated disks is added (0.108 here:
+    the run is long enough for that to be 7 errors, 0.0156; at 1.2e6 the error of three seeds
+    was 0.0155-0.0199, too close to 6 errors for the check of the test's power to be robust)."""
     spec = load_spec({"gas": {"n_disks": 100, "packing_fraction": 0.02, "restitution": 1.0},
                       "bath": {"relaxation_time": 20.0},
                       "object": {"shape": "triangle", "side": 4.0, "mass_ratio": 0.02, "restitution_right": 1.0},

@@ -80,18 +80,45 @@ def test_the_gas_frame_is_compared_where_the_runs_have_it():
     assert row.observable == "eta_gas" and row.b.value == 0.80 and row.passed
 
 
-def test_a_failing_point_names_its_measured_cause_or_is_unexplained():
-    """master vs dsmc fails by 10 % of T_r: explained where the object carries a quarter of the
-    gas's momentum (M/(N m) = 0.25), unexplained where it carries 1 % and nothing else is large."""
-    from validation.causes import AGREES, MEASURED, UNEXPLAINED, classify
+def test_a_differing_point_gives_the_sizes_of_its_pairs_causes_and_judges_nothing_by_them():
+    """master vs dsmc differs by 10 % of T_r: "differs" whatever the measured causes (M/(N m) =
+    0.25 or 0.01 is context, largest first), "agrees" when it passes."""
+    from validation.causes import AGREES, DIFFERS, classify
 
     sim = [summary(T_r_gas=1.10, T_r_gas_err=0.01, T_g=1.0, T_g_err=0.001, tau_dr0=1e4)]
     theory = [summary(T_r_gas=1.00, T_g=1.0, tau_dr0=1e4)]
     context = {"M": 100.0, "m": 1.0, "N": 400, "phi": 0.02, "tau_b": 100.0}
     c = compare(theory, sim, "master", "dsmc", context=context)
     verdict, causes = classify(c)
-    assert not c.passed and verdict == MEASURED and causes[0] == ("finite N", 0.25)
+    assert not c.passed and verdict == DIFFERS and causes[0] == ("finite N", 0.25)
     c = compare(theory, sim, "master", "dsmc", context={**context, "N": 10000})
-    assert classify(c)[0] == UNEXPLAINED
+    assert classify(c)[0] == DIFFERS and dict(classify(c)[1])["finite N"] == 0.01
     close = compare(theory, [summary(T_r_gas=1.0, T_r_gas_err=0.01)], "master", "dsmc", context=context)
     assert classify(close)[0] == AGREES
+
+
+def test_a_step_onto_a_rung_whose_ingredient_is_absent_is_unexplained_only_beyond_its_errors():
+    """In an elastic gas dsmc_rest's ingredient (the gas's own velocity distribution) is absent:
+    its step from master must vanish, so beyond 3 errors it is unexplained and the findings say
+    so with its numbers; within them, or onto a rung whose ingredient is present, it is not."""
+    from validation.ladder import ABSENT, rungs_of, unexplained_sentence
+
+    why = {"dsmc_rest": ABSENT["dsmc_rest"][0]}
+    master = [summary(eta_gas=0.90)]
+    off = {"master": master, "dsmc_rest": [summary(eta_gas=0.95, eta_gas_err=0.01)],
+           "dsmc_test": [summary(eta_gas=1.00, eta_gas_err=0.01)]}
+    rungs = rungs_of(off, "eta_gas", 1.0, why)
+    assert [r["unexplained"] for r in rungs] == [None, True, False]
+    assert [r["unexplained"] for r in rungs_of(off, "eta_gas", 1.0)] == [None, False, False]
+    near = {"master": master, "dsmc_rest": [summary(eta_gas=0.92, eta_gas_err=0.01)]}
+    assert rungs_of(near, "eta_gas", 1.0, why)[1]["unexplained"] is False
+    skipped = {"master": master, "dsmc_test": [summary(eta_gas=0.95, eta_gas_err=0.01)]}
+    assert rungs_of(skipped, "eta_gas", 1.0, {"dsmc_test": "no bath"})[1]["unexplained"] is False
+    point = {"label": {"object.restitution_right": 0.5}, "absent": why,
+             "observables": {"eta_gas": rungs}}
+    sentence = unexplained_sentence([point], ("eta_gas",))
+    assert sentence.startswith("Unexplained (") and "master -> dsmc_rest in eta_gas +0.05" in sentence
+    point["observables"] = {"eta_gas": rungs_of(near, "eta_gas", 1.0, why)}
+    assert unexplained_sentence([point], ("eta_gas",)).startswith("Unexplained: none (of 1 steps")
+
+

@@ -21,7 +21,9 @@ def tiny_preset():
     preset["set"] = dict(quick["set"], **{"gas.n_disks": 100, "gas.box": [55.9, 55.9], "run.duration": 1.0e3,
                                           "run.equilibration": 2.0e2})
     preset["limit"] = {"engines": ["dsmc"], "mass_ratios": [0.01], "n_disks": [50]}   # and the sweep's 100
-    preset["map"] = dict(quick["map"], axes={"log10_tau_b_over_tau_dd": [1.0], "log10_tau_dr0_over_tau_b": [0.5]})
+    one_point = dict(quick["maps"][0], axes={"log10_tau_b_over_tau_dd": [1.0], "log10_tau_dr0_over_tau_b": [0.5]})
+    heavier = dict(one_point, name="regime_map_eps2_1", set=dict(one_point["set"], **{"object.mass_ratio": 1.0}))
+    preset["maps"] = [one_point, heavier]        # two maps, as the paper preset runs
     return preset
 
 
@@ -63,7 +65,7 @@ def test_report_references_every_figure_and_each_is_a_valid_png(validated):
     referenced = set(re.findall(r'<img src="([^"]+)"', page))
     on_disk = {p.name for p in index.parent.glob("*.png")}
     assert referenced == on_disk
-    assert {"fig2_W.png", "fig3_mean_V.png", "fig4_eta.png", "regime_map_0.png"} <= referenced
+    assert {"fig2_W.png", "fig3_mean_V.png", "fig4_eta.png", "regime_map_0.png", "regime_map_1.png"} <= referenced
     for name in referenced:
         assert png_ok(index.parent / name), name
     for figure in ("Fig. 2", "Fig. 3", "Fig. 4", "Regime map"):
@@ -106,7 +108,7 @@ def test_the_reproduction_keeps_figures_and_tables_and_no_run_data(validated, tm
     repro = write_reproduction(out, tmp_path / "repro", command="granratchet validate --preset tiny",
                                commit="abc1234", wall_seconds=90.0)
     assert {p.name for p in repro.iterdir()} == {"README.md", "points.md", "fig2_W.png", "fig3_mean_V.png",
-                                                 "fig4_eta.png", "regime_map.png", "ladder.json",
+                                                 "fig4_eta.png", "regime_map.png", "regime_map_1.png", "ladder.json",
                                                  "ladder_eta_gas.png", "ladder_mean_V_gas.png", "ladder_map.png"}
     assert all(png_ok(p) for p in repro.glob("*.png"))
     readme = (repro / "README.md").read_text()
@@ -217,6 +219,7 @@ def test_the_ladder_json_is_recomputed_from_the_stored_runs(validated):
     from validation.ladder import findings
 
     sentences = findings(points)
-    assert sentences and all(s.startswith("master -> dsmc (adds ") for s in sentences), sentences
+    assert len(sentences) > 1 and all(s.startswith("master -> dsmc (adds ") for s in sentences[:-1]), sentences
+    assert sentences[-1].startswith("Unexplained: none can be named here")   # an inelastic gas, a bath
     page = index.read_text()
     assert page.index("<h2>Findings</h2>") < page.index("<h2>The paper's figures</h2>") < page.index("Pass/fail")

@@ -1,5 +1,5 @@
-"""Why two levels of description differ: each engine pair tests one assumption, and a point
-where a pair fails names the measured size of what violates that assumption.
+"""What two levels of description differ in: each engine pair tests one assumption, and each
+point names the measured sizes of what can violate that assumption (its context).
 
 :data:`PAIRS` lists, for every pair the suite compares, the assumption that separates the two
 engines and the measured quantities that can break it (:data:`CAUSES`), each computed at the
@@ -19,9 +19,12 @@ point from the runs' own summaries and the spec:
   when the gas has few disks);
 * ``density``: chi - 1 = 2 phi g(sigma), the excess of the contact density over the dilute gas.
 
-Verdict (:func:`classify`): "agrees" when the comparison passes (:mod:`validation.compare`);
-"cause measured" when it fails and one of the pair's causes is at least half the size of the
-worst relative deviation (an effect big enough to explain it); "unexplained" otherwise.
+Verdict (:func:`classify`): "agrees" when the comparison passes (:mod:`validation.compare`),
+"differs" when it does not; the causes' sizes are reported beside it as context and judge
+nothing (a rule "a cause at least half the deviation explains it" compared numbers of
+different kinds: docs/validation.md). Which ingredient makes which part of a deviation is
+measured by the ladder's controlled steps (:mod:`validation.ladder`), and "unexplained" is a
+step that its rung's mechanism cannot produce there (:data:`validation.ladder.ABSENT`).
 """
 
 from __future__ import annotations
@@ -29,9 +32,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-AGREES, MEASURED, UNEXPLAINED = "agrees", "differs, cause measured", "differs, unexplained"
-#: a cause explains a deviation when it is at least this fraction of the worst relative deviation
-EXPLAINS = 0.5
+AGREES, DIFFERS = "agrees", "differs"
 
 
 @dataclass(frozen=True)
@@ -124,18 +125,13 @@ def measure(name: str, context: dict):
 
 
 def classify(comparison) -> tuple[str, list]:
-    """(verdict, causes) of a comparison: causes are (name, size) of the pair's measured causes,
-    largest first; the verdict follows the rule of the module docstring."""
+    """(verdict, causes) of a comparison: "agrees" or "differs" (the comparison's pass), and the
+    (name, size) of the pair's measured causes, largest first (context, not a verdict)."""
     pair = PAIR_BY_ENGINES.get((comparison.engine_a, comparison.engine_b))
     names = pair.causes if pair is not None else ()
     causes = [(n, v) for n in names if (v := measure(n, comparison.context)) is not None]
     causes.sort(key=lambda c: -c[1])
-    if comparison.passed:
-        return AGREES, causes
-    worst = comparison.worst
-    if worst is not None and causes and causes[0][1] >= EXPLAINS * abs(worst.relative):
-        return MEASURED, causes
-    return UNEXPLAINED, causes
+    return (AGREES if comparison.passed else DIFFERS), causes
 
 
 def format_causes(causes, limit: int = 3) -> str:

@@ -95,7 +95,8 @@ def cmd_validate(args) -> int:
     from .validate import PRESETS, validate
 
     preset = PRESETS[args.preset]
-    engines = usable_engines(_requested(args, preset["engines"]))
+    # the preset's own engines unless asked (its maps run more rungs than its figures)
+    engines = usable_engines(_requested(args, preset["engines"])) if args.engines else None
     writable_dir(args.out, "-o")
     from .compare import format_pair_summary
     from .limit import every_comparison

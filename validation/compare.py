@@ -21,8 +21,8 @@ Verdict rule (stated once, used by the table, the regime map and the report):
   are not judged relatively: ``sqrt(T_r/M)`` for ``mean_V`` (the Fig. 3 caption's V_th),
   ``(T_r/M)^(3/2)`` for ``xi`` and ``|value|`` for ``T_r``, ``T_g``, ``eta`` and the collision
   rates. The relative difference reported is ``d / scale``.
-* Each pair of engines tests one assumption (:data:`validation.causes.PAIRS`); a failing point
-  is classified by :func:`validation.causes.classify` as "cause measured" or "unexplained".
+* Each pair of engines tests one assumption (:data:`validation.causes.PAIRS`); each point
+  gives the measured sizes of what can break it (:func:`validation.causes.classify`) as context.
 * An observable passes when ``|d| <= Z_MAX * sigma`` with ``Z_MAX = 3``; a pair passes when
   every compared observable passes (with six observables a true agreement fails by chance
   with probability ~1.6 %).
@@ -36,7 +36,7 @@ from itertools import combinations
 
 from granratchet_md.engines import ENGINES, display_rank, is_simulation, systematic
 
-from .causes import AGREES, MEASURED, PAIRS, UNEXPLAINED, assumption, classify, format_causes
+from .causes import AGREES, PAIRS, assumption, classify, format_causes
 
 #: Observables compared, in table order (keys of the RunResult summary; errors under "<key>_err").
 OBSERVABLES = ("mean_V_gas", "T_r_gas", "xi", "T_g", "eta_gas", "collision_rate")
@@ -207,21 +207,24 @@ def format_label(label: dict) -> str:
 
 @dataclass(frozen=True)
 class PairSummary:
-    """One engine pair over all its points: the verdict counts and the worst deviation."""
+    """One engine pair over all its points: how many agree and the worst deviation."""
 
     pair: str
     assumption: str
     points: int
     agrees: int
-    measured: int
-    unexplained: int
     worst: Comparison | None       #: the comparison with the largest |z|
     worst_row: Row | None
 
     @property
+    def differs(self) -> int:
+        """The points where the pair differs."""
+        return self.points - self.agrees
+
+    @property
     def status(self) -> str:
-        """"pass" (every point agrees), "explained" (the failures' causes measured), "fail"."""
-        return "pass" if self.agrees == self.points else ("explained" if not self.unexplained else "fail")
+        """"pass" (every point agrees) or "fail"."""
+        return "pass" if self.agrees == self.points else "fail"
 
 
 def pair_summary(comparisons) -> list:
@@ -235,8 +238,7 @@ def pair_summary(comparisons) -> list:
         with_rows = [c for c in group if c.rows]
         worst = max(with_rows, key=lambda c: abs(c.worst.z), default=None)
         out.append(PairSummary(pair, assumption(group[0].engine_a, group[0].engine_b), len(group),
-                               verdicts.count(AGREES), verdicts.count(MEASURED), verdicts.count(UNEXPLAINED),
-                               worst, worst.worst if worst is not None else None))
+                               verdicts.count(AGREES), worst, worst.worst if worst is not None else None))
     return out
 
 
@@ -248,11 +250,12 @@ def estimate_text(estimate: Estimate, engine: str) -> str:
 
 
 def format_pair_summary(comparisons) -> str:
-    """Markdown table: per engine pair, the assumption, the verdict counts, the worst deviation."""
-    lines = ["| pair | tests | agrees | cause measured | unexplained | worst observable | at point | a | b | z | relative |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    """Markdown table: per engine pair, the assumption, the points that agree and differ, the
+    worst deviation."""
+    lines = ["| pair | tests | agrees | differs | worst observable | at point | a | b | z | relative |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for p in pair_summary(comparisons):
-        head = f"| {p.pair} | {p.assumption} | {p.agrees} | {p.measured} | {p.unexplained} "
+        head = f"| {p.pair} | {p.assumption} | {p.agrees} | {p.differs} "
         w, c = p.worst_row, p.worst
         if w is None:
             lines.append(head + "| - | | | | | |")
@@ -263,8 +266,9 @@ def format_pair_summary(comparisons) -> str:
 
 
 def format_table(comparisons) -> str:
-    """Markdown table: one line per comparison with its verdict, worst observable and causes."""
-    lines = ["| pair | point | verdict | worst observable | a | b | z | relative | causes measured |",
+    """Markdown table: one line per comparison with its verdict, worst observable and the
+    measured sizes of its pair's causes."""
+    lines = ["| pair | point | verdict | worst observable | a | b | z | relative | causes' sizes there |",
              "|---|---|---|---|---|---|---|---|---|"]
     for c in comparisons:
         w = c.worst
@@ -287,6 +291,6 @@ def thresholds_text() -> str:
     return (f"Pass: |a - b| <= {Z_MAX:g} sigma for every observable, sigma^2 = err_a^2 + err_b^2 + "
             f"sys_a^2 + sys_b^2; theory engines have err = 0 and a systematic allowance of "
             f"({allowances}) of the observable's scale (sqrt(T_r/M) for mean_V, (T_r/M)^1.5 for xi, "
-            f"|value| otherwise); simulations have none. Relative = (a - b) / scale. A failing point "
-            f"is 'differs, cause measured' when a measured cause of the pair's assumption is at least "
-            f"half the relative deviation (validation.causes), 'differs, unexplained' otherwise.")
+            f"|value| otherwise); simulations have none. Relative = (a - b) / scale. Beside each "
+            f"point, the measured sizes of what can break the pair's assumption (validation.causes): "
+            f"context, not a verdict; the ladder's steps say which ingredient makes a deviation.")

@@ -48,6 +48,14 @@ INGREDIENTS = {
 #: gas scale with it), chi - 1 at contact, the rung's own recollision fraction
 CONTEXT = {"dsmc_rest": "gas shape", "dsmc_test": "finite N", "dsmc": "finite N", "dsmc_enskog": "density",
            "edmd_swap": "recollisions", "edmd": "recollisions"}
+#: where a rung's ingredient is absent by construction, so that its step must vanish: (what
+#: makes it absent, the test on the point's spec). A step beyond 3 errors there is
+#: "unexplained": no rung accounts for it (a bug, or an ingredient the ladder does not name).
+ABSENT = {
+    "dsmc_rest": ("an elastic gas, Maxwellian at T_b as the master equation's",
+                  lambda spec: spec.gas.restitution == 1.0),
+    "dsmc_test": ("no bath: the gas's centre of mass does not move", lambda spec: not spec.bath.enabled),
+}
 #: the observables of a ladder; mean_V_gas in units of sqrt(T_r/M)
 OBSERVABLES = ("eta_gas", "mean_V_gas", "collision_rate")
 #: a step is within its errors when |step| <= WITHIN step_error
@@ -73,10 +81,17 @@ def _v_scale(by_engine, mass):
     return math.nan
 
 
-def rungs_of(by_engine: dict, key: str, v_scale: float) -> list:
+def absent_at(spec) -> dict:
+    """The rungs whose ingredient is absent at ``spec`` (:data:`ABSENT`): engine -> why."""
+    return {engine: why for engine, (why, test) in ABSENT.items() if test(spec)}
+
+
+def rungs_of(by_engine: dict, key: str, v_scale: float, absent=()) -> list:
     """The ladder of one observable: a list of rung objects (``engine``, ``ingredient``,
     ``value``, ``error``, ``below`` (the rung the step is taken from), ``step``, ``step_error``,
-    ``within``) over the rungs present."""
+    ``within``, ``unexplained``) over the rungs present. ``absent``: the rungs whose ingredient
+    is absent at the point (:func:`absent_at`); a step beyond 3 errors onto one of them, with no
+    rung skipped, is unexplained (None for the first rung)."""
     out, below = [], None
     for engine in RUNGS:
         if engine not in by_engine:
@@ -89,12 +104,14 @@ def rungs_of(by_engine: dict, key: str, v_scale: float) -> list:
             continue
         rung = {"engine": engine, "ingredient": INGREDIENTS[engine], "value": value,
                 "error": error if is_simulation(engine) else 0.0,
-                "below": None, "step": None, "step_error": None, "within": None}
+                "below": None, "step": None, "step_error": None, "within": None, "unexplained": None}
         if below is not None:
             step = value - below["value"]
             step_error = math.hypot(rung["error"], below["error"])
-            rung.update(below=below["engine"], step=step, step_error=step_error,
-                        within=bool(abs(step) <= WITHIN * step_error) if step_error > 0 else step == 0.0)
+            within = bool(abs(step) <= WITHIN * step_error) if step_error > 0 else step == 0.0
+            adjacent = RUNGS.index(engine) == RUNGS.index(below["engine"]) + 1
+            rung.update(below=below["engine"], step=step, step_error=step_error, within=within,
+                        unexplained=not within and adjacent and engine in absent)
         out.append(rung)
         below = rung
     return out
@@ -119,7 +136,7 @@ def _regime(spec) -> str | None:
 
 def ladders(records) -> list:
     """Every point's ladders (a list of JSON-able dicts): ``point`` (physics key), ``label``,
-    ``regime`` ("i", "ii" or "iii", predicted), ``spec`` (mass_ratio, restitution_right,
+    ``regime`` ("i", "ii" or "iii", predicted), ``absent`` (:func:`absent_at`), ``spec`` (mass_ratio, restitution_right,
     n_disks, packing_fraction, tau_b), ``observables``: key -> :func:`rungs_of`, and ``context``
     (:func:`context_of`). Points with fewer than two rungs are left out."""
     points = {}
@@ -134,8 +151,9 @@ def ladders(records) -> list:
             continue
         spec = entry["spec"]
         v_scale = _v_scale(entry["engines"], spec.object.mass)
-        observables = {obs: rungs_of(entry["engines"], obs, v_scale) for obs in OBSERVABLES}
-        out.append({"point": key, "label": entry["label"], "regime": _regime(spec),
+        absent = absent_at(spec)
+        observables = {obs: rungs_of(entry["engines"], obs, v_scale, absent) for obs in OBSERVABLES}
+        out.append({"point": key, "label": entry["label"], "regime": _regime(spec), "absent": absent,
                     "spec": {"mass_ratio": spec.mass_ratio, "restitution_right": spec.object.restitution_right,
                              "n_disks": spec.gas.n_disks, "packing_fraction": spec.gas.packing_fraction,
                              "tau_b": spec.bath.relaxation_time if spec.bath.enabled else None},
@@ -172,4 +190,29 @@ def findings(points, observables=("eta_gas", "mean_V_gas")) -> list:
             measured = f"; there {', '.join(sizes)}" if sizes else ""
             out.append(f"{head}: the step in {obs} lies beyond 3 errors at {len(beyond)} of {len(found)} "
                        f"points, the largest {r['step']:+.3g} +- {r['step_error']:.2g} ({where}{measured}).")
+    out.append(unexplained_sentence(points, observables))
     return out
+
+
+def unexplained_sentence(points, observables=OBSERVABLES) -> str:
+    """What no rung accounts for: the steps beyond 3 errors onto a rung whose ingredient is absent
+    at the point (:data:`ABSENT`), with their numbers, or that there are none (and where the
+    test could apply)."""
+    found, testable = [], 0
+    for p in points:
+        for obs in observables:
+            for r in p["observables"][obs]:
+                if r["engine"] in p.get("absent", {}) and r["step"] is not None:
+                    testable += 1
+                if r["unexplained"]:
+                    where = ", ".join(f"{k.split('.')[-1]} = {v:g}" for k, v in p["label"].items())
+                    found.append(f"{r['below']} -> {r['engine']} in {obs} {r['step']:+.3g} +- "
+                                 f"{r['step_error']:.2g} at {where} ({p['absent'][r['engine']]})")
+    if found:
+        return f"Unexplained (a step where its rung's ingredient is absent): {'; '.join(found)}."
+    if testable:
+        return (f"Unexplained: none (of {testable} steps onto a rung whose ingredient is absent at the point, "
+                f"none lies beyond 3 errors).")
+    return ("Unexplained: none can be named here: no point has a rung whose ingredient is absent by "
+            "construction (an elastic gas for dsmc_rest, no bath for dsmc_test), where a step would have "
+            "to vanish; every other step is the measured size of its rung's ingredient.")

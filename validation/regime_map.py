@@ -38,7 +38,7 @@ import numpy as np
 from granratchet_md.engines import is_simulation
 from granratchet_md.spec import SpecError
 
-from .causes import AGREES, MEASURED, classify, format_causes
+from .causes import AGREES, DIFFERS, classify, format_causes
 from .compare import compare_records, default_pairs, thresholds_text
 from .regimes import KEEP, RATIOS, predict, ratios, spec_for_ratios
 from .runner import run_sweep
@@ -183,7 +183,7 @@ def find_maps(root) -> list:
     return sorted(p.parent for p in Path(root).rglob(MAP_FILE))
 
 
-_MARKERS = {AGREES: ("o", "agrees"), MEASURED: ("s", "differs, cause measured"), None: ("X", "differs, unexplained")}
+_MARKERS = {AGREES: ("o", "agrees"), DIFFERS: ("X", "differs")}
 
 
 def _boundaries(ax, xlim, ylim):
@@ -249,7 +249,7 @@ def plot_map(points, pairs, comparisons, path) -> Path:
                     ax.scatter(xi, yi, s=12, color="0.6", zorder=3)
                     continue
                 v, _ = classify(c)
-                marker, _ = _MARKERS.get(v, _MARKERS[None])
+                marker, _ = _MARKERS[v]
                 ax.scatter(xi, yi, s=60, marker=marker, facecolor="white", edgecolor="k", zorder=4)
             ax.set_title(name, fontsize=9)
         for p in points:   # measured positions, on top
@@ -264,7 +264,8 @@ def plot_map(points, pairs, comparisons, path) -> Path:
     handles = [plt.Line2D([], [], marker=m, ls="", mfc="white", mec="k", label=label) for m, label in _MARKERS.values()]
     handles.append(plt.Line2D([], [], marker="+", ls="", color="k", label="position measured by a simulation"))
     fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=8, frameon=False)
-    fig.suptitle("Regime map: circles/squares/crosses at the predicted ratios (T_r = T_g estimate)", fontsize=10)
+    fig.suptitle("Regime map: circles (agrees) and crosses (differs) at the predicted ratios (T_r = T_g estimate)",
+                 fontsize=10)
     fig.tight_layout(rect=(0, 0.05, 1, 0.96))
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -332,10 +333,11 @@ def write_outputs(out_dir) -> tuple:
 
 
 def plot_ladder_map(points, path) -> Path | None:
-    """PNG: the ladder on the regime map, one panel per step (a rung and the rung below it that
-    ran): at each map point a green circle where the step lies within 3 errors in every ladder
-    observable, a red cross where it does not (:mod:`validation.ladder`), with the regime
-    boundaries. None when no ladder point lies on a map."""
+    """PNG: the ladder on the regime map(s), one panel per step (a rung and the rung below it
+    that ran) and mass ratio (one row each, a map per mass ratio): at each map point a green
+    circle where the step lies within 3 errors in every ladder observable, a red cross where it
+    does not (:mod:`validation.ladder`), with the regime boundaries. None when no ladder point
+    lies on a map."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -345,7 +347,7 @@ def plot_ladder_map(points, path) -> Path | None:
 
     # the three log10 ratios add up to 0: any two of them place a point
     names = ("log10_tau_b_over_tau_dd", "log10_tau_dd_over_tau_dr0", "log10_tau_dr0_over_tau_b")
-    steps = {}
+    steps = {}                                     # (mass ratio, below, engine) -> [(x, y, within)]
     for p in points:
         given = {k: p["label"][k] for k in names if k in p["label"]}
         if len(given) < 2:
@@ -357,35 +359,39 @@ def plot_ladder_map(points, path) -> Path | None:
         for rungs in p["observables"].values():
             for r in rungs:
                 if r["step"] is not None:
-                    key = (r["below"], r["engine"])
+                    key = (p["spec"]["mass_ratio"], r["below"], r["engine"])
                     verdicts[key] = verdicts.get(key, True) and bool(r["within"])
         for key, within in verdicts.items():
             steps.setdefault(key, []).append((x, y, within))
     if not steps:
         return None
-    order = sorted(steps, key=lambda k: (RUNGS.index(k[1]), RUNGS.index(k[0])))
-    cols = min(len(order), 3)
-    rows = math.ceil(len(order) / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.4 * cols, 3.8 * rows), squeeze=False)
-    xs = [x for k in order for x, _, _ in steps[k]]
-    ys = [y for k in order for _, y, _ in steps[k]]
+    ratios = sorted({k[0] for k in steps}, reverse=True)
+    columns = sorted({k[1:] for k in steps}, key=lambda k: (RUNGS.index(k[1]), RUNGS.index(k[0])))
+    fig, axes = plt.subplots(len(ratios), len(columns), figsize=(4.0 * len(columns), 3.6 * len(ratios)),
+                             squeeze=False)
+    xs = [x for found in steps.values() for x, _, _ in found]
+    ys = [y for found in steps.values() for _, y, _ in found]
     xlim = (min(min(xs), 0.0) - 0.4, max(xs) + 0.4)
     ylim = (min(min(ys), -max(xs)) - 0.4, max(max(ys), 0.0) + 0.4)
-    for ax, key in zip(axes.flat, order):
-        _boundaries(ax, xlim, ylim)
-        for x, y, within in steps[key]:
-            ax.plot([x], [y], "o" if within else "X", color="tab:green" if within else "tab:red", ms=8)
-        beyond = sum(not w for _, _, w in steps[key])
-        ax.set_title(f"{key[0]} -> {key[1]}: beyond 3 errors at {beyond} of {len(steps[key])}", fontsize=8)
-        ax.set_xlim(*xlim)
-        ax.set_ylim(*ylim)
-        ax.set_xlabel("log10(tau_b / tau_dd)", fontsize=8)
-        ax.set_ylabel("log10(tau_dr0 / tau_b)", fontsize=8)
-    for ax in list(axes.flat)[len(order):]:
-        ax.set_visible(False)
+    for row, ratio in zip(axes, ratios):
+        for ax, (below, engine) in zip(row, columns):
+            found = steps.get((ratio, below, engine))
+            if not found:
+                ax.set_visible(False)
+                continue
+            _boundaries(ax, xlim, ylim)
+            for x, y, within in found:
+                ax.plot([x], [y], "o" if within else "X", color="tab:green" if within else "tab:red", ms=8)
+            beyond = sum(not w for _, _, w in found)
+            ax.set_title(f"eps^2 = {ratio:g}: {below} -> {engine}\nbeyond 3 errors at {beyond} of {len(found)}",
+                         fontsize=8)
+            ax.set_xlim(*xlim)
+            ax.set_ylim(*ylim)
+            ax.set_xlabel("log10(tau_b / tau_dd)", fontsize=8)
+            ax.set_ylabel("log10(tau_dr0 / tau_b)", fontsize=8)
     fig.suptitle("Where each step of the ladder holds: green, within 3 errors in eta_gas, <V>_gas and the "
                  "collision rate; red, not", fontsize=9)
-    fig.tight_layout(rect=(0, 0, 1, 0.94))
-    fig.savefig(path, dpi=110)
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.savefig(path, dpi=100)
     plt.close(fig)
     return Path(path)

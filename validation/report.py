@@ -21,7 +21,7 @@ import numpy as np
 from granratchet_md.engines import available_engines, display_rank, is_simulation
 
 from . import figures, ladder, regime_map
-from .causes import AGREES, MEASURED, classify, format_causes
+from .causes import AGREES, classify, format_causes
 from .compare import estimate_text, format_label, format_table, pair_summary, thresholds_text
 from .limit import every_comparison, size_free_key
 from .store import load_runs
@@ -30,7 +30,7 @@ STYLE = """
 body { font-family: sans-serif; max-width: 72em; margin: 1em auto; padding: 0 1em; }
 table { border-collapse: collapse; font-size: 0.85em; margin: 0.5em 0; display: block; overflow-x: auto; max-width: 100%; }
 td, th { border: 1px solid #bbb; padding: 2px 6px; text-align: left; }
-.pass { background: #d8f0d8; } .explained { background: #fbe7c2; } .fail { background: #f6d0d0; }
+.pass { background: #d8f0d8; } .fail { background: #f6d0d0; }
 img { max-width: 100%; border: 1px solid #ddd; }
 pre { background: #f4f4f4; padding: 0.5em; overflow-x: auto; font-size: 0.8em; }
 """
@@ -61,12 +61,12 @@ def _figure(name, path, caption) -> str:
 
 
 def verdict_section(comparisons) -> str:
-    """Per engine pair: the assumption it tests, the verdict counts and the worst deviation; then
-    every point that differs, with its measured causes (green: agrees, amber: differs with its
-    cause measured, red: differs unexplained)."""
+    """Per engine pair: the assumption it tests, the points that agree and differ and the worst
+    deviation; then every point that differs, with the measured sizes of its pair's causes
+    (green: every point agrees, red: not)."""
     rows, classes = [], []
     for p in pair_summary(comparisons):
-        cells = [p.pair, p.assumption, p.points, p.agrees, p.measured, p.unexplained]
+        cells = [p.pair, p.assumption, p.points, p.agrees, p.differs]
         w, c = p.worst_row, p.worst
         if w is None:
             rows.append(cells + ["no common observable", "", "", "", ""])
@@ -77,10 +77,9 @@ def verdict_section(comparisons) -> str:
         classes.append(p.status)
     if not rows:
         return "<p>No spec was run by two engines: nothing to compare.</p>"
-    table = _table(["engine pair", "tests the assumption", "points", "agrees", "differs, cause measured",
-                    "differs, unexplained", "worst observable", "at point", "a vs b", "z", "relative"],
-                   rows, classes)
-    differing, verdict_classes = [], []
+    table = _table(["engine pair", "tests the assumption", "points", "agrees", "differs",
+                    "worst observable", "at point", "a vs b", "z", "relative"], rows, classes)
+    differing = []
     for c in comparisons:
         verdict, causes = classify(c)
         if verdict == AGREES or c.worst is None:
@@ -89,14 +88,14 @@ def verdict_section(comparisons) -> str:
         differing.append([c.pair, format_label(c.label), verdict, w.observable,
                           f"{estimate_text(w.a, c.engine_a)} vs {estimate_text(w.b, c.engine_b)}",
                           f"{w.z:+.2f}", f"{w.relative:+.2%}", format_causes(causes)])
-        verdict_classes.append("explained" if verdict == MEASURED else "fail")
     details = [[c.pair, format_label(c.label), r.observable, estimate_text(r.a, c.engine_a),
                 estimate_text(r.b, c.engine_b), f"{r.z:+.2f}", f"{r.relative:+.2%}", "pass" if r.passed else "FAIL"]
                for c in comparisons for r in c.rows]
     return (table + f"<p>{_e(thresholds_text())}</p>"
-            + ("<h3>Points that differ, with the measured causes</h3>"
+            + ("<h3>Points that differ, with the measured sizes of their pair's causes</h3>"
                + _table(["pair", "point", "verdict", "worst observable", "a vs b", "z", "relative",
-                         "causes measured (largest first)"], differing, verdict_classes) if differing else "")
+                         "causes' sizes there (largest first)"], differing, ["fail"] * len(differing))
+               if differing else "")
             + "<details><summary>every comparison, every observable</summary>"
             + _table(["pair", "point", "observable", "a", "b", "z", "relative", ""], details)
             + "</details>")

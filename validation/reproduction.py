@@ -3,7 +3,8 @@ run distilled to its figures (PNG) and tables (Markdown) under ``docs/reproducti
 
     python -m validation.reproduction RUN_DIR docs/reproduction --wall SECONDS --command "..."
 
-writes ``fig2_W.png``, ``fig3_mean_V.png``, ``fig4_eta.png``, ``regime_map.png``, ``points.md``
+writes ``fig2_W.png``, ``fig3_mean_V.png``, ``fig4_eta.png``, ``regime_map.png`` (and
+``regime_map_1.png``: the second map), ``points.md``
 (every simulated point: values, errors, theory, verdict and causes), ``ladder.json`` (every
 point's ladder of descriptions, :mod:`validation.ladder`) and ``README.md`` (the
 command, the commit, the wall time, the worst error per engine and the pair summary). No run
@@ -23,8 +24,8 @@ from .limit import every_comparison
 from .report import build_report
 from .store import load_runs
 
-FIGURES = ("fig2_W.png", "fig3_mean_V.png", "fig4_eta.png", "regime_map_0.png", "points.md", "ladder.json",
-           "ladder_eta_gas.png", "ladder_mean_V_gas.png", "ladder_map.png")
+FIGURES = ("fig2_W.png", "fig3_mean_V.png", "fig4_eta.png", "regime_map_0.png", "regime_map_1.png", "points.md",
+           "ladder.json", "ladder_eta_gas.png", "ladder_mean_V_gas.png", "ladder_map.png")
 
 
 def worst_errors(records) -> dict:
@@ -66,7 +67,8 @@ def write_reproduction(run_dir, out_dir, *, command: str, commit: str, wall_seco
     lines = ["# The paper reproduced", "",
              f"`{command}` at commit `{commit}`: {wall_seconds / 60:.0f} min wall on the 2-core machine, "
              f"{len(records)} runs. Figures: Fig. 2 (`fig2_W.png`), Fig. 3 (`fig3_mean_V.png`), "
-             "Fig. 4 (`fig4_eta.png`), the regime map (`regime_map.png`); every simulated point in "
+             "Fig. 4 (`fig4_eta.png`), the regime maps (`regime_map.png` at eps^2 = 10, `regime_map_1.png` "
+             "at eps^2 = 1); every simulated point in "
              "`points.md`; the ladder of descriptions in `ladder.json` (per point and observable, each rung's "
              "value and its step to the rung below), `ladder_eta_gas.png`, `ladder_mean_V_gas.png` and "
              "`ladder_map.png` (where on the regime map each step lies within its errors).", "",

@@ -11,7 +11,9 @@ Presets:
 
 Both run the theory engines on a fine alpha_2 grid (the lines of Figs. 3-4), the simulation
 engines on a coarse one (the symbols; a subset of the fine grid, so every symbol has a theory
-value at the same spec to be compared with), and a regime map with every engine.
+value at the same spec to be compared with), and regime maps (``maps``) with every engine: the
+quick preset one (a light object), the paper preset two (the light object, eps^2 = 10, and
+eps^2 = 1).
 """
 
 from __future__ import annotations
@@ -36,6 +38,27 @@ from .sweep import Point, apply_overrides, load_sweep
 _THEORY_ALPHAS = [round(0.1 * k, 1) for k in range(0, 11)]
 _ENGINES = list(ENGINES)
 
+def _paper_map(name: str, mass_ratio: float, tau_dd_over_tau_dr0: list, seed: int) -> dict:
+    """A regime map of the paper preset: the paper's triangle (side 10) at eps^2 = ``mass_ratio``,
+    alpha_2 = 0.5, over log10(tau_b/tau_dd) = 0.25 ... 2.25 and the given log10(tau_dd/tau_dr0)
+    (N = 10 ... 1050 at eps^2 = 10 and 8 ... 834 at eps^2 = 1: regimes (i), (ii), (iii)), every
+    rung of the ladder (EDMD and its swap control on 20 <= N <= 500); the duration 5e5 covers
+    100 relaxation times (tau_b) at the largest tau_b, 4.8e3."""
+    return {
+        "name": name,
+        "base": "triangle",
+        "set": {"object.mass_ratio": mass_ratio, "object.restitution_right": 0.5, "run.duration": 5.0e5,
+                "run.equilibration": 5.0e3, "run.sample_interval": 5.0, "run.target_error": 0.05},
+        "keep": "packing_fraction",
+        "axes": {"log10_tau_b_over_tau_dd": [0.25, 0.65, 1.05, 1.45, 1.85, 2.25],
+                 "log10_tau_dd_over_tau_dr0": tau_dd_over_tau_dr0},
+        "engines": ["moments", "gc", "master", "dsmc_rest", "dsmc_test", "dsmc", "dsmc_enskog", "edmd_swap", "edmd"],
+        "disk_range": {"edmd": [20, 500], "edmd_swap": [20, 500]},
+        "replicas": 1,
+        "base_seed": seed,
+    }
+
+
 PRESETS = {
     "quick": {
         "engines": _ENGINES,
@@ -55,7 +78,7 @@ PRESETS = {
         "replicas": 1,
         # the heavy object's N -> infinity limit: EDMD at N = 100, 200 besides the sweep's 400
         "limit": {"engines": ["edmd"], "mass_ratios": [0.01], "n_disks": [100, 200]},
-        "map": {
+        "maps": [{
             "name": "regime_map",
             "base": "triangle",
             "set": {"object.side": 3.0, "object.mass_ratio": 10.0, "object.restitution_right": 0.5,
@@ -68,7 +91,7 @@ PRESETS = {
             "disk_range": {"edmd": [20, 160]},
             "replicas": 1,
             "base_seed": 11,
-        },
+        }],
     },
     "paper": {
         # the paper's systems; every simulation stops at its target error (gas-frame <V> in units
@@ -89,21 +112,9 @@ PRESETS = {
         # finite N matters for heavy objects (M/(N m) = 0.05 and 0.005 at N = 2000): EDMD's
         # limit from N = 500, 1000 and the sweep's 2000 (DSMC's is its test objects)
         "limit": {"engines": ["edmd"], "mass_ratios": [0.1, 0.01], "n_disks": [500, 1000]},
-        "map": {
-            "name": "regime_map",
-            "base": "triangle",
-            # the paper's triangle (side 10) as a light object: N = 10 ... 1055 spans (i), (ii), (iii);
-            # duration 5e5 covers 100 relaxation times (tau_b) at the largest tau_b, 4.8e3
-            "set": {"object.mass_ratio": 10.0, "object.restitution_right": 0.5, "run.duration": 5.0e5,
-                    "run.equilibration": 5.0e3, "run.sample_interval": 5.0, "run.target_error": 0.05},
-            "keep": "packing_fraction",
-            "axes": {"log10_tau_b_over_tau_dd": [0.25, 0.65, 1.05, 1.45, 1.85, 2.25],
-                     "log10_tau_dd_over_tau_dr0": [0.6, 0.2, -0.2, -0.6, -1.0, -1.4]},
-            "engines": ["moments", "gc", "master", "dsmc", "dsmc_test", "dsmc_enskog", "edmd"],
-            "disk_range": {"edmd": [20, 500]},
-            "replicas": 1,
-            "base_seed": 11,
-        },
+        # two maps, so that an assumption that fails for the light object has a boundary
+        "maps": [_paper_map("regime_map", 10.0, [0.6, 0.2, -0.2, -0.6, -1.0, -1.4], 11),
+                 _paper_map("regime_map_eps2_1", 1.0, [0.2, -0.2, -0.6, -1.0, -1.4, -1.8], 12)],
     },
 }
 
@@ -160,26 +171,27 @@ def limit_sweeps(preset: dict, sweeps) -> list:
 
 def validate(preset, out_dir, *, engines=None, workers=None, scheduler=None, progress=None,
              keep_logs: bool = False) -> tuple:
-    """Run a preset's sweeps and map under out_dir, then write out_dir/report; (index, outcomes).
+    """Run a preset's sweeps and maps under out_dir, then write out_dir/report; (index, outcomes).
 
-    `preset`: a name of PRESETS or a dict of the same form.
+    `preset`: a name of PRESETS or a dict of the same form. `engines`: the engines of the
+    Figs. 2-4 sweeps, and the only ones the maps run (None: the preset's ``engines`` for the
+    sweeps, each map its own list).
     """
     preset = PRESETS[preset] if isinstance(preset, str) else preset
+    maps = [dict(m, engines=[e for e in m["engines"] if engines is None or e in engines]) for m in preset["maps"]]
     engines = list(engines or preset["engines"])
     out_dir = Path(out_dir)
-    map_def = dict(preset["map"])
-    map_def["engines"] = [e for e in map_def.get("engines", engines) if e in engines]
     sweeps = fig_sweeps(preset, engines)
     sweeps = [dataclasses.replace(sweep, keep_logs=keep_logs) for sweep in sweeps + limit_sweeps(preset, sweeps)]
     # one pool (or Dask client) for everything; the sweeps and the map submit their runs side by
     # side (a thread each in this process), so a long run of one never leaves a worker idle
-    with open_executor(workers, scheduler) as executor, cf.ThreadPoolExecutor(len(sweeps) + 1) as threads:
+    with open_executor(workers, scheduler) as executor, cf.ThreadPoolExecutor(len(sweeps) + len(maps)) as threads:
         # compile every engine once, before the threads submit
         warm_up([(sweep.points[0].spec, e) for sweep in sweeps for e in sweep.engines]
-                + [(sweeps[0].points[0].spec, e) for e in map_def["engines"]] if sweeps else [])
+                + [(sweeps[0].points[0].spec, e) for m in maps for e in m["engines"]] if sweeps else [])
         options = {"executor": executor, "progress": progress, "warm": False, "stop": threading.Event()}
         parts = [threads.submit(run_sweep, sweep, out_dir / sweep.name, **options) for sweep in sweeps]
-        parts.append(threads.submit(run_map, map_def, out_dir / map_def["name"], keep_logs=keep_logs, **options))
+        parts += [threads.submit(run_map, m, out_dir / m["name"], keep_logs=keep_logs, **options) for m in maps]
         try:
             outcomes = [part.result() for part in parts]
         except KeyboardInterrupt:   # Ctrl-C reaches this thread only: stop the sweeps' threads too
