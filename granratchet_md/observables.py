@@ -40,8 +40,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .paths import (COUNTS, COUNTS_ALL, COMP_V, COMP_V2, INT_V, INT_V2, JUMP_KEY_OFFSET, JUMP_KEY_SCALE, M1, M2, M3,
-                    N_COUNTS, N_MOMENTS, RECOLLISIONS, W1, W2, fine_index, integrate_paths, log_views)
-from .records import COLLISION_LOG_DTYPE, LOG_OBJECT, LOG_RECOLLISION, LOG_V_AFTER, SAMPLE_DTYPE
+                    N_COUNTS, N_MOMENTS, RECOLLISIONS, W1, W2, fine_index, integrate_paths, log_views,
+                    scan_log)
+from .geometry import Body
+from .layer import N_SERIES as N_LAYER_SERIES
+from .layer import interval_series, layer_summary
+from .records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE, gas_samples
 from .reductions import column_means, mean, total
 from .results import Histogram, TransitionRates
 from .spill import Spill
@@ -157,6 +161,9 @@ class WindowStatistics:
         self.cut = collision_cut(spec) if self.has_object else 0.0
         self.fine_step = 0.5 * velocity_lattice(spec) if self.has_object else 1.0
         self.objects = 0
+        self.body = Body.from_spec(spec) if self.has_object else None
+        self.layer_h = spec.edmd.contact_layer * spec.gas.diameter if self.has_object else 0.0
+        self.layered = False               # the samples carry the contact layer (EDMD), from the first add
         self.series = None                 # BlockSeries, from the first add
         self.first = self.last = None      # the window's first and latest gas sample (1 row)
         self.V_start = self.V_now = None
@@ -179,7 +186,9 @@ class WindowStatistics:
         """Add the next gas samples (``SAMPLE_DTYPE``, in time order, the first of the window at
         its start) and the collisions before the last of them (``COLLISION_LOG_DTYPE``, in time
         order); ``V_start``: every object's V at the window's start (with the first samples)."""
-        samples = np.asarray(samples, dtype=SAMPLE_DTYPE)
+        samples = np.asarray(samples)
+        if samples.dtype.names is None:
+            samples = np.asarray(samples, dtype=SAMPLE_DTYPE)
         log = np.zeros(0, COLLISION_LOG_DTYPE) if log is None else np.asarray(log, dtype=COLLISION_LOG_DTYPE)
         if len(samples) == 0:
             return
@@ -188,7 +197,7 @@ class WindowStatistics:
             samples = samples[1:]
         if self.keep_logs:
             self.kept_log.append(log)
-            self.kept_samples.append(samples)
+            self.kept_samples.append(gas_samples(samples))
         if len(samples) == 0:
             if len(log):
                 raise ValueError("collisions handed over without a gas sample after them")
@@ -202,7 +211,10 @@ class WindowStatistics:
         values[:, GAS_V2] = samples["sum_v2"] / N
         values[:, GAS_VX2] = values[:, GAS_VX] * values[:, GAS_VX]
         if self.has_object:
-            self._integrate(log, np.concatenate([self.last, samples]), values[:, N_GAS:])
+            self._integrate(log, np.concatenate([self.last, samples]),
+                            values[:, N_GAS: N_GAS + N_MOMENTS * self.objects + N_COUNTS])
+        if self.layered:
+            values[:, -N_LAYER_SERIES:] = interval_series(samples, N)
         self.series.add(values)
         self.last = samples[-1:]
 
@@ -213,9 +225,11 @@ class WindowStatistics:
             self.V_start = np.atleast_1d(np.asarray(V_start, dtype=float)).copy()
             self.V_now = self.V_start.copy()
             self.objects = len(self.V_start)
-        self.series = BlockSeries(N_GAS + (N_MOMENTS * self.objects + N_COUNTS if self.has_object else 0))
+        self.layered = self.layer_h > 0.0 and "layer_left_inner" in (sample.dtype.names or ())
+        self.series = BlockSeries(N_GAS + (N_MOMENTS * self.objects + N_COUNTS if self.has_object else 0)
+                                  + (N_LAYER_SERIES if self.layered else 0))
         if self.keep_logs:
-            self.kept_samples.append(sample)
+            self.kept_samples.append(gas_samples(sample))
 
     def _integrate(self, log, grid_samples, values) -> None:
         """The objects' interval series over the samples ``grid_samples`` (the previous last one
@@ -223,16 +237,12 @@ class WindowStatistics:
         collision rates (N_COUNTS columns)."""
         K, N = self.objects, self.spec.gas.n_disks
         log_f, log_i = log_views(log)
-        if len(log):
-            objects, V_after = log_i[:, LOG_OBJECT], log_f[:, LOG_V_AFTER]
-            if not (objects.min() >= 0 and objects.max() < K):
-                raise ValueError(f"collision log names objects outside 0 ... {K - 1}")
-            ends = np.array([V_after.min(), V_after.max()])
-            if not np.all(np.isfinite(ends)):
-                raise FloatingPointError("a non-finite object velocity in the collision log")
-            self._cover(np.concatenate([self.V_now, ends]))
-        else:
-            self._cover(self.V_now)
+        V_min, V_max, outside, recollisions = scan_log(log_f, log_i, K)
+        if outside:
+            raise ValueError(f"collision log names objects outside 0 ... {K - 1}")
+        if V_min != V_min:
+            raise FloatingPointError("a non-finite object velocity in the collision log")
+        self._cover(np.concatenate([self.V_now, [V_min, V_max]]) if len(log) else self.V_now)
         grid = np.ascontiguousarray(grid_samples["time"])
         n = len(grid) - 1
         moments = values[:, : N_MOMENTS * K].reshape(n, N_MOMENTS, K)     # a view: written in place
@@ -246,7 +256,7 @@ class WindowStatistics:
         u_variance = grid_samples["var_vx"] / N ** 2      # DSMC's undrawn bath noise adds to <W^2>
         moments[:, W2] += 0.5 * (u_variance[:-1] + u_variance[1:])[:, None]
         self.totals[:N_COUNTS] += counts.sum(axis=0).astype(np.int64)
-        self.totals[N_COUNTS] += int(np.sum(log_i[:, LOG_RECOLLISION]))
+        self.totals[N_COUNTS] += recollisions
         self._count_jumps(keys)
         if self.keep_logs:
             self.kept_V.append(V_end)
@@ -300,6 +310,10 @@ class WindowStatistics:
             summary.update(self._object_summary(blocks, means))
             T_r = summary["T_r"]
             p_V, W = self._distributions()
+        if self.layered:
+            gas = slice(GAS_VX, GAS_VX2)
+            summary.update(layer_summary(spec, self.body, self.layer_h, blocks[-N_LAYER_SERIES:],
+                                         means[-N_LAYER_SERIES:], blocks[gas], means[gas]))
         ts = timescales(spec, T_g=T_g, T_r=T_r) if T_g > 0 else None
         if ts is not None:
             summary.update(tau_dd=ts.tau_dd, tau_b=ts.tau_b, tau_rd0=ts.tau_rd0, tau_dr0=ts.tau_dr0,

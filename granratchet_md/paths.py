@@ -50,6 +50,28 @@ def log_views(log) -> tuple:
     return log.view(np.float64).reshape(-1, LOG_COLUMNS), log.view(np.int64).reshape(-1, LOG_COLUMNS)
 
 
+@njit(cache=True, _nrt=False)
+def scan_log(log_f, log_i, K):
+    """One pass over a log's rows (:func:`log_views`): ``(V_min, V_max, outside, recollisions)``,
+    the range of V_after, the number of rows naming an object outside 0 ... K - 1, and the
+    number of rows marked as recollisions (whatever their approach speed). V_min and V_max
+    are NaN when a V_after is not finite; (inf, -inf) for no rows."""
+    V_min, V_max = math.inf, -math.inf
+    outside = 0
+    recollisions = 0
+    for j in range(log_f.shape[0]):
+        k = log_i[j, LOG_OBJECT]
+        if k < 0 or k >= K:
+            outside += 1
+        V = log_f[j, LOG_V_AFTER]
+        if not math.isfinite(V):
+            V_min = V_max = math.nan
+        elif V_min == V_min:
+            V_min, V_max = min(V_min, V), max(V_max, V)
+        recollisions += log_i[j, LOG_RECOLLISION]
+    return V_min, V_max, outside, recollisions
+
+
 @njit(cache=True, inline="always")
 def _segment(acc, k, V, a, b, dt):
     """Add the segment of length dt with V constant and W linear from a to b to object k's sums."""

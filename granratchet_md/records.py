@@ -8,7 +8,7 @@ column names and types are the two dtypes below, and the structured views of
 from __future__ import annotations
 
 import numpy as np
-from numpy.lib.recfunctions import unstructured_to_structured
+from numba import njit
 
 #: one row per object-disk collision: time, the object's velocity before and after, the
 #: contact normal (outward from the object), the disk's index, u = the disks' mean x-velocity
@@ -26,6 +26,58 @@ COLLISION_LOG_DTYPE = np.dtype([("time", "f8"), ("V_before", "f8"), ("V_after", 
 #: given its lazily updated bath: the noise not yet drawn; 0 in EDMD, which knows every velocity)
 SAMPLE_DTYPE = np.dtype([("time", "f8"), ("sum_vx", "f8"), ("sum_vy", "f8"), ("sum_v2", "f8"),
                          ("n_dd", "i8"), ("var_vx", "f8")])
+#: the sides of the contact layer: the flat faces with outward normal n_x < 0 and n_x >= 0
+LAYER_SIDES = ("left", "right")
+#: per side, the sums over the disks of the contact layer at a sample (EDMD, which knows every
+#: position): the disks whose centre lies in the rectangle of thickness h over a flat face
+#: (``inner``: 0 <= s < h from the contact surface; ``outer``: h <= s < 2 h), and over the inner
+#: ones their velocity sums and their relative normal velocity (v - V e_x).n (outward > 0)
+LAYER_FIELDS = ("inner", "outer", "vx", "vy", "v2", "vn")
+#: EDMD's gas sample: SAMPLE_DTYPE's columns, then ``layer_<side>_<field>`` (float64)
+LAYER_SAMPLE_DTYPE = np.dtype(SAMPLE_DTYPE.descr + [(f"layer_{side}_{field}", "f8") for side in LAYER_SIDES
+                                                    for field in LAYER_FIELDS])
+#: the first layer column of a LAYER_SAMPLE_DTYPE row; side k's field f is column
+#: ``LAYER_COLUMN + k * len(LAYER_FIELDS) + f``
+LAYER_COLUMN = len(SAMPLE_DTYPE.names)
+(LAYER_INNER, LAYER_OUTER, LAYER_VX, LAYER_VY, LAYER_V2, LAYER_VN) = range(len(LAYER_FIELDS))
+
+
+def gas_samples(samples) -> np.ndarray:
+    """The SAMPLE_DTYPE columns of gas samples of any sample dtype that holds them (a copy)."""
+    samples = np.asarray(samples)
+    if samples.dtype == SAMPLE_DTYPE:
+        return samples
+    out = np.empty(samples.shape, SAMPLE_DTYPE)
+    for name in SAMPLE_DTYPE.names:
+        out[name] = samples[name]
+    return out
+
+
+@njit(cache=True, _nrt=False)
+def _fill_records(rows, out_f, out_i, is_int):
+    """Copy ``rows`` (n, columns) into the float64 and int64 views ``out_f``, ``out_i`` of one
+    structured array: column c goes to ``out_i`` (truncated to an integer) where ``is_int[c]``."""
+    for r in range(rows.shape[0]):
+        for c in range(rows.shape[1]):
+            if is_int[c]:
+                out_i[r, c] = np.int64(rows[r, c])
+            else:
+                out_f[r, c] = rows[r, c]
+
+
+def as_records(rows, dtype: np.dtype) -> np.ndarray:
+    """Float64 rows (n, columns) as a new structured array of ``dtype`` (fields of 8 bytes,
+    float64 or int64, in column order): what ``numpy.lib.recfunctions.unstructured_to_structured``
+    gives, in one compiled pass."""
+    dtype = np.dtype(dtype)
+    rows = np.ascontiguousarray(rows, dtype=np.float64).reshape(-1, len(dtype.names))
+    if any(dtype[name].itemsize != 8 or dtype[name].kind not in "fi" for name in dtype.names):
+        raise TypeError(f"as_records needs float64 and int64 fields, got {dtype}")
+    out = np.empty(len(rows), dtype)
+    columns = rows.shape[1]
+    is_int = np.array([dtype[name].kind == "i" for name in dtype.names])
+    _fill_records(rows, out.view(np.float64).reshape(-1, columns), out.view(np.int64).reshape(-1, columns), is_int)
+    return out
 
 
 class RowBuffer:
@@ -59,12 +111,12 @@ class RowBuffer:
 
     def records(self) -> np.ndarray:
         """The rows in use as a structured array of ``dtype`` (a copy)."""
-        return unstructured_to_structured(self.array[: self.n], self.dtype, copy=True)
+        return as_records(self.array[: self.n], self.dtype)
 
     def take(self, n: int) -> np.ndarray:
         """Remove the first ``n`` rows in use and return them as :meth:`records` would; the
         rest move to the front (the kernel then appends after them)."""
-        rows = unstructured_to_structured(self.array[:n], self.dtype, copy=True)
+        rows = as_records(self.array[:n], self.dtype)
         rest = self.n - n
         self.array[:rest] = self.array[n: self.n].copy()
         self.n = rest

@@ -29,6 +29,7 @@ import numpy as np
 
 from . import __version__
 from .files import atomic_path
+from .layer import LAYER_KEYS
 from .records import COLLISION_LOG_DTYPE
 
 #: the collision log's columns stored as the value of /observables/collision_log (time is its time)
@@ -46,7 +47,7 @@ SUMMARY_KEYS = (
     "recollision_fraction", "target_reached", "candidates",
     "collision_rate_all", "collision_rate_all_err", "recollision_fraction_err", "recollision_fraction_all",
     "collision_cut",
-)
+) + LAYER_KEYS
 #: the counters of a simulation's ``diagnostics["counters"]`` and what each means; a name means
 #: one thing in every engine that reports it (``SHARED_COUNTERS`` in both simulations), and
 #: ``events`` / ``candidates`` are also summary keys (null for the engine without them)

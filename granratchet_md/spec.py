@@ -135,6 +135,9 @@ class EdmdSpec:
                                                'farther than this from the object\'s reference point '
                                                '(length; default: the object\'s reach plus two mean free '
                                                'paths, at most 0.4 of the shorter box side)', optional=True)
+    contact_layer: float = schema_field(non_negative, 0.1, 'thickness h of the contact layer over the object\'s '
+                                        'flat faces whose density, temperature and normal velocity the '
+                                        'summary reports, in units of sigma (0: none)')
 
 
 @dataclass(frozen=True)

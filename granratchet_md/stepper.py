@@ -57,6 +57,8 @@ class Stepper:
     LOG_FILL: int = 0
     SAMPLE_FILL: int = 0
     SAMPLE_BASE: int = 0
+    #: the columns of the engine's gas samples (SAMPLE_DTYPE's first, in its order)
+    SAMPLE_DTYPE = SAMPLE_DTYPE
     #: initial capacities of the log and the sample buffers (rows; they grow by doubling)
     LOG_ROWS = 1024
     SAMPLE_ROWS = 1024
@@ -70,7 +72,7 @@ class Stepper:
         self.body = Body.from_spec(spec)
         self.state = self.initial_state()
         self.log = RowBuffer(COLLISION_LOG_DTYPE, self.LOG_ROWS)
-        self.samples = RowBuffer(SAMPLE_DTYPE, self.SAMPLE_ROWS)
+        self.samples = RowBuffer(self.SAMPLE_DTYPE, self.SAMPLE_ROWS)
         self.time = 0.0
 
     # ------------------------------------------------------------------ supplied by the engine
@@ -183,6 +185,6 @@ class Stepper:
     def measured(self):
         """``(log, samples, V_start)`` in the buffers (the measured window so far, unless
         :meth:`take_measured` drained them): the object collisions
-        (``COLLISION_LOG_DTYPE``), the gas samples (``SAMPLE_DTYPE``, at ``t_start + k dt``) and
+        (``COLLISION_LOG_DTYPE``), the gas samples (:attr:`SAMPLE_DTYPE`, at ``t_start + k dt``) and
         every object's V at ``t_start = run.equilibration``."""
         return self.log.records(), self.samples.records(), self.window_start_velocities()

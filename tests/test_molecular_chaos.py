@@ -7,7 +7,12 @@ import pytest
 
 from granratchet_md.edmd.stepper import Stepper as EdmdStepper
 from granratchet_md.engines import get_engine
+from granratchet_md.geometry import Body
+from granratchet_md.layer import bulk_density
+from granratchet_md.records import LAYER_SIDES
 from granratchet_md.spec import load_spec
+
+from .test_edmd_object import wall_contact
 
 
 def test_dsmc_test_objects_reach_the_master_equation_for_a_heavy_object():
@@ -81,7 +86,8 @@ def test_swap_is_neutral_in_an_elastic_equilibrium(density, duration):
     """An elastic object in an elastic gas without bath (N = 1000, eps^2 = 1): the swap control
     leaves the equilibrium in place, where the move-away control gave eta = 1.06, 1.14, 1.22,
     1.36 (+- 0.02) at these densities (docs/validation.md): eta = 1, the object's collision rate
-    of the contact theorem (contact density x flux at the measured temperatures) and the gas's
+    of the contact theorem (contact density x flux at the measured temperatures), the contact
+    layer's density (the contact theorem's) and temperature (T_g) on both sides, and the gas's
     Gaussian kurtosis, each within 3 standard errors; eta's error below 0.015, so that 3 of them
     lie below the smallest of those artefacts."""
     from tests.test_edmd_object import equilibrium_rate
@@ -98,6 +104,11 @@ def test_swap_is_neutral_in_an_elastic_equilibrium(density, duration):
     kurtosis = result.diagnostics["checks"]["final_velocity_kurtosis"]
     assert abs(kurtosis - 3.0) < 3 * _kurtosis_error(2 * spec.gas.n_disks), kurtosis
     assert s["recollision_fraction"] < 0.01
+    phi = bulk_density(spec, Body.from_spec(spec)) * math.pi * spec.gas.diameter ** 2 / 4
+    for side in LAYER_SIDES:     # the contact layer (tests/test_contact_layer.py) of the exact dynamics
+        contact, err = s[f"contact_density_{side}"], s[f"contact_density_{side}_err"]
+        assert abs(contact - wall_contact(phi)) < 3 * err, (side, contact, err, wall_contact(phi))
+        assert abs(s[f"layer_temperature_{side}"] - 1.0) < 3 * s[f"layer_temperature_{side}_err"]
 
 
 def _rest_spec(mass_ratio, at_rest, n_disks=500, duration=1.0e5):

@@ -87,6 +87,9 @@ def _henderson(phi: float) -> float:
 
 def measure(name: str, context: dict):
     """The size (a fraction) of cause ``name`` at a point, or None where it cannot be measured.
+    ``contact density <side>`` and ``layer temperature <side>`` are signed: EDMD's contact
+    density over Enskog's flat-wall value 1 + 2 phi chi, minus 1, and the layer's temperature
+    over T_g, minus 1 (:mod:`granratchet_md.layer`).
 
     ``context``: the comparison's ``a``/``b`` summaries and the spec numbers ``M``, ``m``, ``N``,
     ``phi``, ``tau_b`` (:func:`validation.compare.compare_records`)."""
@@ -121,6 +124,12 @@ def measure(name: str, context: dict):
     if name == "density":
         phi = context.get("phi")
         return None if phi is None else 2.0 * phi * _henderson(phi)
+    if name.startswith("contact density "):      # EDMD's contact layer against Enskog's flat wall
+        contact, phi = _mean(a, f"contact_density_{name.split()[-1]}"), context.get("phi")
+        return None if contact is None or phi is None else contact / (1.0 + 2.0 * phi * _henderson(phi)) - 1.0
+    if name.startswith("layer temperature "):
+        t = _mean(a, f"layer_temperature_{name.split()[-1]}")
+        return None if t is None else t - 1.0
     raise KeyError(name)
 
 

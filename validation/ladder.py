@@ -43,11 +43,16 @@ INGREDIENTS = {
     "edmd_swap": "the exact gas's spatial dynamics, with molecular chaos at the object",
     "edmd": "the object's correlations with the disks that hit it",
 }
-#: the measured quantity (:func:`validation.causes.measure`) that sizes each rung's ingredient:
+#: the measured quantities (:func:`validation.causes.measure`) that size each rung's ingredient:
 #: |kurtosis/3 - 1| of the gas, M/(N m) (the centre-of-mass noise and the feedback of a finite
-#: gas scale with it), chi - 1 at contact, the rung's own recollision fraction
-CONTEXT = {"dsmc_rest": "gas shape", "dsmc_test": "finite N", "dsmc": "finite N", "dsmc_enskog": "density",
-           "edmd_swap": "recollisions", "edmd": "recollisions"}
+#: gas scale with it), chi_wall - 1 at contact (Enskog), and for EDMD the rung's own
+#: recollision fraction and its contact layer per side (contact density over Enskog's, layer
+#: temperature over T_g, each minus 1)
+LAYER_CONTEXT = ("contact density left", "contact density right", "layer temperature left",
+                 "layer temperature right")
+CONTEXT = {"dsmc_rest": ("gas shape",), "dsmc_test": ("finite N",), "dsmc": ("finite N",),
+           "dsmc_enskog": ("density",), "edmd_swap": ("recollisions",) + LAYER_CONTEXT,
+           "edmd": ("recollisions",) + LAYER_CONTEXT}
 #: where a rung's ingredient is absent by construction, so that its step must vanish: (what
 #: makes it absent, the test on the point's spec). A step beyond 3 errors there is
 #: "unexplained": no rung accounts for it (a bug, or an ingredient the ladder does not name).
@@ -122,7 +127,7 @@ def context_of(by_engine: dict, spec) -> dict:
     where its runs do not report it), measured on that rung's runs alone."""
     numbers = {"M": spec.object.mass, "m": spec.gas.mass, "N": spec.gas.n_disks, "phi": spec.gas.packing_fraction,
                "tau_b": spec.bath.relaxation_time if spec.bath.enabled else math.inf}
-    return {engine: {CONTEXT[engine]: measure(CONTEXT[engine], {"a": by_engine[engine], "b": [], **numbers})}
+    return {engine: {name: measure(name, {"a": by_engine[engine], "b": [], **numbers}) for name in CONTEXT[engine]}
             for engine in RUNGS if engine in CONTEXT and engine in by_engine}
 
 

@@ -47,6 +47,7 @@ from granratchet_md.edmd.layout import (ALPHA_DD, ALPHA_L, ALPHA_R, BATH_A, BATH
 from granratchet_md.edmd.predict import (cell_index, key, move, object_at, predict_all, predict_cell,
                                          predict_disks, predict_object, region_time, scan_cell,
                                          set_region, store_partner, update, wrap)
+from granratchet_md.edmd.layer import layer_sums
 from granratchet_md.edmd.swap import swap_velocity
 from granratchet_md.prefetch import prefetch_row
 from granratchet_md.records import (LOG_APPROACH, LOG_DISK, LOG_NX, LOG_NY, LOG_OBJECT, LOG_RECOLLISION,
@@ -427,7 +428,8 @@ def _shift_clock(s):
 @njit(cache=True, _nrt=False)
 def _sample(s, samples):
     """Gas sums at time O[TSAMP]: velocities are constant between events; the first sample
-    (the window's start) also records the object's velocity."""
+    (the window's start) also records the object's velocity; then the contact layer
+    (:func:`layer.layer_sums`)."""
     P, cnt = s.P, s.cnt
     sx = 0.0
     sy = 0.0
@@ -448,6 +450,7 @@ def _sample(s, samples):
     samples[row, 3] = s2
     samples[row, 4] = cnt[DD]
     samples[row, 5] = 0.0      # every velocity is known exactly
+    layer_sums(s, s.O[TSAMP], samples, row)
     cnt[NSAMP] = k + 1
     s.O[SUMVX] = sx   # the running sum set exactly (u does not act on the dynamics)
 

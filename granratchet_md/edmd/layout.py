@@ -43,11 +43,12 @@ O_LEN = 15
 # par entries (T_START: the start of the measured window, from which collisions are logged;
 # NEAR_DT, NEAR_A, NEAR_B: interval and OU constants of the near-object kick sweeps; NEAR_MARGIN:
 # how far beyond the object's contact extent the near-object region reaches; SWAP_R2: the square
-# of the distance beyond which a disk is a partner of the swap control)
+# of the distance beyond which a disk is a partner of the swap control; LAYER_H: the thickness of
+# the contact layer sampled with the gas, 0 for none, :mod:`.layer`)
 (LX, LY, WX, WY, SIGMA2, ALPHA_DD, EPS2, TC, BATH_DT, BATH_A, BATH_B, MARGIN, R_E,
  ALPHA_L, ALPHA_R, EXT_XMIN, EXT_XMAX, EXT_YMIN, EXT_YMAX, SAMPLE_DT, V_MIN, KICK_STEP, T_START,
- NEAR_DT, NEAR_A, NEAR_B, NEAR_MARGIN, SWAP_R2) = range(28)
-PAR_LEN = 28
+ NEAR_DT, NEAR_A, NEAR_B, NEAR_MARGIN, SWAP_R2, LAYER_H) = range(29)
+PAR_LEN = 29
 # ipar entries (PREFETCH: software prefetch on, set from the state size, see kernel.py;
 # SWAP: the molecular-chaos control [edmd] molecular_chaos = "swap")
 NCX, NCY, HAS_OBJ, HAS_BATH, PREFETCH, SWAP = range(6)
@@ -75,5 +76,6 @@ SHIFT = 1024.0
 #: window only, O[V_START], frames kept by the driver's writer; 5 = near-object kicks
 #: (near_flag, near_list, O[TNEAR], cnt[NEARKICK], cnt[NNEAR]) and the ten-column collision log;
 #: 6 = the sample buffer drained between chunks (cnt[SBASE]); 7 = the swap control (par[SWAP_R2],
-#: ipar[SWAP], cnt[SWAPS], cnt[SWAPFAIL]) instead of the move-away control
-STATE_LAYOUT = 7
+#: ipar[SWAP], cnt[SWAPS], cnt[SWAPFAIL]) instead of the move-away control; 8 = the contact
+#: layer's columns in the sample rows (records.LAYER_SAMPLE_DTYPE, par[LAYER_H])
+STATE_LAYOUT = 8

@@ -14,6 +14,7 @@ from granratchet_md.edmd.collision import GRAZE
 from granratchet_md.edmd.kernel import PREFETCH_MIN_ENTRIES, advance, initialise
 from granratchet_md.edmd.placement import maxwell_scale, maxwellian, object_mask, place_disks
 from granratchet_md.geometry import Body
+from granratchet_md.records import LAYER_SAMPLE_DTYPE
 from granratchet_md.reductions import total
 from granratchet_md.spec import RunSpec, SpecError
 from granratchet_md.stepper import Stepper as BaseStepper
@@ -58,7 +59,8 @@ class OverlapError(RuntimeError):
 
 
 def edmd_parameters(spec) -> dict:
-    """Resolved ``[edmd]`` knobs: bath_interval, tc, cell grid (the "auto" defaults filled in).
+    """Resolved ``[edmd]`` knobs: bath_interval, tc, cell grid (the "auto" defaults filled in),
+    the contact layer's thickness (length; None without an object).
 
     ``bath_interval = min(sqrt(epsilon tau_b tau_dd), BATH_CAP tau_b)`` with epsilon from the
     bias rule (:func:`bath_epsilon`); ``near_interval = (NEAR_KICK_OVER_CUT c)^2 tau_b / 2`` (c the
@@ -86,6 +88,7 @@ def edmd_parameters(spec) -> dict:
                          rescan_ratio)
     return {"bath_interval": bath_interval, "near_interval": near_interval, "near_margin": near_margin,
             "tc": tc, "ncx": ncx, "ncy": ncy, "swap_distance": swap_distance(spec),
+            "contact_layer": knobs.contact_layer * spec.gas.diameter if spec.object is not None else None,
             "cell_size": (spec.gas.box[0] / ncx, spec.gas.box[1] / ncy), "tau_dd": ts.tau_dd}
 
 
@@ -150,6 +153,7 @@ def _constants(spec, knobs: dict, body) -> tuple[np.ndarray, np.ndarray]:
         par[L.R_E] = body.r_e
         par[L.ALPHA_L], par[L.ALPHA_R] = body.alpha_left, body.alpha_right
         par[L.EXT_XMIN], par[L.EXT_XMAX], par[L.EXT_YMIN], par[L.EXT_YMAX] = xmin, xmax, ymin, ymax
+        par[L.LAYER_H] = knobs["contact_layer"]
     if knobs["bath_interval"] is not None:
         dt = knobs["bath_interval"]
         ipar[L.HAS_BATH] = 1
@@ -223,6 +227,7 @@ class Stepper(BaseStepper):
     CHECKPOINT_ARRAYS = ("P", "R", "Q", "head", "O", "cnt", "hkey", "hid", "hpos", "roi_flag", "roi_list",
                          "near_flag", "near_list", "rng_state")
     LOG_FILL, SAMPLE_FILL, SAMPLE_BASE = L.NLOG, L.NSAMP, L.SBASE
+    SAMPLE_DTYPE = LAYER_SAMPLE_DTYPE
     HAS_POSITIONS = True
 
     def __init__(self, spec, seed: int | None = None, object_position=None):
@@ -283,7 +288,8 @@ class Stepper(BaseStepper):
         return {"counters": self.counters(),
                 "knobs": {"bath_interval": k["bath_interval"], "near_interval": k["near_interval"],
                           "near_margin": k["near_margin"] if k["near_interval"] else None, "tc": k["tc"],
-                          "cell_size": list(k["cell_size"]), "swap_distance": k["swap_distance"]},
+                          "cell_size": list(k["cell_size"]), "swap_distance": k["swap_distance"],
+                          "contact_layer": k["contact_layer"]},
                 "checks": {"min_gap_disks": gap_dd, "min_gap_object": gap_obj if math.isfinite(gap_obj) else None,
                            "kinetic_energy": self.kinetic_energy(), "energy_ledger": self.energy_ledger(),
                            "final_velocity_kurtosis": self.velocity_kurtosis()}}

@@ -1,0 +1,68 @@
+"""The contact layer at a gas sample: the disks within a thin layer over the object's flat faces.
+
+For face i (outward normal n_i, from vertex a_i, length L_i) a disk centre p at distance
+``s = (p - a_i).n_i - r_e`` from the contact surface whose projection on the face lies on it,
+``0 <= (p - a_i).e_i <= L_i``, lies in the rectangle of the face: for a convex polygon these
+rectangles do not overlap, so the layer over the faces of one side (n_x < 0: left, n_x >= 0:
+right, as :func:`collision.surface_alpha`) has the area ``h sum L_i`` exactly. The vertex arcs,
+where the wall is curved, are left out (their contact density is not the flat wall's).
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from granratchet_md.edmd.layout import (EXT_XMAX, EXT_XMIN, EXT_YMAX, EXT_YMIN, HAS_OBJ, LAYER_H, LX, LY, OV, OY, R_E,
+                                        T, VX, VY, X, Y)
+from granratchet_md.edmd.predict import object_at, wrap
+from granratchet_md.geometry import FLAT_TOLERANCE
+from granratchet_md.records import (LAYER_COLUMN, LAYER_FIELDS, LAYER_INNER, LAYER_OUTER, LAYER_V2, LAYER_VN,
+                                    LAYER_VX, LAYER_VY)
+
+#: a centre this far inside the contact surface (round-off at a contact) counts at s = 0
+CONTACT_ROUNDOFF = 1e-9
+
+
+@njit(cache=True, _nrt=False)
+def layer_sums(s, t, samples, row):
+    """Write the contact-layer columns of sample ``row`` (``records.LAYER_SAMPLE_DTYPE``) at
+    internal time t: per side, the disks in the inner (0 <= s < h) and outer (h <= s < 2 h)
+    layer and, over the inner one, sum v_x, sum v_y, sum |v|^2 and sum (v - V e_x).n; zeros
+    without an object or with ``par[LAYER_H] = 0``."""
+    P, O, par = s.P, s.O, s.par
+    verts, normals, lengths = s.verts, s.normals, s.lengths
+    h = par[LAYER_H]
+    width = len(LAYER_FIELDS)
+    for c in range(LAYER_COLUMN, LAYER_COLUMN + 2 * width):
+        samples[row, c] = 0.0
+    if h <= 0.0 or not s.ipar[HAS_OBJ]:
+        return
+    ox, oy, V = object_at(O, t), O[OY], O[OV]
+    reach = 2.0 * h
+    for i in range(P.shape[0]):
+        dt = t - P[i, T]
+        rx = wrap(P[i, X] + P[i, VX] * dt - ox, par[LX])
+        ry = wrap(P[i, Y] + P[i, VY] * dt - oy, par[LY])
+        if rx < par[EXT_XMIN] - reach or rx > par[EXT_XMAX] + reach or \
+                ry < par[EXT_YMIN] - reach or ry > par[EXT_YMAX] + reach:
+            continue
+        for f in range(lengths.shape[0]):
+            nx, ny = normals[f, 0], normals[f, 1]
+            px, py = rx - verts[f, 0], ry - verts[f, 1]
+            gap = px * nx + py * ny - par[R_E]
+            if gap < -CONTACT_ROUNDOFF or gap >= reach:
+                continue
+            along = -px * ny + py * nx          # along e_f = (-n_y, n_x): the CCW edge direction
+            if along < 0.0 or along > lengths[f]:
+                continue
+            base = LAYER_COLUMN + (0 if nx < -FLAT_TOLERANCE else width)
+            if gap >= h:
+                samples[row, base + LAYER_OUTER] += 1.0
+                break
+            vx, vy = P[i, VX], P[i, VY]
+            samples[row, base + LAYER_INNER] += 1.0
+            samples[row, base + LAYER_VX] += vx
+            samples[row, base + LAYER_VY] += vy
+            samples[row, base + LAYER_V2] += vx * vx + vy * vy
+            samples[row, base + LAYER_VN] += (vx - V) * nx + vy * ny
+            break
