@@ -51,11 +51,60 @@ def png_ok(path: Path) -> bool:
     return names[0] == b"IHDR" and names[-1] == b"IEND" and b"IDAT" in names
 
 
+#: what the validated fixture saw: its analysis, and the directories the analysis loaded
+VALIDATED = {}
+
+
 @pytest.fixture(scope="module")
 def validated(tmp_path_factory):
+    """The tiny preset validated once; the analysis and how often the run directory was loaded."""
+    import validation.analysis
+    from validation.store import load_runs
+
     out = tmp_path_factory.mktemp("validate")
-    index, outcomes = validate(tiny_preset(), out, engines=engines_for_tests(), workers=2, progress=False)
+    loads = []
+
+    def counted(root):
+        loads.append(root)
+        return load_runs(root)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(validation.analysis, "load_runs", counted)
+        index, outcomes, analysis = validate(tiny_preset(), out, engines=engines_for_tests(), workers=2,
+                                             progress=False)
+    VALIDATED.update(analysis=analysis, loads=loads)
     return out, index, outcomes
+
+
+def test_validate_analyses_its_runs_once(validated):
+    """The report and the printed table read one analysis: the run directory is loaded once."""
+    out, _, _ = validated
+    analysis = VALIDATED["analysis"]
+    assert VALIDATED["loads"] == [out]
+    assert analysis.records and analysis.comparisons and len(analysis.maps) == 2
+
+
+def test_the_regime_maps_pass_values_are_recomputed_from_the_stored_runs(validated):
+    """regime_map.json (written as the map finished) against comparisons recomputed here from
+    the map's stored runs: every point's pair has the same pass, worst observable and
+    relative deviation; the analysis's map comparisons are the same ones."""
+    from validation.compare import compare_records
+    from validation.store import load_runs
+
+    assert validated
+    for m in VALIDATED["analysis"].maps:
+        stored = json.loads((m.directory / "regime_map.json").read_text())
+        pairs = [tuple(p) for p in stored["pairs"]]
+        again = {(c.point, c.pair): c for c in compare_records(load_runs(m.directory)[0], pairs)}
+        assert {(c.point, c.pair) for c in m.comparisons} == set(again)
+        checked = 0
+        for point in stored["points"]:
+            for pair, verdict in point["pairs"].items():
+                c = again[(point["physics_key"], pair)]
+                assert verdict["pass"] == c.passed and verdict["observable"] == c.worst.observable
+                assert verdict["relative"] == c.worst.relative
+                checked += 1
+        assert checked > 0
 
 
 def test_report_references_every_figure_and_each_is_a_valid_png(validated):
@@ -108,6 +157,7 @@ def test_the_reproduction_keeps_figures_and_tables_and_no_run_data(validated, tm
     repro = write_reproduction(out, tmp_path / "repro", command="granratchet validate --preset tiny",
                                commit="abc1234", wall_seconds=90.0)
     assert {p.name for p in repro.iterdir()} == {"README.md", "points.md", "fig2_W.png", "fig3_mean_V.png",
+                                                 "fig3_mean_V_text.png",
                                                  "fig4_eta.png", "regime_map.png", "regime_map_1.png", "ladder.json",
                                                  "ladder_eta_gas.png", "ladder_mean_V_gas.png", "ladder_map.png"}
     assert all(png_ok(p) for p in repro.glob("*.png"))
@@ -115,6 +165,16 @@ def test_the_reproduction_keeps_figures_and_tables_and_no_run_data(validated, tm
     assert "`granratchet validate --preset tiny` at commit `abc1234`: 2 min wall" in readme
     rows = [line for line in readme.splitlines() if line.startswith("| fig_dsmc | dsmc |")]
     assert len(rows) == 1 and "master vs dsmc N->inf" in readme   # worst errors per sweep; the limit's pair
+    # the row's worst errors, recomputed from the stored runs of that sweep
+    import math
+
+    from validation.store import load_runs
+
+    runs = [r for r in load_runs(out)[0] if r.sweep == "fig_dsmc" and r.engine == "dsmc"]
+    worst_V = max(r.summary["mean_V_gas_err"] / math.sqrt(r.summary["T_r_gas"] / r.spec.object.mass) for r in runs)
+    worst_eta = max(r.summary["eta_gas_err"] / r.summary["eta_gas"] for r in runs)
+    cells = [c.strip() for c in rows[0].strip("|").split("|")]
+    assert int(cells[2]) == len(runs) and cells[5] == f"{worst_V:.3f}" and cells[6] == f"{worst_eta:.3f}"
 
 
 def test_report_command_and_bad_input_exit_codes(validated, tmp_path, capsys):

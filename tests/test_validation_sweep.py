@@ -326,23 +326,27 @@ def test_an_interrupted_run_is_recorded_as_a_failure(tmp_path, monkeypatch):
 
 #: opens the gate of :func:`gated_engine`
 RELEASE = threading.Event()
+STARTED = threading.Event()
 
 
 def gated_engine(spec, seed, progress):
-    """An engine that runs until RELEASE is set, then fails."""
+    """An engine that says it has started (STARTED), runs until RELEASE is set, then fails."""
+    STARTED.set()
     RELEASE.wait(SAFETY_TIMEOUT)
     raise RuntimeError("released")
 
 
 def test_a_stop_event_ends_the_sweep_and_cancels_what_has_not_started(tmp_path):
     """``stop`` (what ``validate`` sets on Ctrl-C for the sweeps running in its threads) ends
-    run_sweep with KeyboardInterrupt while a run is still going: the running run's outcome is
-    not stored and the point that had not started never runs."""
+    run_sweep with KeyboardInterrupt while a run is still going (set once the first run has
+    started, and before it ends): the running run's outcome is not stored and the point that had
+    not started never runs."""
     sweep = small_sweep(engines=("tests.test_validation_sweep:gated_engine",), replicas=1)
     stop = threading.Event()
     try:
         with ThreadPoolExecutor(max_workers=1) as runs, ThreadPoolExecutor(max_workers=1) as driver:
             part = driver.submit(run_sweep, sweep, tmp_path, executor=runs, progress=False, warm=False, stop=stop)
+            assert STARTED.wait(SAFETY_TIMEOUT)     # a run is in progress (it ends only on RELEASE)
             stop.set()
             with pytest.raises(KeyboardInterrupt):
                 part.result(timeout=SAFETY_TIMEOUT)

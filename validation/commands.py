@@ -99,11 +99,10 @@ def cmd_validate(args) -> int:
     engines = usable_engines(_requested(args, preset["engines"])) if args.engines else None
     writable_dir(args.out, "-o")
     from .compare import format_pair_summary
-    from .limit import every_comparison
-    from .store import load_runs
 
-    index, outcomes = validate(args.preset, args.out, engines=engines, keep_logs=args.keep_logs, **_sweep_kwargs(args))
-    print(format_pair_summary(every_comparison(load_runs(args.out)[0])))
+    index, outcomes, analysis = validate(args.preset, args.out, engines=engines, keep_logs=args.keep_logs,
+                                         **_sweep_kwargs(args))
+    print(format_pair_summary(analysis.comparisons))
     print(index)
     failed = sum(len(o.failed) for o in outcomes)
     print(f"validate: report {index}; {failed} failed runs", file=sys.stderr)

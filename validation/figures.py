@@ -1,7 +1,8 @@
 """The paper's figures from stored runs: Fig. 2 (W(V|V') sections), Fig. 3 (<V>/V_th), Fig. 4 (eta).
 
-All figures take the records of `validation.sweep.load_runs` and write PNG files with the
-matplotlib Agg backend. Theory engines are drawn as lines, simulations as symbols with one
+Figs. 3-4 read an analysis (`validation.analysis.Analysis`: its Figs. 3-4 series, made once by
+:func:`alpha_series`), Fig. 2 the stored records (`validation.store.load_runs`); all write PNG
+files with the matplotlib Agg backend. Theory engines are drawn as lines, simulations as symbols with one
 standard error bars. Every figure states the V_th it uses in its axis label and title.
 """
 
@@ -21,7 +22,7 @@ from granratchet_md.results import TransitionRates  # noqa: E402
 from granratchet_md.engines import display_rank, is_simulation  # noqa: E402
 
 from .compare import combine  # noqa: E402
-from .limit import limit_engine, limits_from_records  # noqa: E402
+from .limit import limit_engine  # noqa: E402
 
 #: the mass ratios of the paper's Figs. 3-4, and of Fig. 2's rows
 FIG3_MASS_RATIOS = (10.0, 1.0, 0.1, 0.01)
@@ -44,16 +45,19 @@ def is_figure_run(record) -> bool:
     return "object.restitution_right" in record.label and "gas.n_disks" not in record.label
 
 
-def alpha_series(records, manifests) -> dict:
+def alpha_series(records, manifests, limits) -> dict:
     """{eps^2: {engine: [(alpha_2, summaries)]}} for the runs of sweeps over alpha_2.
 
     Only the Figs. 2-4 runs (:func:`is_figure_run`) are used, grouped by the mass ratio
-    eps^2 = m/M of the resolved spec; each N -> infinity limit of them
-    (:func:`validation.limit.limits_from_records`) is one more engine, ``<engine> N->inf``.
+    eps^2 = m/M of the resolved spec; each N -> infinity limit of them (``limits``:
+    :func:`validation.limit.limits_from_records` of the records; those of systems swept over
+    alpha_2) is one more engine, ``<engine> N->inf``.
     """
     specs = specs_by_hash(manifests)
     grouped = {}
-    for lim in limits_from_records([r for r in records if "object.restitution_right" in r.label]):
+    for lim in limits:
+        if not all("object.restitution_right" in r.label for r in lim["records"]):
+            continue
         spec = lim["records"][0].spec
         eps2 = float(f"{spec.mass_ratio:.6g}")
         grouped.setdefault(eps2, {}).setdefault(limit_engine(lim["engine"]), {})[
@@ -155,19 +159,19 @@ def _masses(records, manifests):
     return out
 
 
-def fig3_mean_V(records, manifests, path, v_th: str = "caption") -> Path:
-    """Paper Fig. 3: <V>/V_th vs alpha_2 for each eps^2 (eqs. avequations1-6 lines, simulation symbols)."""
+def fig3_mean_V(analysis, path, v_th: str = "caption") -> Path:
+    """Paper Fig. 3: <V>/V_th vs alpha_2 for each eps^2 (eqs. avequations1-6 lines, simulation
+    symbols), from an :class:`validation.analysis.Analysis`."""
     factor, name = V_TH[v_th]
-    series = alpha_series(records, manifests)
-    return _alpha_figure(series, _masses(records, manifests),
+    return _alpha_figure(analysis.series, _masses(analysis.records, analysis.manifests),
                          lambda s, e, m, frame="": _ratio(s, e, m, factor, frame), f"<V> / V_th,  {name}",
                          f"Fig. 3: mean velocity of the object\n{name}; each engine uses its own T_r", path)
 
 
-def fig4_eta(records, manifests, path) -> Path:
-    """Paper Fig. 4: eta = T_r/T_g vs alpha_2 for each eps^2 (no V_th involved)."""
-    series = alpha_series(records, manifests)
-    return _alpha_figure(series, _masses(records, manifests), _eta, "eta = T_r / T_g",
+def fig4_eta(analysis, path) -> Path:
+    """Paper Fig. 4: eta = T_r/T_g vs alpha_2 for each eps^2 (no V_th involved), from an
+    :class:`validation.analysis.Analysis`."""
+    return _alpha_figure(analysis.series, _masses(analysis.records, analysis.manifests), _eta, "eta = T_r / T_g",
                          "Fig. 4: temperature ratio\n(no V_th used)", path)
 
 

@@ -150,8 +150,9 @@ def limit_engine(engine: str) -> str:
     return f"{engine} N->inf"
 
 
-def limit_comparisons(records, theory: str = "master") -> list:
-    """Each limit of :func:`limits_from_records` against ``theory`` on the same system (the
+def limit_comparisons(records, theory: str = "master", limits=None) -> list:
+    """Each limit of :func:`limits_from_records` (``limits``: those already fitted from
+    ``records``) against ``theory`` on the same system (the
     theory's run at the limit's largest N; the theory does not depend on N): a
     :class:`validation.compare.Comparison` of engines ``theory`` and ``limit_engine(engine)``
     on LIMIT_OBSERVABLES, its context at N = infinity (no finite-N cause)."""
@@ -160,7 +161,7 @@ def limit_comparisons(records, theory: str = "master") -> list:
         if r.engine == theory:
             by_point.setdefault(r.physics_key, []).append(r.summary)
     out = []
-    for lim in limits_from_records(records):
+    for lim in limits_from_records(records) if limits is None else limits:
         ref = lim["records"][0]
         if ref.physics_key not in by_point:
             continue
@@ -174,10 +175,11 @@ def limit_comparisons(records, theory: str = "master") -> list:
     return out
 
 
-def every_comparison(records) -> list:
+def every_comparison(records, limits=None) -> list:
     """The report's comparisons of stored runs: every engine pair of
-    :func:`validation.compare.compare_records`, then every limit against master."""
-    return compare_records(records) + limit_comparisons(records)
+    :func:`validation.compare.compare_records`, then every limit against master (``limits``:
+    :func:`limits_from_records` of ``records`` when already fitted)."""
+    return compare_records(records) + limit_comparisons(records, limits=limits)
 
 
 def _combined(records, engine) -> dict:

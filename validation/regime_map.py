@@ -158,15 +158,17 @@ def _measured(summary):
     return [math.log10(tau_b / tau_dd), math.log10(tau_dr0 / tau_b), summary.get("regime")]
 
 
-def map_data(out_dir) -> tuple:
-    """(points, pairs, comparisons) of the regime map stored in `out_dir`.
+def map_data(out_dir, records=None) -> tuple:
+    """(points, pairs, comparisons) of the regime map stored in `out_dir` (``records``: its
+    stored runs when already loaded, :func:`validation.store.load_runs` of `out_dir`).
 
     Each point gains "measured": simulation engine -> [x, y, regime] at the temperatures the
     run measured (replica 0), to check the placement predicted before the run, and
     "recollision_fraction" (EDMD's, where it ran).
     """
     stored = json.loads((Path(out_dir) / MAP_FILE).read_text())
-    records, _, _ = load_runs(out_dir)
+    if records is None:
+        records, _, _ = load_runs(out_dir)
     comparisons = compare_records(records, [tuple(p) for p in stored["pairs"]])
     points = stored["points"]
     for p in points:

@@ -16,15 +16,13 @@ import json
 import time
 from pathlib import Path
 
-import numpy as np
-
 from granratchet_md.engines import available_engines, display_rank, is_simulation
 
 from . import figures, ladder, regime_map
+from .analysis import analyse
 from .causes import AGREES, classify, format_causes
 from .compare import estimate_text, format_label, format_table, pair_summary, thresholds_text
-from .limit import every_comparison, size_free_key
-from .store import load_runs
+from .limit import size_free_key
 
 STYLE = """
 body { font-family: sans-serif; max-width: 72em; margin: 1em auto; padding: 0 1em; }
@@ -256,80 +254,99 @@ def ladder_section(points) -> str:
     return intro + f"<table><tr>{head}</tr>\n{body}</table>"
 
 
-def build_report(root, report_dir) -> Path:
-    """Write report_dir/index.html (and its PNG figures) from every run stored under `root`."""
-    root, report_dir = Path(root), Path(report_dir)
-    if not root.is_dir():
-        raise FileNotFoundError(f"no such run directory: {root}")
-    report_dir.mkdir(parents=True, exist_ok=True)
-    records, errors, manifests = load_runs(root)
-    comparisons = every_comparison(records)
+#: the report's figures: file name -> (title, caption); ``regime_map_<i>.png`` per map follows
+CAPTIONS = {
+    "fig2_W.png": ("Fig. 2", "W(V|V') sections: theory lines, simulation symbols; left column as a "
+                   "function of V' (alpha_2 = 0.9), right column as a function of V (alpha_2 = 0.3). "
+                   "Every engine bins on one velocity lattice (bins centred on the multiples of h = "
+                   "sqrt(T_b/M) min(0.15, 0.5 eps/(1 + eps^2)), a quarter of a collision's kick for heavy "
+                   "objects), so each section is the bin centred on V = 0 (or V' = 0) for all of them; "
+                   "simulation symbols pool replicas, the master line is its cell rates on the same "
+                   "bins. No V_th is used."),
+    "fig3_mean_V.png": ("Fig. 3", "<V>/V_th vs alpha_2 for each eps^2, V_th = sqrt(T_r/M) as in the "
+                        "paper's Fig. 3 caption (the text defines V_th = sqrt(2 T_r/M), which gives values "
+                        "smaller by sqrt(2)); theory lines, simulation symbols with one standard error."),
+    "fig3_mean_V_text.png": ("Fig. 3 (text V_th)", "the same with V_th = sqrt(2 T_r/M), the paper's text definition."),
+    "fig4_eta.png": ("Fig. 4", "eta = T_r/T_g vs alpha_2 for each eps^2; no V_th is used."),
+    **{f"ladder_{obs}.png": (f"Ladder of {obs}", f"{obs} at every rung of the ladder over the Figs. 3-4 points "
+                             "(ladder order left to right at each alpha_2; filled: a step beyond 3 errors)")
+       for obs in ("eta_gas", "mean_V_gas")},
+    "ladder_map.png": ("The ladder on the regime map", "one panel per step of the ladder at the map points: green "
+                       "where the step lies within 3 errors in eta_gas, <V>_gas and the collision rate, red where "
+                       "not; x = log10(tau_b/tau_dd), y = log10(tau_dr0/tau_b), the paper's regime boundaries"),
+}
+MAP_CAPTION = ("x = log10(tau_b/tau_dd), y = log10(tau_dr0/tau_b); lines: tau_b = tau_dd, "
+               "tau_dr0 = tau_b ((ii)|(iii)), tau_dr0 = tau_dd ((i)|(ii)). Circles at the predicted "
+               "ratios (T_g from the stationary gas state, T_r = T_g), crosses at the ratios the "
+               "simulations measured; colour = verdict of the pair, label = worst z. "
+               "No V_th other than the one inside tau_dr0 (sqrt(2 T_r/M)) is used.")
+
+
+def write_files(analysis, directory) -> dict:
+    """Write the report's files from ``analysis`` into ``directory``: the figures of
+    :data:`CAPTIONS` (``ladder_map.png`` where maps ran), ``regime_map_<i>.png`` per map,
+    ``ladder.json`` and ``points.md``. Returns file name -> path of those written."""
+    directory = Path(directory)
+    directory.mkdir(parents=True, exist_ok=True)
+    files = {"fig2_W.png": figures.fig2_W(analysis.records, analysis.manifests, directory / "fig2_W.png"),
+             "fig3_mean_V.png": figures.fig3_mean_V(analysis, directory / "fig3_mean_V.png", v_th="caption"),
+             "fig3_mean_V_text.png": figures.fig3_mean_V(analysis, directory / "fig3_mean_V_text.png", v_th="text"),
+             "fig4_eta.png": figures.fig4_eta(analysis, directory / "fig4_eta.png")}
+    for obs in ("eta_gas", "mean_V_gas"):
+        files[f"ladder_{obs}.png"] = figures.ladder_figure(analysis.ladder, obs, directory / f"ladder_{obs}.png")
+    ladder_map = regime_map.plot_ladder_map(analysis.ladder, directory / "ladder_map.png")
+    if ladder_map is not None:
+        files["ladder_map.png"] = ladder_map
+    for i, m in enumerate(analysis.maps):
+        files[f"regime_map_{i}.png"] = regime_map.plot_map(m.points, m.pairs, m.comparisons,
+                                                           directory / f"regime_map_{i}.png")
+    files["ladder.json"] = directory / "ladder.json"
+    files["ladder.json"].write_text(json.dumps(analysis.ladder, indent=1) + "\n")
+    files["points.md"] = directory / "points.md"
+    files["points.md"].write_text(points_markdown(analysis.records, analysis.comparisons) + "\n"
+                                  + thresholds_text() + "\n")
+    return files
+
+
+def build_report(root, report_dir, analysis=None) -> Path:
+    """Write report_dir/index.html and its files (:func:`write_files`) from every run stored
+    under `root` (``analysis``: its :class:`validation.analysis.Analysis` when already made)."""
+    analysis = analysis or analyse(root)
+    records, errors, manifests = analysis.records, analysis.errors, analysis.manifests
+    files = write_files(analysis, report_dir)
+
+    def figure(name):
+        title, caption = CAPTIONS[name]
+        return _figure(title, files[name], caption)
 
     body = [f"<h1>granratchet validation report</h1><p>generated {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} "
-            f"from <code>{_e(root.resolve())}</code>; {len(records)} finished runs, {len(errors)} failed; "
+            f"from <code>{_e(analysis.root.resolve())}</code>; {len(records)} finished runs, {len(errors)} failed; "
             f"engines available in this installation: {_e(', '.join(available_engines()) or 'none')}.</p>"]
-    points = ladder.ladders(records)
-    found = ladder.findings(points)
-    if found:
+    if analysis.findings:
         body.append("<h2>Findings</h2><p>Read off the ladder of descriptions (below): each rung adds one "
                     "ingredient of the physics, and its step is what that ingredient changes.</p><ul>"
-                    + "".join(f"<li>{_e(f)}</li>" for f in found) + "</ul>")
-
-    figs = []
-    f2 = figures.fig2_W(records, manifests, report_dir / "fig2_W.png")
-    figs.append(_figure("Fig. 2", f2, "W(V|V') sections: theory lines, simulation symbols; left column as a "
-                        "function of V' (alpha_2 = 0.9), right column as a function of V (alpha_2 = 0.3). "
-                        "Every engine bins on one velocity lattice (bins centred on the multiples of h = "
-                        "sqrt(T_b/M) min(0.15, 0.5 eps/(1 + eps^2)), a quarter of a collision's kick for heavy "
-                        "objects), so each section is the bin centred on V = 0 (or V' = 0) for all of them; "
-                        "simulation symbols pool replicas, the master line is its cell rates on the same "
-                        "bins. No V_th is used."))
-    f3 = figures.fig3_mean_V(records, manifests, report_dir / "fig3_mean_V.png", v_th="caption")
-    figs.append(_figure("Fig. 3", f3, "<V>/V_th vs alpha_2 for each eps^2, V_th = sqrt(T_r/M) as in the "
-                        "paper's Fig. 3 caption (the text defines V_th = sqrt(2 T_r/M), which gives values "
-                        "smaller by sqrt(2)); theory lines, simulation symbols with one standard error."))
-    f3t = figures.fig3_mean_V(records, manifests, report_dir / "fig3_mean_V_text.png", v_th="text")
-    figs.append(_figure("Fig. 3 (text V_th)", f3t, "the same with V_th = sqrt(2 T_r/M), the paper's text definition."))
-    f4 = figures.fig4_eta(records, manifests, report_dir / "fig4_eta.png")
-    figs.append(_figure("Fig. 4", f4, "eta = T_r/T_g vs alpha_2 for each eps^2; no V_th is used."))
-    body.append("<h2>The paper's figures</h2>" + "\n".join(figs))
-    (report_dir / "ladder.json").write_text(json.dumps(points, indent=1) + "\n")
-    ladder_figs = [_figure(f"Ladder of {obs}", figures.ladder_figure(points, obs, report_dir / f"ladder_{obs}.png"),
-                           f"{obs} at every rung of the ladder over the Figs. 3-4 points (ladder order left to "
-                           "right at each alpha_2; filled: a step beyond 3 errors)") for obs in ("eta_gas", "mean_V_gas")]
-    ladder_map = regime_map.plot_ladder_map(points, report_dir / "ladder_map.png")
-    if ladder_map is not None:
-        ladder_figs.append(_figure("The ladder on the regime map", ladder_map,
-                                   "one panel per step of the ladder at the map points: green where the step lies "
-                                   "within 3 errors in eta_gas, <V>_gas and the collision rate, red where not; "
-                                   "x = log10(tau_b/tau_dd), y = log10(tau_dr0/tau_b), the paper's regime boundaries"))
-    body.append("<h2>The ladder of descriptions</h2>" + "\n".join(ladder_figs) + ladder_section(points))
-    body.append("<h2>Pass/fail per engine pair (every spec run by both engines)</h2>" + verdict_section(comparisons))
-    (report_dir / "points.md").write_text(points_markdown(records, comparisons) + "\n" + thresholds_text() + "\n")
+                    + "".join(f"<li>{_e(f)}</li>" for f in analysis.findings) + "</ul>")
+    body.append("<h2>The paper's figures</h2>" + "\n".join(
+        figure(name) for name in ("fig2_W.png", "fig3_mean_V.png", "fig3_mean_V_text.png", "fig4_eta.png")))
+    ladder_figs = [figure(name) for name in ("ladder_eta_gas.png", "ladder_mean_V_gas.png", "ladder_map.png")
+                   if name in files]
+    body.append("<h2>The ladder of descriptions</h2>" + "\n".join(ladder_figs) + ladder_section(analysis.ladder))
+    body.append("<h2>Pass/fail per engine pair (every spec run by both engines)</h2>"
+                + verdict_section(analysis.comparisons))
     body.append("<p>Every simulated point, with its theory values and verdict: <a href='points.md'>points.md</a>.</p>")
-
-    maps = regime_map.find_maps(root)
-    if maps:
+    if analysis.maps:
         body.append("<h2>Regime map</h2>")
-    for i, directory in enumerate(maps):
-        points, pairs, map_comparisons = regime_map.map_data(directory)
-        png = regime_map.plot_map(points, pairs, map_comparisons, report_dir / f"regime_map_{i}.png")
-        body.append(_figure(f"Regime map {directory.name}", png,
-                            "x = log10(tau_b/tau_dd), y = log10(tau_dr0/tau_b); lines: tau_b = tau_dd, "
-                            "tau_dr0 = tau_b ((ii)|(iii)), tau_dr0 = tau_dd ((i)|(ii)). Circles at the predicted "
-                            "ratios (T_g from the stationary gas state, T_r = T_g), crosses at the ratios the "
-                            "simulations measured; colour = verdict of the pair, label = worst z. "
-                            "No V_th other than the one inside tau_dr0 (sqrt(2 T_r/M)) is used."))
-        rows = regime_map.map_table(points, pairs, map_comparisons)
+    for i, m in enumerate(analysis.maps):
+        body.append(_figure(f"Regime map {m.directory.name}", files[f"regime_map_{i}.png"], MAP_CAPTION))
+        rows = regime_map.map_table(m.points, m.pairs, m.comparisons)
         if rows:
             body.append(_table(list(rows[0]), [list(r.values()) for r in rows]))
         body.append("<details><summary>map comparisons, worst observable per point</summary><pre>"
-                    + _e(format_table(map_comparisons)) + "</pre></details>")
-
+                    + _e(format_table(m.comparisons)) + "</pre></details>")
     body.append(centre_of_mass_section(records))
     body.append("<h2>Provenance</h2>" + provenance_section(records, errors, manifests))
     page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>granratchet validation</title>"
             f"<style>{STYLE}</style></head><body>{''.join(body)}</body></html>")
-    index = report_dir / "index.html"
+    index = Path(report_dir) / "index.html"
     index.write_text(page)
     return index

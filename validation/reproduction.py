@@ -3,29 +3,24 @@ run distilled to its figures (PNG) and tables (Markdown) under ``docs/reproducti
 
     python -m validation.reproduction RUN_DIR docs/reproduction --wall SECONDS --command "..."
 
-writes ``fig2_W.png``, ``fig3_mean_V.png``, ``fig4_eta.png``, ``regime_map.png`` (and
-``regime_map_1.png``: the second map), ``points.md``
-(every simulated point: values, errors, theory, verdict and causes), ``ladder.json`` (every
-point's ladder of descriptions, :mod:`validation.ladder`) and ``README.md`` (the
-command, the commit, the wall time, the worst error per engine and the pair summary). No run
-data is copied.
+writes the report's files (:func:`validation.report.write_files`, from one analysis of the run:
+``fig2_W.png``, ``fig3_mean_V.png`` (and ``fig3_mean_V_text.png``), ``fig4_eta.png``,
+``regime_map.png`` (and ``regime_map_1.png``: the second map), the ladder's figures,
+``points.md`` (every simulated point: values, errors, theory, verdict and causes),
+``ladder.json`` (every point's ladder of descriptions, :mod:`validation.ladder`)) and
+``README.md`` (the command, the commit, the wall time, the worst error per engine and the pair
+summary). No run data is copied.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import shutil
-import tempfile
 from pathlib import Path
 
+from .analysis import analyse
 from .compare import format_pair_summary
-from .limit import every_comparison
-from .report import build_report
-from .store import load_runs
-
-FIGURES = ("fig2_W.png", "fig3_mean_V.png", "fig4_eta.png", "regime_map_0.png", "regime_map_1.png", "points.md",
-           "ladder.json", "ladder_eta_gas.png", "ladder_mean_V_gas.png", "ladder_map.png")
+from .report import write_files
 
 
 def worst_errors(records) -> dict:
@@ -57,12 +52,11 @@ def write_reproduction(run_dir, out_dir, *, command: str, commit: str, wall_seco
     """Write the figures, points.md and README.md of a finished paper run into ``out_dir``."""
     run_dir, out_dir = Path(run_dir), Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    records = load_runs(run_dir)[0]
-    with tempfile.TemporaryDirectory() as tmp:
-        build_report(run_dir, Path(tmp))
-        for name in FIGURES:
-            if (Path(tmp) / name).is_file():
-                shutil.copy(Path(tmp) / name, out_dir / name.replace("_0.png", ".png"))
+    analysis = analyse(run_dir)
+    records = analysis.records
+    for name, path in write_files(analysis, out_dir).items():
+        if name == "regime_map_0.png":     # the first map keeps the name the docs link to
+            path.replace(out_dir / "regime_map.png")
     worst = worst_errors(records)
     lines = ["# The paper reproduced", "",
              f"`{command}` at commit `{commit}`: {wall_seconds / 60:.0f} min wall on the 2-core machine, "
@@ -87,7 +81,7 @@ def write_reproduction(run_dir, out_dir, *, command: str, commit: str, wall_seco
               "when the errors are right (chance: +-1/sqrt(2 runs)). Its correlation time is tau_b, the "
               "longest in the system; no run stops before 100 of them, where blocking underestimates an "
               "error by about 20 % (tests/test_statistics.py), so an rms near 1/0.8 = 1.25 is that bias.", "", "## Every engine pair", "",
-              format_pair_summary(every_comparison(records)), ""]
+              format_pair_summary(analysis.comparisons), ""]
     (out_dir / "README.md").write_text("\n".join(lines))
     return out_dir
 

@@ -31,6 +31,7 @@ from .figures import FIG3_MASS_RATIOS
 from .limit import spec_at
 from .regime_map import run_map
 from .regimes import spec_with_tau_b_over_tau_dd
+from .analysis import analyse
 from .report import build_report
 from .runner import open_executor, run_sweep, warm_up
 from .sweep import Point, apply_overrides, load_sweep
@@ -171,7 +172,8 @@ def limit_sweeps(preset: dict, sweeps) -> list:
 
 def validate(preset, out_dir, *, engines=None, workers=None, scheduler=None, progress=None,
              keep_logs: bool = False) -> tuple:
-    """Run a preset's sweeps and maps under out_dir, then write out_dir/report; (index, outcomes).
+    """Run a preset's sweeps and maps under out_dir, analyse them once and write out_dir/report;
+    (index, outcomes, :class:`validation.analysis.Analysis`).
 
     `preset`: a name of PRESETS or a dict of the same form. `engines`: the engines of the
     Figs. 2-4 sweeps, and the only ones the maps run (None: the preset's ``engines`` for the
@@ -197,5 +199,5 @@ def validate(preset, out_dir, *, engines=None, workers=None, scheduler=None, pro
         except KeyboardInterrupt:   # Ctrl-C reaches this thread only: stop the sweeps' threads too
             options["stop"].set()
             raise
-    index = build_report(out_dir, out_dir / "report")
-    return index, outcomes
+    analysis = analyse(out_dir)
+    return build_report(out_dir, out_dir / "report", analysis), outcomes, analysis
