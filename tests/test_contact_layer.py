@@ -9,6 +9,7 @@ import numpy as np
 import pymunk
 import pytest
 
+from granratchet_md.edmd.cells import cell_insert
 from granratchet_md.edmd.layer import layer_sums
 from granratchet_md.edmd.stepper import Stepper as EdmdStepper
 from granratchet_md.edmd import layout as L
@@ -37,10 +38,20 @@ def _pymunk_shape(body):
     return shape
 
 
+def _rebuild_cells(s, positions):
+    """The cell lists of disks at ``positions`` (N, 2) in [0, L)."""
+    s.head[:] = -1
+    for i, (x, y) in enumerate(positions):
+        cx = min(int(x / s.par[L.WX]), s.ipar[L.NCX] - 1)
+        cy = min(int(y / s.par[L.WY]), s.ipar[L.NCY] - 1)
+        s.Q[i, L.CX], s.Q[i, L.CY] = cx, cy
+        cell_insert(s.head, s.Q, i, cx + s.ipar[L.NCX] * cy)
+
+
 @pytest.mark.parametrize("name", list(SHAPES))
 def test_layer_holds_the_disks_over_the_flat_faces(name):
-    """Disks scattered around the object (which straddles the periodic boundary): the kernel's
-    layer counts and sums equal those of pymunk's nearest points, a disk belonging to the layer
+    """Disks scattered around the object (which straddles the periodic boundary), the cell lists
+    rebuilt for them: the kernel's layer counts and sums equal those of pymunk's nearest points, a disk belonging to the layer
     of a side when its distance to the contact surface is in [0, 2h) and the surface's normal
     there is a face normal (not a vertex arc) of that side."""
     h = 0.4
@@ -67,6 +78,7 @@ def test_layer_holds_the_disks_over_the_flat_faces(name):
         # stored positions at each disk's own clock, wrapped into the box as the kernel keeps them
         s.P[:, L.X] = np.mod(ox + rel[:, 0] - v[:, 0] * (t - clock), box)
         s.P[:, L.Y] = np.mod(oy + rel[:, 1] - v[:, 1] * (t - clock), box)
+        _rebuild_cells(s, np.mod([ox, oy] + rel, box))      # each disk in its cell at t, as the events keep it
         layer_sums(s, t, samples, 0)
         got += samples[0, LAYER_COLUMN:]
         for p, (vx, vy) in zip(rel, v):

@@ -5,15 +5,18 @@ For face i (outward normal n_i, from vertex a_i, length L_i) a disk centre p at 
 ``0 <= (p - a_i).e_i <= L_i``, lies in the rectangle of the face: for a convex polygon these
 rectangles do not overlap, so the layer over the faces of one side (n_x < 0: left, n_x >= 0:
 right, as :func:`collision.surface_alpha`) has the area ``h sum L_i`` exactly. The vertex arcs,
-where the wall is curved, are left out (their contact density is not the flat wall's).
+where the wall is curved, are left out (their contact density is not the flat wall's). Only the
+cells meeting the object's contact extent widened by 2h are visited (cell membership is kept
+exact by the crossing events, so every disk of the layer is in one of them).
 """
 
 from __future__ import annotations
 
 from numba import njit
 
-from granratchet_md.edmd.layout import (EXT_XMAX, EXT_XMIN, EXT_YMAX, EXT_YMIN, HAS_OBJ, LAYER_H, LX, LY, OV, OY, R_E,
-                                        T, VX, VY, X, Y)
+from granratchet_md.edmd.cells import region_cells
+from granratchet_md.edmd.layout import (EXT_XMAX, EXT_XMIN, EXT_YMAX, EXT_YMIN, HAS_OBJ, LAYER_H, LX, LY, NCX,
+                                        NCY, NEXT, OV, OY, R_E, T, VX, VY, WX, WY, X, Y)
 from granratchet_md.edmd.predict import object_at, wrap
 from granratchet_md.geometry import FLAT_TOLERANCE
 from granratchet_md.records import (LAYER_COLUMN, LAYER_FIELDS, LAYER_INNER, LAYER_OUTER, LAYER_V2, LAYER_VN,
@@ -21,6 +24,8 @@ from granratchet_md.records import (LAYER_COLUMN, LAYER_FIELDS, LAYER_INNER, LAY
 
 #: a centre this far inside the contact surface (round-off at a contact) counts at s = 0
 CONTACT_ROUNDOFF = 1e-9
+#: the visited rectangle reaches this much beyond the layer (a disk on a cell boundary)
+CELL_SLACK = 1e-6
 
 
 @njit(cache=True, _nrt=False)
@@ -29,40 +34,49 @@ def layer_sums(s, t, samples, row):
     internal time t: per side, the disks in the inner (0 <= s < h) and outer (h <= s < 2 h)
     layer and, over the inner one, sum v_x, sum v_y, sum |v|^2 and sum (v - V e_x).n; zeros
     without an object or with ``par[LAYER_H] = 0``."""
-    P, O, par = s.P, s.O, s.par
-    verts, normals, lengths = s.verts, s.normals, s.lengths
+    O, par = s.O, s.par
     h = par[LAYER_H]
-    width = len(LAYER_FIELDS)
-    for c in range(LAYER_COLUMN, LAYER_COLUMN + 2 * width):
+    for c in range(LAYER_COLUMN, LAYER_COLUMN + 2 * len(LAYER_FIELDS)):
         samples[row, c] = 0.0
     if h <= 0.0 or not s.ipar[HAS_OBJ]:
         return
     ox, oy, V = object_at(O, t), O[OY], O[OV]
+    wide = 2.0 * h + CELL_SLACK
+    cells = region_cells(ox + par[EXT_XMIN] - wide, ox + par[EXT_XMAX] + wide, oy + par[EXT_YMIN] - wide,
+                         oy + par[EXT_YMAX] + wide, par[WX], par[WY], s.ipar[NCX], s.ipar[NCY], s.scratch)
+    for a in range(cells):
+        i = s.head[s.scratch[a]]
+        while i >= 0:
+            _add_disk(s, i, t, ox, oy, V, h, samples, row)
+            i = s.Q[i, NEXT]
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _add_disk(s, i, t, ox, oy, V, h, samples, row):
+    """Add disk i to the layer of sample ``row`` if its centre lies over a flat face within 2h."""
+    P, par, verts, normals, lengths = s.P, s.par, s.verts, s.normals, s.lengths
     reach = 2.0 * h
-    for i in range(P.shape[0]):
-        dt = t - P[i, T]
-        rx = wrap(P[i, X] + P[i, VX] * dt - ox, par[LX])
-        ry = wrap(P[i, Y] + P[i, VY] * dt - oy, par[LY])
-        if rx < par[EXT_XMIN] - reach or rx > par[EXT_XMAX] + reach or \
-                ry < par[EXT_YMIN] - reach or ry > par[EXT_YMAX] + reach:
+    width = len(LAYER_FIELDS)
+    dt = t - P[i, T]
+    rx = wrap(P[i, X] + P[i, VX] * dt - ox, par[LX])
+    ry = wrap(P[i, Y] + P[i, VY] * dt - oy, par[LY])
+    for f in range(lengths.shape[0]):
+        nx, ny = normals[f, 0], normals[f, 1]
+        px, py = rx - verts[f, 0], ry - verts[f, 1]
+        gap = px * nx + py * ny - par[R_E]
+        if gap < -CONTACT_ROUNDOFF or gap >= reach:
             continue
-        for f in range(lengths.shape[0]):
-            nx, ny = normals[f, 0], normals[f, 1]
-            px, py = rx - verts[f, 0], ry - verts[f, 1]
-            gap = px * nx + py * ny - par[R_E]
-            if gap < -CONTACT_ROUNDOFF or gap >= reach:
-                continue
-            along = -px * ny + py * nx          # along e_f = (-n_y, n_x): the CCW edge direction
-            if along < 0.0 or along > lengths[f]:
-                continue
-            base = LAYER_COLUMN + (0 if nx < -FLAT_TOLERANCE else width)
-            if gap >= h:
-                samples[row, base + LAYER_OUTER] += 1.0
-                break
-            vx, vy = P[i, VX], P[i, VY]
-            samples[row, base + LAYER_INNER] += 1.0
-            samples[row, base + LAYER_VX] += vx
-            samples[row, base + LAYER_VY] += vy
-            samples[row, base + LAYER_V2] += vx * vx + vy * vy
-            samples[row, base + LAYER_VN] += (vx - V) * nx + vy * ny
-            break
+        along = -px * ny + py * nx          # along e_f = (-n_y, n_x): the CCW edge direction
+        if along < 0.0 or along > lengths[f]:
+            continue
+        base = LAYER_COLUMN + (0 if nx < -FLAT_TOLERANCE else width)
+        if gap >= h:
+            samples[row, base + LAYER_OUTER] += 1.0
+            return
+        vx, vy = P[i, VX], P[i, VY]
+        samples[row, base + LAYER_INNER] += 1.0
+        samples[row, base + LAYER_VX] += vx
+        samples[row, base + LAYER_VY] += vy
+        samples[row, base + LAYER_V2] += vx * vx + vy * vy
+        samples[row, base + LAYER_VN] += (vx - V) * nx + vy * ny
+        return
