@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from granratchet_md import rng
+from granratchet_md.layer import henderson_contact, wall_contact
 from granratchet_md.reductions import column_means
 from granratchet_md.stepper import Stepper as BaseStepper
 from granratchet_md.timescales import timescales
@@ -27,17 +28,6 @@ OBJECT_CANDIDATES_PER_CHUNK = 5.0e6
 SPEED_QUANTUM = 2.0 ** -20
 #: the impact table of a gas without object (never sampled: its candidate rate is 0)
 NO_BODY_TABLE = np.array([1.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0])
-
-
-def henderson_contact(phi: float) -> float:
-    """Henderson's hard-disk contact value g(sigma) = (1 - 7 phi/16) / (1 - phi)^2."""
-    return (1.0 - 7.0 * phi / 16.0) / (1.0 - phi) ** 2
-
-
-def wall_contact(phi: float) -> float:
-    """Contact density at a flat hard wall over n: the pressure factor Z = 1 + 2 phi g(sigma)
-    (contact theorem), = (1 + phi^2/8) / (1 - phi)^2 with Henderson's g(sigma)."""
-    return 1.0 + 2.0 * phi * henderson_contact(phi)
 
 
 def n_sample_intervals(duration: float, dt: float) -> int:

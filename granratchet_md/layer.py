@@ -44,6 +44,17 @@ LAYER_KEYS = ("layer_thickness",) + tuple(f"{key}_{side}{err}" for side in LAYER
                                                       "layer_normal_velocity") for err in ("", "_err"))
 
 
+def henderson_contact(phi: float) -> float:
+    """Henderson's hard-disk contact value g(sigma) = (1 - 7 phi/16) / (1 - phi)^2 (eq. "enskog"'s chi)."""
+    return (1.0 - 7.0 * phi / 16.0) / (1.0 - phi) ** 2
+
+
+def wall_contact(phi: float) -> float:
+    """Contact density at a flat hard wall over n: the pressure factor Z = 1 + 2 phi g(sigma)
+    (contact theorem), = (1 + phi^2/8) / (1 - phi)^2 with Henderson's g(sigma)."""
+    return 1.0 + 2.0 * phi * henderson_contact(phi)
+
+
 def side_lengths(body) -> dict:
     """``{side: L_side}``: the summed length of the flat faces of each side (units of sigma)."""
     left = body.normals[:, 0] < -FLAT_TOLERANCE

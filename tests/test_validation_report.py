@@ -157,7 +157,7 @@ def test_the_reproduction_keeps_figures_and_tables_and_no_run_data(validated, tm
     repro = write_reproduction(out, tmp_path / "repro", command="granratchet validate --preset tiny",
                                commit="abc1234", wall_seconds=90.0)
     assert {p.name for p in repro.iterdir()} == {"README.md", "points.md", "fig2_W.png", "fig3_mean_V.png",
-                                                 "fig3_mean_V_text.png",
+                                                 "fig3_mean_V_text.png", "contact_layer.png",
                                                  "fig4_eta.png", "regime_map.png", "regime_map_1.png", "ladder.json",
                                                  "ladder_eta_gas.png", "ladder_mean_V_gas.png", "ladder_map.png"}
     assert all(png_ok(p) for p in repro.glob("*.png"))

@@ -32,6 +32,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from granratchet_md.layer import wall_contact
+
 AGREES, DIFFERS = "agrees", "differs"
 
 
@@ -81,10 +83,6 @@ def _kurtosis(summaries):
     return sum(values) / len(values) if values else None
 
 
-def _henderson(phi: float) -> float:
-    return (1.0 - 7.0 * phi / 16.0) / (1.0 - phi) ** 2
-
-
 def measure(name: str, context: dict):
     """The size (a fraction) of cause ``name`` at a point, or None where it cannot be measured.
     ``contact density <side>`` and ``layer temperature <side>`` are signed: EDMD's contact
@@ -123,10 +121,10 @@ def measure(name: str, context: dict):
         return abs((r_a or 0.0) - (r_b or 0.0))
     if name == "density":
         phi = context.get("phi")
-        return None if phi is None else 2.0 * phi * _henderson(phi)
+        return None if phi is None else wall_contact(phi) - 1.0
     if name.startswith("contact density "):      # EDMD's contact layer against Enskog's flat wall
         contact, phi = _mean(a, f"contact_density_{name.split()[-1]}"), context.get("phi")
-        return None if contact is None or phi is None else contact / (1.0 + 2.0 * phi * _henderson(phi)) - 1.0
+        return None if contact is None or phi is None else contact / wall_contact(phi) - 1.0
     if name.startswith("layer temperature "):
         t = _mean(a, f"layer_temperature_{name.split()[-1]}")
         return None if t is None else t - 1.0

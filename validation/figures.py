@@ -345,3 +345,51 @@ def ladder_figure(points, observable, path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return Path(path)
+
+
+def contact_layer_figure(records, path) -> Path:
+    """EDMD's contact layer over the right faces (alpha_2) at the Figs. 3-4 points, against
+    alpha_2, one line per eps^2 (the simulation engines that report it: edmd, edmd_swap):
+    left, the contact density over Enskog's flat-wall value 1 + 2 phi chi (log scale; 1 =
+    molecular chaos at Enskog's density); right, the layer's temperature over T_g. One standard
+    error; replicas averaged (:func:`validation.compare.combine`)."""
+    from granratchet_md.layer import wall_contact
+
+    from .compare import combine
+
+    runs = {}
+    for r in records:
+        if is_figure_run(r) and r.summary.get("contact_density_right") is not None:
+            key = (r.engine, float(f"{r.spec.mass_ratio:.6g}"))
+            runs.setdefault(key, {}).setdefault(r.spec.object.restitution_right, []).append(r)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10.8, 3.8))
+    colours = plt.get_cmap("viridis")
+    eps_all = sorted({eps2 for _, eps2 in runs}, reverse=True)
+    for (engine, eps2), by_alpha in sorted(runs.items(), key=lambda kv: (kv[0][0], -kv[0][1])):
+        colour = colours(eps_all.index(eps2) / max(len(eps_all) - 1, 1))
+        alphas = sorted(by_alpha)
+        wall = [wall_contact(by_alpha[a][0].spec.gas.packing_fraction) for a in alphas]
+        for ax, key, scale in ((left, "contact_density_right", wall), (right, "layer_temperature_right", None)):
+            est = [combine([r.summary for r in by_alpha[a]], key, engine) for a in alphas]
+            ys = [e.value / (scale[i] if scale else 1.0) for i, e in enumerate(est)]
+            es = [e.err / (scale[i] if scale else 1.0) for i, e in enumerate(est)]
+            ax.errorbar(alphas, ys, yerr=es, fmt="-o" if engine == "edmd" else "--s", ms=4, capsize=2,
+                        color=colour, mfc=colour if engine == "edmd" else "white",
+                        label=f"{engine}, eps^2 = {eps2:g}")
+    if not runs:
+        left.text(0.5, 0.5, "no run reports the contact layer", ha="center", transform=left.transAxes)
+    left.set_yscale("log")
+    left.axhline(1.0, color="0.6", lw=0.8)
+    right.axhline(1.0, color="0.6", lw=0.8)
+    left.set_ylabel("contact density / Enskog's flat-wall value", fontsize=8)
+    right.set_ylabel("layer temperature / T_g", fontsize=8)
+    for ax in (left, right):
+        ax.set_xlabel("alpha_2 (restitution of the right faces)")
+    if runs:
+        left.legend(fontsize=7, frameon=False)
+    fig.suptitle("The contact layer over the right faces (EDMD, [edmd] contact_layer): dense and cold where "
+                 "the face is inelastic", fontsize=9)
+    fig.tight_layout(rect=(0, 0, 1, 0.94))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)

@@ -271,6 +271,10 @@ CAPTIONS = {
     **{f"ladder_{obs}.png": (f"Ladder of {obs}", f"{obs} at every rung of the ladder over the Figs. 3-4 points "
                              "(ladder order left to right at each alpha_2; filled: a step beyond 3 errors)")
        for obs in ("eta_gas", "mean_V_gas")},
+    "contact_layer.png": ("The contact layer", "EDMD's disks within 0.1 sigma of the right faces (restitution "
+                          "alpha_2) at the Figs. 3-4 points: their density at contact over Enskog's flat-wall "
+                          "value 1 + 2 phi chi (which dsmc_enskog assumes) and their temperature over T_g; "
+                          "docs/derivations.md, 'The contact layer'"),
     "ladder_map.png": ("The ladder on the regime map", "one panel per step of the ladder at the map points: green "
                        "where the step lies within 3 errors in eta_gas, <V>_gas and the collision rate, red where "
                        "not; x = log10(tau_b/tau_dd), y = log10(tau_dr0/tau_b), the paper's regime boundaries"),
@@ -294,6 +298,7 @@ def write_files(analysis, directory) -> dict:
              "fig4_eta.png": figures.fig4_eta(analysis, directory / "fig4_eta.png")}
     for obs in ("eta_gas", "mean_V_gas"):
         files[f"ladder_{obs}.png"] = figures.ladder_figure(analysis.ladder, obs, directory / f"ladder_{obs}.png")
+    files["contact_layer.png"] = figures.contact_layer_figure(analysis.records, directory / "contact_layer.png")
     ladder_map = regime_map.plot_ladder_map(analysis.ladder, directory / "ladder_map.png")
     if ladder_map is not None:
         files["ladder_map.png"] = ladder_map
@@ -328,8 +333,8 @@ def build_report(root, report_dir, analysis=None) -> Path:
                     + "".join(f"<li>{_e(f)}</li>" for f in analysis.findings) + "</ul>")
     body.append("<h2>The paper's figures</h2>" + "\n".join(
         figure(name) for name in ("fig2_W.png", "fig3_mean_V.png", "fig3_mean_V_text.png", "fig4_eta.png")))
-    ladder_figs = [figure(name) for name in ("ladder_eta_gas.png", "ladder_mean_V_gas.png", "ladder_map.png")
-                   if name in files]
+    ladder_figs = [figure(name) for name in ("ladder_eta_gas.png", "ladder_mean_V_gas.png", "ladder_map.png",
+                                             "contact_layer.png") if name in files]
     body.append("<h2>The ladder of descriptions</h2>" + "\n".join(ladder_figs) + ladder_section(analysis.ladder))
     body.append("<h2>Pass/fail per engine pair (every spec run by both engines)</h2>"
                 + verdict_section(analysis.comparisons))

@@ -65,7 +65,8 @@ def write_reproduction(run_dir, out_dir, *, command: str, commit: str, wall_seco
              "at eps^2 = 1); every simulated point in "
              "`points.md`; the ladder of descriptions in `ladder.json` (per point and observable, each rung's "
              "value and its step to the rung below), `ladder_eta_gas.png`, `ladder_mean_V_gas.png` and "
-             "`ladder_map.png` (where on the regime map each step lies within its errors).", "",
+             "`ladder_map.png` (where on the regime map each step lies within its errors), and EDMD's "
+             "contact layer over the right faces in `contact_layer.png`.", "",
              "![Fig. 3](fig3_mean_V.png)", "", "![Fig. 4](fig4_eta.png)", "",
              "![The ladder of eta](ladder_eta_gas.png)", "",
              "| sweep | engine | runs | target error | target met | worst error of <V>/sqrt(T_r/M) "
