@@ -19,7 +19,8 @@ import pytest
 from granratchet_md.spec import SpecError, load_spec
 from validation.runner import run_sweep
 from validation.store import load_runs
-from validation.sweep import load_sweep, physics_key, run_seed
+from validation.identity import physics_key
+from validation.sweep import load_sweep, run_seed
 
 REPO = Path(__file__).resolve().parents[1]
 #: guards only against a hang (a dead or stuck process): the tests wait on events (files that

@@ -18,8 +18,6 @@ rerun Figs. 3-4 points at other N, and the report compares each limit with maste
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 import sys
 
@@ -29,6 +27,7 @@ from granratchet_md.engines import is_simulation
 from granratchet_md.spec import SpecError, load_spec
 
 from .compare import combine, compare, compare_records
+from .identity import size_free_key
 from .runner import execute_run, open_executor, warm_up
 
 #: the keys fitted (contract: at least these), then the lab-frame ones for comparison
@@ -101,16 +100,6 @@ def fit_runs(n_disks, runs) -> dict:
         out["slope"][key], out["slope"][f"{key}_err"] = fit["b"], fit["b_err"]
         out["chi2"][key], out["dof"][key] = fit["chi2"], fit["dof"]
     return out
-
-
-def size_free_key(spec) -> str:
-    """Hash of a system up to its size: its physics with ``gas.n_disks`` and ``gas.box`` replaced
-    by the packing fraction and the aspect ratio (to 9 digits), so the runs of one limit share it."""
-    data = {k: v for k, v in spec.to_dict().items() if k not in ("run", "edmd", "dsmc")}
-    data["gas"] = {k: v for k, v in data["gas"].items() if k not in ("n_disks", "box")}
-    data["gas"]["packing_fraction"] = float(f"{spec.gas.packing_fraction:.9g}")
-    data["gas"]["aspect"] = float(f"{spec.gas.box[0] / spec.gas.box[1]:.9g}")
-    return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
 def limits_from_records(records) -> list:

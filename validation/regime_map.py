@@ -43,7 +43,8 @@ from .compare import compare_records, default_pairs, thresholds_text
 from .regimes import KEEP, RATIOS, predict, ratios, spec_for_ratios
 from .runner import run_sweep
 from .store import load_runs, write_json
-from .sweep import Point, Sweep, apply_overrides, load_base, physics_key, read_definition
+from .identity import physics_key
+from .sweep import Point, Sweep, apply_overrides, load_base, read_definition
 
 MAP_KEYS = ("name", "base", "set", "axes", "engines", "replicas", "base_seed", "keep", "T_r_over_T_g", "pairs",
             "disk_range", "keep_logs")

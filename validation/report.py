@@ -22,7 +22,7 @@ from . import figures, ladder, regime_map
 from .analysis import analyse
 from .causes import AGREES, classify, format_causes
 from .compare import estimate_text, format_label, format_table, pair_summary, thresholds_text
-from .limit import size_free_key
+from .identity import size_free_key
 
 STYLE = """
 body { font-family: sans-serif; max-width: 72em; margin: 1em auto; padding: 0 1em; }

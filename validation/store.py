@@ -28,7 +28,8 @@ from granratchet_md.files import write_text
 from granratchet_md.results import RunResult, jsonable
 from granratchet_md.spec import Spec, SpecError, load_spec
 
-from .sweep import Point, Sweep, physics_key
+from .identity import physics_key
+from .sweep import Point, Sweep
 
 
 def run_dir(out_dir: Path, spec_hash: str, engine: str) -> Path:

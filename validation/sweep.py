@@ -163,11 +163,3 @@ def load_sweep(source, *, engines=None) -> Sweep:
     )
 
 
-def physics_key(spec: Spec) -> str:
-    """Hash of the physics of a spec: its spec_hash with [run], [edmd], [dsmc] at their defaults.
-
-    Runs of different length, seed or engine knobs on the same system share it, so they are
-    compared with each other.
-    """
-    data = {k: v for k, v in spec.to_dict().items() if k not in ("run", "edmd", "dsmc")}
-    return load_spec(data).spec_hash
