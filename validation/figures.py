@@ -34,6 +34,17 @@ MARKERS = {"dsmc": "o", "edmd": "s"}   # Fig. 2
 LINESTYLES = {"moments": "-", "gc": "--", "master": ":"}
 
 
+def save_figure(fig, path, title: str, *, bottom: float = 0.0, top: float = 0.95, dpi: int = 110,
+                fontsize: int = 9) -> Path:
+    """Title ``fig``, lay it out between ``bottom`` and ``top`` (room for a legend, the title),
+    write it to ``path`` as PNG and close it; returns the path."""
+    fig.suptitle(title, fontsize=fontsize)
+    fig.tight_layout(rect=(0, bottom, 1, top))
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return Path(path)
+
+
 def specs_by_hash(manifests) -> dict:
     """spec_hash -> resolved spec dict, over all sweeps."""
     return {p["spec_hash"]: p["spec"] for m in manifests for p in m["points"]}
@@ -142,11 +153,7 @@ def _alpha_figure(series, masses, quantity, ylabel, title, path):
         ax.set_visible(False)
     if handles:
         fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=4, fontsize=7, frameon=False)
-    fig.suptitle(title, fontsize=9)
-    fig.tight_layout(rect=(0, 0.07, 1, 0.95))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, title, bottom=0.07)
 
 
 def _masses(records, manifests):
@@ -279,13 +286,9 @@ def fig2_W(records, manifests, path, alphas=(0.9, 0.3)) -> Path:
             ax.set_title(title, fontsize=9)
             ax.set_xlabel("V'" if along == "from" else "V")
             ax.set_ylabel("W(V|V')  [1/(time x velocity)]", fontsize=8)
-    fig.suptitle("Fig. 2: transition rate W(V|V') sections at the same V (or V') = 0 for every engine\n"
-                 f"(velocities in units of sqrt(T_b/m); hollow: bins with < {SPARSE_COUNTS} jumps; no V_th used)",
-                 fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, "Fig. 2: transition rate W(V|V') sections at the same V (or V') = 0 for every "
+                       f"engine\n(velocities in units of sqrt(T_b/m); hollow: bins with < {SPARSE_COUNTS} jumps; "
+                       "no V_th used)", top=1.0, dpi=100)
 
 
 #: one colour per rung of the ladder (validation.ladder.RUNGS)
@@ -339,12 +342,8 @@ def ladder_figure(points, observable, path) -> Path:
         order = [e for e in RUNGS if e in handles]
         fig.legend([handles[e] for e in order], order, loc="lower center", ncol=len(order), fontsize=7,
                    frameon=False)
-    fig.suptitle(f"The ladder of {observable}: each rung adds one ingredient (left to right); "
-                 "filled = a step beyond 3 errors", fontsize=9)
-    fig.tight_layout(rect=(0, 0.06, 1, 0.95))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, f"The ladder of {observable}: each rung adds one ingredient (left to right); "
+                       "filled = a step beyond 3 errors", bottom=0.06)
 
 
 def contact_layer_figure(records, path) -> Path:
@@ -387,9 +386,5 @@ def contact_layer_figure(records, path) -> Path:
         ax.set_xlabel("alpha_2 (restitution of the right faces)")
     if runs:
         left.legend(fontsize=7, frameon=False)
-    fig.suptitle("The contact layer over the right faces (EDMD, [edmd] contact_layer): dense and cold where "
-                 "the face is inelastic", fontsize=9)
-    fig.tight_layout(rect=(0, 0, 1, 0.94))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, "The contact layer over the right faces (EDMD, [edmd] contact_layer): dense and "
+                       "cold where the face is inelastic", top=0.94)

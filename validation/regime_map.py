@@ -40,10 +40,11 @@ from granratchet_md.spec import SpecError
 
 from .causes import AGREES, DIFFERS, classify, format_causes
 from .compare import compare_records, default_pairs, thresholds_text
+from .figures import save_figure
+from .identity import physics_key
 from .regimes import KEEP, RATIOS, predict, ratios, spec_for_ratios
 from .runner import run_sweep
 from .store import load_runs, write_json
-from .identity import physics_key
 from .sweep import Point, Sweep, apply_overrides, load_base, read_definition
 
 MAP_KEYS = ("name", "base", "set", "axes", "engines", "replicas", "base_seed", "keep", "T_r_over_T_g", "pairs",
@@ -267,12 +268,8 @@ def plot_map(points, pairs, comparisons, path) -> Path:
     handles = [plt.Line2D([], [], marker=m, ls="", mfc="white", mec="k", label=label) for m, label in _MARKERS.values()]
     handles.append(plt.Line2D([], [], marker="+", ls="", color="k", label="position measured by a simulation"))
     fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=8, frameon=False)
-    fig.suptitle("Regime map: circles (agrees) and crosses (differs) at the predicted ratios (T_r = T_g estimate)",
-                 fontsize=10)
-    fig.tight_layout(rect=(0, 0.05, 1, 0.96))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, "Regime map: circles (agrees) and crosses (differs) at the predicted ratios "
+                       "(T_r = T_g estimate)", bottom=0.05, top=0.96, fontsize=10)
 
 
 def map_table(points, pairs, comparisons) -> list:
@@ -392,9 +389,5 @@ def plot_ladder_map(points, path) -> Path | None:
             ax.set_ylim(*ylim)
             ax.set_xlabel("log10(tau_b / tau_dd)", fontsize=8)
             ax.set_ylabel("log10(tau_dr0 / tau_b)", fontsize=8)
-    fig.suptitle("Where each step of the ladder holds: green, within 3 errors in eta_gas, <V>_gas and the "
-                 "collision rate; red, not", fontsize=9)
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return Path(path)
+    return save_figure(fig, path, "Where each step of the ladder holds: green, within 3 errors in eta_gas, "
+                       "<V>_gas and the collision rate; red, not", dpi=100)
