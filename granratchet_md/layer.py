@@ -17,8 +17,9 @@ from the correlated samples, :mod:`granratchet_md.statistics`):
   velocity at the sample): 1 in an elastic equilibrium, where velocities do not depend on
   positions;
 * ``layer_normal_velocity_<side>``: ``<sum (v - V e_x).n> / <N_in>`` in units of
-  sqrt(T_g/m), outward positive: 0 in an elastic equilibrium; negative where the layer's disks
-  arrive faster than they leave (an inelastic face).
+  sqrt(T_g/m), outward positive: 0 in an elastic equilibrium, and near 0 in any stationary
+  state (no disk accumulates over a face; what flows in and does not leave along the normal
+  leaves along the face: -0.004 ... -0.007 at alpha_2 = 0.1 in the paper run).
 
 A side without flat faces (a disk-shaped object) reports None.
 """
@@ -42,6 +43,11 @@ N_SERIES = SERIES_PER_SIDE * len(LAYER_SIDES)
 LAYER_KEYS = ("layer_thickness",) + tuple(f"{key}_{side}{err}" for side in LAYER_SIDES
                                           for key in ("layer_density", "contact_density", "layer_temperature",
                                                       "layer_normal_velocity") for err in ("", "_err"))
+
+
+def layer_thickness(spec) -> float | None:
+    """h, the contact layer's thickness (length): ``[edmd] contact_layer`` sigma; None without an object."""
+    return spec.edmd.contact_layer * spec.gas.diameter if spec.object is not None else None
 
 
 def henderson_contact(phi: float) -> float:
@@ -95,9 +101,10 @@ def layer_summary(spec, body, h: float, blocks, means, gas_blocks, gas_means) ->
     def t_g(a, b, c):
         return 0.5 * m * (c - a * a - b * b)
 
+    lengths = side_lengths(body)
     for k, side in enumerate(LAYER_SIDES):
         col = k * SERIES_PER_SIDE
-        length = side_lengths(body)[side]
+        length = lengths[side]
         stats = dict.fromkeys(("layer_density", "contact_density", "layer_temperature",
                                "layer_normal_velocity"), (None, None))
         if length > 0.0:

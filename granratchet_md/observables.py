@@ -44,7 +44,7 @@ from .paths import (COUNTS, COUNTS_ALL, COMP_V, COMP_V2, INT_V, INT_V2, JUMP_KEY
                     scan_log)
 from .geometry import Body
 from .layer import N_SERIES as N_LAYER_SERIES
-from .layer import interval_series, layer_summary
+from .layer import interval_series, layer_summary, layer_thickness
 from .records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE, gas_samples
 from .reductions import column_means, mean, total
 from .results import Histogram, TransitionRates
@@ -161,9 +161,9 @@ class WindowStatistics:
         self.cut = collision_cut(spec) if self.has_object else 0.0
         self.fine_step = 0.5 * velocity_lattice(spec) if self.has_object else 1.0
         self.objects = 0
-        self.body = Body.from_spec(spec) if self.has_object else None
-        self.layer_h = spec.edmd.contact_layer * spec.gas.diameter if self.has_object else 0.0
+        self.layer_h = layer_thickness(spec) or 0.0
         self.layered = False               # the samples carry the contact layer (EDMD), from the first add
+        self.body = None                   # the object's Body, where the layer is summarised
         self.series = None                 # BlockSeries, from the first add
         self.first = self.last = None      # the window's first and latest gas sample (1 row)
         self.V_start = self.V_now = None
@@ -226,6 +226,7 @@ class WindowStatistics:
             self.V_now = self.V_start.copy()
             self.objects = len(self.V_start)
         self.layered = self.layer_h > 0.0 and "layer_left_inner" in (sample.dtype.names or ())
+        self.body = Body.from_spec(self.spec) if self.layered else None
         self.series = BlockSeries(N_GAS + (N_MOMENTS * self.objects + N_COUNTS if self.has_object else 0)
                                   + (N_LAYER_SERIES if self.layered else 0))
         if self.keep_logs:

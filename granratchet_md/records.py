@@ -43,7 +43,8 @@ LAYER_COLUMN = len(SAMPLE_DTYPE.names)
 
 
 def gas_samples(samples) -> np.ndarray:
-    """The SAMPLE_DTYPE columns of gas samples of any sample dtype that holds them (a copy)."""
+    """The SAMPLE_DTYPE columns of gas samples of any sample dtype that holds them (``samples``
+    itself when it is of SAMPLE_DTYPE already, else a copy)."""
     samples = np.asarray(samples)
     if samples.dtype == SAMPLE_DTYPE:
         return samples

@@ -154,3 +154,19 @@ def test_contact_density_is_the_faces_collision_flux(elastic_piston, side, norma
     from_flux, flux_err = len(times) / s["duration"] / scale, np.std(rates, ddof=1) / math.sqrt(len(rates))
     contact, err = s[f"contact_density_{side}"], s[f"contact_density_{side}_err"]
     assert abs(contact - from_flux) < 3 * math.hypot(err, flux_err), (contact, err, from_flux, flux_err)
+
+
+def test_the_layer_thickness_moves_no_object_observable():
+    """The layer only observes: with h = 0.1 (the default), its half and none, an inelastic
+    triangle's run gives the same object and gas summary, value for value (the layer's own
+    convergence in h is measured in docs/derivations.md, "The contact layer")."""
+    base = load_spec({"gas": {"n_disks": 300, "box": [60.0, 60.0]}, "bath": {"relaxation_time": 40.0},
+                      "object": {"shape": "triangle", "side": 6.0, "mass_ratio": 1.0, "restitution_right": 0.3},
+                      "run": {"duration": 400.0, "equilibration": 50.0, "sample_interval": 2.0, "seed": 4}})
+    keys = ("mean_V", "mean_V_err", "eta", "eta_err", "eta_gas", "collision_rate", "recollision_fraction",
+            "T_g", "T_g_err", "events")
+    runs = {h: get_engine("edmd")(base.replace("edmd.contact_layer", h), progress=False).summary
+            for h in (0.1, 0.05, 0.0)}
+    for h in (0.05, 0.0):
+        assert {k: runs[h][k] for k in keys} == {k: runs[0.1][k] for k in keys}, h
+    assert runs[0.1]["contact_density_right"] is not None and runs[0.0]["contact_density_right"] is None

@@ -204,14 +204,19 @@ def test_dask_worker_sigkilled_midway_the_sweep_completes_every_run_once(tmp_pat
         def executing():   # worker address -> the keys of the tasks it is running now
             return client.run(lambda dask_worker: [str(ts.key) for ts in dask_worker.state.executing])
 
-        def busy_worker():
-            return next((w for w, keys in executing().items() if keys), None)
+        seen = {}
+
+        def busy_worker():   # one snapshot: a worker that is running a task, and its tasks
+            snapshot = executing()
+            seen["victim"] = next((w for w, keys in snapshot.items() if keys), None)
+            seen["running"] = snapshot.get(seen["victim"], [])
+            return seen["victim"]
 
         part = driver.submit(run_sweep, sweep, out, scheduler=dask_cluster, progress=False)
         wait_for(lambda: part.done() or (finished_runs(out) and busy_worker()), "a run stored, another running")
         assert not part.done(), "the sweep ended before the kill"
-        victim = busy_worker()
-        running = executing()[victim]                     # the worker is executing a task ...
+        # kill the worker of that snapshot at once (reading it again could find its task just done)
+        victim, running = seen["victim"], seen["running"]  # the worker is executing a task ...
         os.kill(before[victim], signal.SIGKILL)           # ... when it is killed
         assert running, "the victim was not executing a task"
         outcome = part.result(timeout=SAFETY_TIMEOUT)

@@ -8,8 +8,8 @@ the comparisons of every engine pair and of every limit against master
 findings (:mod:`validation.ladder`), the Figs. 2-4 series (:func:`validation.figures.alpha_series`)
 and each regime map's points and comparisons (:func:`validation.regime_map.map_data`, on the
 runs stored under the map's directory). Presentation (:mod:`validation.report`,
-:mod:`validation.reproduction`, :mod:`validation.figures`) reads an :class:`Analysis` and
-computes nothing of its own that another part also computes.
+:mod:`validation.reproduction`, :mod:`validation.figures`) reads an :class:`Analysis` instead
+of loading, comparing and fitting the runs again.
 """
 
 from __future__ import annotations

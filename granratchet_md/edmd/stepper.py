@@ -14,6 +14,7 @@ from granratchet_md.edmd.collision import GRAZE
 from granratchet_md.edmd.kernel import PREFETCH_MIN_ENTRIES, advance, initialise
 from granratchet_md.edmd.placement import maxwell_scale, maxwellian, object_mask, place_disks
 from granratchet_md.geometry import Body
+from granratchet_md.layer import layer_thickness
 from granratchet_md.records import LAYER_SAMPLE_DTYPE
 from granratchet_md.reductions import total
 from granratchet_md.spec import RunSpec, SpecError
@@ -88,7 +89,7 @@ def edmd_parameters(spec) -> dict:
                          rescan_ratio)
     return {"bath_interval": bath_interval, "near_interval": near_interval, "near_margin": near_margin,
             "tc": tc, "ncx": ncx, "ncy": ncy, "swap_distance": swap_distance(spec),
-            "contact_layer": knobs.contact_layer * spec.gas.diameter if spec.object is not None else None,
+            "contact_layer": layer_thickness(spec),
             "cell_size": (spec.gas.box[0] / ncx, spec.gas.box[1] / ncy), "tau_dd": ts.tau_dd}
 
 
