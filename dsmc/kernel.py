@@ -94,7 +94,8 @@ def consts(par, n):
     """The constants of a kernel call (:class:`layout.Consts`) from ``par`` and N."""
     return Consts(par[P_RATE_DD], par[P_RATE_OBJ], par[P_TB_M], 0.5 * (1.0 + par[P_ALPHA_DD]), par[P_EPS2],
                   par[P_GAMMA], par[P_GAMMA] > 0.0, par[P_PREFETCH] != 0.0, np.int64(par[P_OBJECTS]),
-                  par[P_REACTION] != 0.0, float(n), par[P_K], par[P_QUANTUM], np.int64(par[P_TREE_TOP]))
+                  par[P_REACTION] != 0.0, float(n), par[P_K], par[P_QUANTUM], 1.0 / par[P_QUANTUM],
+                  np.int64(par[P_TREE_TOP]))
 
 
 @njit(cache=True, inline="always")
@@ -111,7 +112,14 @@ def _majorants(c, sums, t, t_ref):
 def _bounds(c, g_max, c0, quanta):
     """:class:`layout.Bounds` from the majorants and the objects' speed quanta ``quanta = sum m``."""
     rate_obj = c.rate_obj * (c.objects * c0 + c.quantum * quanta)
-    return Bounds(g_max, c0, rate_obj, 1.0 / (c.rate_dd * g_max + rate_obj))
+    return Bounds(g_max, c0, 1.0 / c0, rate_obj, 1.0 / (c.rate_dd * g_max + rate_obj))
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _requantised(c, bounds, quanta):
+    """``bounds`` with the objects' speed quanta changed to ``quanta`` (the gas's majorants kept)."""
+    rate_obj = c.rate_obj * (c.objects * bounds.w_max + c.quantum * quanta)
+    return Bounds(bounds.g_max, bounds.w_max, bounds.inv_w_max, rate_obj, 1.0 / (c.rate_dd * bounds.g_max + rate_obj))
 
 
 @njit(cache=True, _nrt=False, inline="always")
@@ -133,7 +141,7 @@ def refresh_bounds(sc, par, t):
 def candidate_rate(sc, par, tree, Vs):
     """R = R_dd + R_obj (1/time) of the state's majorants; fills ``tree`` from ``Vs``."""
     c = consts(par, par[P_N])
-    quanta = speed_tree.build(tree, Vs, c.quantum) if c.objects else 0
+    quanta = speed_tree.build(tree, Vs, c.inv_quantum) if c.objects else 0
     return 1.0 / _bounds(c, sc[S_G_MAX], sc[S_W_MAX], quanta).inv_rate
 
 
@@ -184,9 +192,10 @@ def _split_kick(gas, rs, kick_a, kick_s, at_rest):
 @njit(cache=True, _nrt=False, inline="always")
 def _disk_candidate(s, c, sums, g_max, weight):
     """Eq. "rulesdd" on the pre-drawn pair at the ring's head (replaced by a fresh pair; the
-    head moves on), accepted with probability |g| / g_max; an accepted pair starts a new epoch
-    of the recollision memory (``epoch``, empty without object). Returns (sums, accepted, violated)."""
-    gas, cnt, rs, epoch = s.gas, s.cnt, s.rng, s.epoch
+    head moves on), accepted with probability |g| / g_max; an accepted pair clears both disks'
+    rows of the recollision memory (``seen``, empty without object). Returns (sums, accepted,
+    violated)."""
+    gas, cnt, rs, seen = s.gas, s.cnt, s.rng, s.seen
     head = cnt[C_RING_HEAD]
     slot = C_RING + 2 * head
     i, j = cnt[slot], cnt[slot + 1]
@@ -227,9 +236,9 @@ def _disk_candidate(s, c, sums, g_max, weight):
         if not c.bath:
             s2 += vix * vix + viy * viy + vjx * vjx + vjy * vjy
             gas[i, 0], gas[i, 1], gas[j, 0], gas[j, 1] = vix, viy, vjx, vjy
-        if epoch.shape[0]:
-            epoch[i] += 1
-            epoch[j] += 1
+        for word in range(seen.shape[1]):
+            seen[i, word] = 0
+            seen[j, word] = 0
     if c.bath:
         gas[i, 0], gas[i, 1], gas[i, 2] = vix, viy, w_now
         gas[j, 0], gas[j, 1], gas[j, 2] = vjx, vjy, w_now
@@ -260,14 +269,15 @@ def _object_candidate(s, c, sums, V, w_max, weight):
     s0 -= wj * wj
     if c.bath:
         vx, vy = ou(vx, vy, wj * inv_w, c.tb_m, rs)
-    flux = impact_flux(s.table, vx - V, vy)
+    wx = vx - V
+    flux = impact_flux(s.table, wx, vy) if u * u < wx * wx + vy * vy else 0.0   # Phi(w)/W <= |w| <= u: rejected
     violated = flux > w_max
     accepted = u < flux
-    V_after, nx, ny, approach = V, 0.0, 0.0, 0.0
-    u_gas = (s1x * inv_w + vx) / gas.shape[0]   # E sum v_x of the others, plus this disk's v_x
+    V_after, nx, ny, approach, u_gas = V, 0.0, 0.0, 0.0, 0.0
     if accepted:
-        nx, ny, alpha = sample_impact(s.table, vx - V, vy, flux, uniform(rs), uniform(rs))
-        approach = -((vx - V) * nx + vy * ny)
+        u_gas = (s1x * inv_w + vx) / gas.shape[0]   # E sum v_x of the others, plus this disk's v_x
+        nx, ny, alpha = sample_impact(s.table, wx, vy, flux, uniform(rs), uniform(rs))
+        approach = -(wx * nx + vy * ny)
         f = (1.0 + alpha) * approach / (1.0 + c.eps2 * nx * nx)
         V_after = V - c.eps2 * nx * f
         if c.reaction:
@@ -293,7 +303,7 @@ def _log_collision(s, log, t, obj, V, hit):
     log[k, LOG_DISK] = hit.disk
     log[k, LOG_U] = hit.u
     log[k, LOG_OBJECT] = obj
-    log[k, LOG_RECOLLISION] = 1.0 if s.seen[hit.disk, obj] == s.epoch[hit.disk] + 1 else 0.0
+    log[k, LOG_RECOLLISION] = float((s.seen[hit.disk, obj >> 6] >> np.uint64(obj & 63)) & np.uint64(1))
     log[k, LOG_APPROACH] = hit.approach
     s.cnt[C_NLOG] = k + 1
 
@@ -359,12 +369,12 @@ def _pick_object(s, c, x, bounds):
     if c.objects == 1:
         obj = 0
     elif x < c.objects * c0:
-        obj = min(np.int64(x / c0), c.objects - 1)
+        obj = min(np.int64(x * bounds.inv_w_max), c.objects - 1)
     else:
-        obj = speed_tree.find(s.speed_tree, np.int64((x - c.objects * c0) / c.quantum), c.top)
+        obj = speed_tree.find(s.speed_tree, np.int64((x - c.objects * c0) * c.inv_quantum), c.top)
         obj = min(obj, c.objects - 1)
     V = s.V[obj]
-    m = speed_tree.quanta(V, c.quantum)
+    m = speed_tree.quanta(V, c.inv_quantum)
     return obj, V, m, c0 + c.quantum * m
 
 
@@ -389,13 +399,16 @@ def _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log, quanta):
         par = s.par
         if t >= par[P_T_START] and t <= par[P_T_END]:
             _log_collision(s, log, t, obj, V, hit)
-        s.seen[hit.disk, obj] = s.epoch[hit.disk] + 1
+        s.seen[hit.disk, obj >> 6] |= np.uint64(1) << np.uint64(obj & 63)
         s.V[obj] = hit.V_after
-        delta = speed_tree.quanta(hit.V_after, c.quantum) - m
+        delta = speed_tree.quanta(hit.V_after, c.inv_quantum) - m
         if delta != 0:
             speed_tree.add(s.speed_tree, obj, delta)
             quanta += delta
-        bounds = _rates(c, sums, t, t_ref, quanta)
+        if c.reaction:      # the gas took the impulse: the majorants follow it
+            bounds = _rates(c, sums, t, t_ref, quanta)
+        else:               # test objects: only this object's majorant moved
+            bounds = _requantised(c, bounds, quanta)
     return sums, bounds, counts, quanta
 
 
@@ -419,7 +432,7 @@ def advance(s, log, samples, t_target):
     n_intervals, kick_h = int(par[P_N_INTERVALS]), par[P_KICK_H]
     t, t_next, t_ref = sc[S_TIME], sc[S_T_NEXT], sc[S_T_REF]
     sums = Sums(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0])
-    quanta = speed_tree.build(s.speed_tree, s.V, c.quantum) if c.objects else 0
+    quanta = speed_tree.build(s.speed_tree, s.V, c.inv_quantum) if c.objects else 0
     bounds = _bounds(c, sc[S_G_MAX], sc[S_W_MAX], quanta)
     weight, t_w = Weight(sc[S_W_NOW], sc[S_INV_W]), sc[S_T_W]
     if cnt[C_RING] < 0:

@@ -8,11 +8,13 @@ ring of pre-drawn pairs. ``rng``: the
 xoshiro256** state of the dynamics. ``table``: the body's impact table
 (:attr:`granratchet_md.geometry.Body.impact_table`). ``V`` (K,): the velocities of the K
 objects (``[dsmc] test_objects``), ``V_start`` (K,) theirs at the start of the measured window.
-``epoch`` (N,) int32: the disk-disk collisions of each disk so far; ``seen`` (N, K) int32:
-``epoch + 1`` of disk j at its last collision with object k (0: none). An object collision is a
-recollision when ``seen[j, k] == epoch[j] + 1``: the disk's previous collision among its
-disk-disk collisions and those with this object was with this object (other test objects, which
-are not part of this object's system, do not interrupt it). Both empty without object.
+``seen`` (N, ceil(K / 64)) uint64: the recollision memory, one bit per disk and object (bit
+``k % 64`` of word ``k // 64``), set when disk j meets object k and cleared (the disk's whole
+row) at the disk's every disk-disk collision. An object collision is a recollision when its bit
+is set: the disk's previous collision among its disk-disk collisions and those with this object
+was with this object (other test objects, which are not part of this object's system, do not
+interrupt it). Empty without object; 256 KB for N = 2000 and K = 1024, so it stays in the L2
+cache.
 ``speed_tree`` (K + 1,) int64: the Fenwick tree of the objects' speed quanta
 (:mod:`dsmc.speed_tree`), a function of V rebuilt by every kernel call (not checkpointed).
 """
@@ -22,16 +24,15 @@ from collections import namedtuple
 import numpy as np
 
 #: every array of a DSMC state, handed to the kernels as one container
-State = namedtuple("State", ["gas", "sc", "cnt", "par", "rng", "table", "V", "V_start", "epoch", "seen",
-                             "speed_tree"])
+State = namedtuple("State", ["gas", "sc", "cnt", "par", "rng", "table", "V", "V_start", "seen", "speed_tree"])
 
 # ------------------------------------------------------------------ the kernel's registers
 #: the lazy gas sums S1 = sum w v (x, y), S2 = sum w^2 |v|^2, S0 = sum w^2 (:mod:`dsmc.bath`)
 Sums = namedtuple("Sums", ["s1x", "s1y", "s2", "s0"])
 #: the majorant of the disk-disk |g|, the part c0 = k sqrt(T_est/m) + |u| common to every
 #: object's majorant of a disk's speed relative to it (object k's is c0 + q m_k,
-#: :mod:`dsmc.speed_tree`), the object candidates' rate R_obj and 1 / R
-Bounds = namedtuple("Bounds", ["g_max", "w_max", "rate_obj", "inv_rate"])
+#: :mod:`dsmc.speed_tree`) and 1 / c0, the object candidates' rate R_obj and 1 / R
+Bounds = namedtuple("Bounds", ["g_max", "w_max", "inv_w_max", "rate_obj", "inv_rate"])
 #: the OU weight W = exp(Gamma (t_w - t_ref)) of the last candidate and 1 / W
 Weight = namedtuple("Weight", ["w", "inv_w"])
 #: candidates, collisions and bound violations, disk-disk and object
@@ -41,9 +42,9 @@ Counts = namedtuple("Counts", ["cand_dd", "coll_dd", "cand_obj", "coll_obj", "vi
 Hit = namedtuple("Hit", ["V_after", "accepted", "violated", "nx", "ny", "disk", "u", "approach"])
 #: the constants of a kernel call, from ``par``: R_dd / g_max, one object's candidate rate per
 #: unit of its majorant, T_b / m, (1 + alpha_dd) / 2, eps^2, Gamma, bath on, prefetch on, K,
-#: reaction, N (float), majorant factor, the speed quantum q and the speed tree's first step
+#: reaction, N (float), majorant factor, the speed quantum q and 1 / q, the speed tree's first step
 Consts = namedtuple("Consts", ["rate_dd", "rate_obj", "tb_m", "half_1pa", "eps2", "gamma", "bath", "prefetch",
-                               "objects", "reaction", "n", "k", "quantum", "top"])
+                               "objects", "reaction", "n", "k", "quantum", "inv_quantum", "top"])
 
 # ------------------------------------------------------------------ parameter slots (par)
 P_N = 0            # number of disks
@@ -68,7 +69,7 @@ P_PREFETCH = 17    # 1: prefetch the rows of the pre-drawn pairs (set from PREFE
 P_OBJECTS = 18     # K, the number of objects (0 without object)
 P_REACTION = 19    # 1: the object acts back on the gas (K = 1); 0: test objects (K >= 2)
 P_AT_REST = 20     # 1: the split bath's noise projected onto zero total momentum ([dsmc] gas_at_rest)
-P_QUANTUM = 21     # q: the speed quantum of the objects' majorants (:mod:`dsmc.speed_tree`)
+P_QUANTUM = 21     # q: the speed quantum of the objects' majorants, a power of two (:mod:`dsmc.speed_tree`)
 P_TREE_TOP = 22    # the largest power of two <= K (the speed tree's first step)
 N_PAR = 23
 
@@ -79,8 +80,9 @@ N_PAR = 23
 #: 5 = ``last`` int32 (int8 wrapped: it missed the recollisions of objects 127 and up and took
 #: objects 256 apart for one another); 6 = the sample buffer drained between chunks (C_SAMPLE_BASE);
 #: 7 = the recollision memory per object (``epoch``, ``seen`` instead of ``last``);
-#: 8 = a majorant per object (S_W_MAX holds their common part c0)
-STATE_LAYOUT = 8
+#: 8 = a majorant per object (S_W_MAX holds their common part c0);
+#: 9 = the recollision memory as one bit per disk and object (``seen`` uint64, no ``epoch``)
+STATE_LAYOUT = 9
 S_TIME = 0         # current time (all events before it are done)
 S_T_NEXT = 1       # time of the next candidate (drawn, not yet processed)
 S_G_MAX = 2        # disk-disk majorant of |g|

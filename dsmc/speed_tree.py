@@ -21,21 +21,23 @@ MAX_QUANTA = float(2 ** 50)
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def quanta(V, q):
-    """``m = floor(|V| / q) + 1``: the speed |V| in quanta q, rounded up (m q > |V|)."""
-    return np.int64(min(abs(V) / q, MAX_QUANTA)) + 1
+def quanta(V, inv_q):
+    """``m = floor(|V| / q) + 1``: the speed |V| in quanta q (a power of two, so that the product
+    with ``inv_q = 1 / q`` is the exact quotient), rounded up (m q > |V|)."""
+    return np.int64(min(abs(V) * inv_q, MAX_QUANTA)) + 1
 
 
 @njit(cache=True, _nrt=False)
-def build(tree, Vs, q):
-    """Fill ``tree`` (K + 1,) with the Fenwick tree of the quanta of ``Vs`` (K,); returns their sum."""
+def build(tree, Vs, inv_q):
+    """Fill ``tree`` (K + 1,) with the Fenwick tree of the quanta of ``Vs`` (K,) (``inv_q = 1 / q``);
+    returns their sum."""
     K = Vs.shape[0]
     tree[0] = 0
     for i in range(1, K + 1):
-        tree[i] = quanta(Vs[i - 1], q)
+        tree[i] = quanta(Vs[i - 1], inv_q)
     total = 0
     for i in range(1, K + 1):
-        total += quanta(Vs[i - 1], q)
+        total += quanta(Vs[i - 1], inv_q)
         parent = i + (i & -i)
         if parent <= K:
             tree[parent] += tree[i]

@@ -24,7 +24,8 @@ CANDIDATES_PER_CHUNK = 2.0e7
 #: in memory until the chunk ends (with 1024 test objects 2e7 candidates held 2e6 of them)
 OBJECT_CANDIDATES_PER_CHUNK = 5.0e6
 #: the speed quantum q of the objects' majorants (:mod:`dsmc.speed_tree`), in units of
-#: sqrt(T_b/m): each object's majorant exceeds c0 + |V_k| by less than q
+#: sqrt(T_b/m), rounded down to a power of two (so that |V| / q is a product): each object's
+#: majorant exceeds c0 + |V_k| by less than q
 SPEED_QUANTUM = 2.0 ** -20
 #: the impact table of a gas without object (never sampled: its candidate rate is 0)
 NO_BODY_TABLE = np.array([1.0, 0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0])
@@ -73,7 +74,7 @@ def constants(spec, body, chi_dd: float, chi_wall: float) -> np.ndarray:
     p[L.P_RATE_DD] = gas.diameter * n * (n - 1) * chi_dd / gas.area
     p[L.P_RATE_OBJ] = body.impact_width * n * chi_wall / gas.area if body is not None else 0.0
     p[L.P_OBJECTS] = objects
-    p[L.P_QUANTUM] = SPEED_QUANTUM * math.sqrt(p[L.P_TB_M])
+    p[L.P_QUANTUM] = 2.0 ** math.floor(math.log2(SPEED_QUANTUM * math.sqrt(p[L.P_TB_M])))
     p[L.P_TREE_TOP] = speed_tree.top_power(max(objects, 1))
     p[L.P_REACTION] = objects == 1
     p[L.P_K] = spec.dsmc.majorant_factor
@@ -97,8 +98,7 @@ def initial_state(spec, seed: int, body, par) -> L.State:
                 rng=rng.seed_state(seed, rng.STREAM_DYNAMICS),
                 table=body.impact_table if body is not None else NO_BODY_TABLE,
                 V=np.zeros(max(objects, 1)), V_start=np.full(max(objects, 1), math.nan),
-                epoch=np.zeros(spec.gas.n_disks if objects else 0, dtype=np.int32),
-                seen=np.zeros((spec.gas.n_disks if objects else 0, objects), dtype=np.int32),
+                seen=np.zeros((spec.gas.n_disks if objects else 0, (objects + 63) // 64), dtype=np.uint64),
                 speed_tree=np.zeros(max(objects, 1) + 1, dtype=np.int64))
     B.fill_maxwellian(s.gas, init, math.sqrt(par[L.P_TB_M]))
     if par[L.P_AT_REST]:
@@ -122,7 +122,7 @@ class Stepper(BaseStepper):
     K objects (the contract of :mod:`granratchet_md.stepper`)."""
 
     STATE_LAYOUT = L.STATE_LAYOUT
-    CHECKPOINT_ARRAYS = ("gas", "sc", "cnt", "rng", "V", "V_start", "epoch", "seen")
+    CHECKPOINT_ARRAYS = ("gas", "sc", "cnt", "rng", "V", "V_start", "seen")
     LOG_FILL, SAMPLE_FILL, SAMPLE_BASE = L.C_NLOG, L.C_SAMPLE, L.C_SAMPLE_BASE
     LOG_ROWS, SAMPLE_ROWS = 1 << 16, 1 << 14
 

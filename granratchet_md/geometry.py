@@ -317,9 +317,7 @@ def impact_flux(table, wx, wy):
     n = int(table[0])
     flux = table[1] * math.sqrt(wx * wx + wy * wy)
     for i in range(n):
-        approach = -(wx * table[4 + i] + wy * table[4 + n + i])
-        if approach > 0.0:
-            flux += table[4 + 2 * n + i] * approach
+        flux += table[4 + 2 * n + i] * max(-(wx * table[4 + i] + wy * table[4 + n + i]), 0.0)   # no branch
     return flux
 
 
@@ -339,12 +337,13 @@ def sample_impact(table, wx, wy, flux, u1, u2):
         ax, ay = -wx / s, -wy / s
         nx, ny = cos_p * ax - sin_p * ay, sin_p * ax + cos_p * ay
         return nx, ny, table[3] if nx >= -FLAT_TOLERANCE else table[2]
-    last = 0
-    for i in range(n):
+    chosen = 0          # the faces whose flux, summed in order, stays <= pick: the face after them
+    last = 0            # the last face the disk approaches (pick beyond the sum by round-off)
+    cum = 0.0
+    for i in range(n):  # without a branch on the random data: the choice is a count
         approach = -(wx * table[4 + i] + wy * table[4 + n + i])
-        if approach > 0.0:
-            last = i
-            pick -= table[4 + 2 * n + i] * approach
-            if pick < 0.0:
-                break
-    return table[4 + last], table[4 + n + last], table[4 + 3 * n + last]
+        cum += table[4 + 2 * n + i] * max(approach, 0.0)
+        chosen += cum <= pick
+        last = i if approach > 0.0 else last
+    face = min(chosen, last)
+    return table[4 + face], table[4 + n + face], table[4 + 3 * n + face]
