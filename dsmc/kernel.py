@@ -40,9 +40,9 @@ k sqrt(T_est/m), with probability exp(-k^2/2); u = mean gas velocity, and
 ``w_k / sum w``: uniformly with the share ``K c0`` of the rate, by its speed quanta m_k (a
 Fenwick tree, :mod:`dsmc.speed_tree`) with the share ``q sum m``, so each object's candidates
 follow its own speed, not the fastest object's. The majorants are refreshed every few candidates
-and after every object collision, between candidates, so the thinning stays exact; a candidate
-that exceeds its bound is
-accepted and counted as a violation (reported in the diagnostics). For a Maxwellian gas at the
+and after every collision of an object that acts back on the gas (a test object's collision
+moves only its own majorant, by its speed quanta), between candidates, so the thinning stays
+exact; a candidate that exceeds its bound is accepted and counted as a violation (reported in the diagnostics). For a Maxwellian gas at the
 default k = 5 violations occur at 4e-6 per candidate and cut either rate by at most 2 Q(k) = 6e-7
 (Q the normal tail); the measured fraction is in ``RunResult.diagnostics``.
 
@@ -51,7 +51,10 @@ the exact OU(h) at the times (k + 1/2) h (Strang splitting, O(h^2) bias, docs/ds
 
 Cost: a disk-disk candidate costs one exponential (its time), two uniforms and, with the bath
 on, two normal pairs and two square roots for the OU updates; the acceptance is
-<|g|>/g_max = sqrt(pi/2)/k = 25%. Ziggurat deviates (:mod:`granratchet_md.rng`), the OU weight
+<|g|>/g_max = sqrt(pi/2)/k = 25%. An object candidate costs one exponential, three uniforms and
+the OU update of one disk; the flux over the faces only when its uniform lies below |w|
+(``Phi(w) / W <= |w|``: about a quarter of the candidates at k = 5), the contact normal's draw
+(two uniforms) only on acceptance. Ziggurat deviates (:mod:`granratchet_md.rng`), the OU weight
 W(t) carried by a cubic Taylor factor, 1/R kept with the majorants and the pairs of the next
 PREFETCH_DEPTH candidates drawn ahead (their rows prefetched) keep a candidate cheap
 (``benchmarks/dsmc_throughput.py``; the figures in docs/dsmc.md).

@@ -164,7 +164,8 @@ class WindowStatistics:
         self.layer_h = layer_thickness(spec) or 0.0
         self.layered = False               # the samples carry the contact layer (EDMD), from the first add
         self.body = None                   # the object's Body, where the layer is summarised
-        self.series = None                 # BlockSeries, from the first add
+        self.series = None                 # BlockSeries of the gas, the collision counts and the layer ...
+        self.object_series = None          # ... and of the objects' moments (paths.integrate_paths), from the first add
         self.first = self.last = None      # the window's first and latest gas sample (1 row)
         self.V_start = self.V_now = None
         self.integrals = np.zeros(4)
@@ -211,8 +212,7 @@ class WindowStatistics:
         values[:, GAS_V2] = samples["sum_v2"] / N
         values[:, GAS_VX2] = values[:, GAS_VX] * values[:, GAS_VX]
         if self.has_object:
-            self._integrate(log, np.concatenate([self.last, samples]),
-                            values[:, N_GAS: N_GAS + N_MOMENTS * self.objects + N_COUNTS])
+            self._integrate(log, np.concatenate([self.last, samples]), values[:, N_GAS: N_GAS + N_COUNTS])
         if self.layered:
             values[:, -N_LAYER_SERIES:] = interval_series(samples, N)
         self.series.add(values)
@@ -227,15 +227,15 @@ class WindowStatistics:
             self.objects = len(self.V_start)
         self.layered = self.layer_h > 0.0 and "layer_left_inner" in (sample.dtype.names or ())
         self.body = Body.from_spec(self.spec) if self.layered else None
-        self.series = BlockSeries(N_GAS + (N_MOMENTS * self.objects + N_COUNTS if self.has_object else 0)
-                                  + (N_LAYER_SERIES if self.layered else 0))
+        self.series = BlockSeries(N_GAS + (N_COUNTS if self.has_object else 0) + (N_LAYER_SERIES if self.layered else 0))
+        self.object_series = BlockSeries(N_MOMENTS * self.objects) if self.has_object else None
         if self.keep_logs:
             self.kept_samples.append(gas_samples(sample))
 
-    def _integrate(self, log, grid_samples, values) -> None:
+    def _integrate(self, log, grid_samples, rates) -> None:
         """The objects' interval series over the samples ``grid_samples`` (the previous last one
-        first) into ``values``, one row per interval: the moments (N_MOMENTS x K columns) and the
-        collision rates (N_COUNTS columns)."""
+        first): the moments appended to :attr:`object_series`, the collision rates written into
+        ``rates`` (one row per interval, N_COUNTS columns)."""
         K, N = self.objects, self.spec.gas.n_disks
         log_f, log_i = log_views(log)
         V_min, V_max, outside, recollisions = scan_log(log_f, log_i, K)
@@ -246,22 +246,21 @@ class WindowStatistics:
         self._cover(np.concatenate([self.V_now, [V_min, V_max]]) if len(log) else self.V_now)
         grid = np.ascontiguousarray(grid_samples["time"])
         n = len(grid) - 1
-        moments = values[:, : N_MOMENTS * K].reshape(n, N_MOMENTS, K)     # a view: written in place
         counts, V_end = np.empty((n, N_COUNTS)), np.empty(n)
         keys = np.empty(len(log), dtype=np.int64)
         reaction = -(self.spec.object.mass / self.spec.gas.mass) / N if K == 1 else 0.0
-        bad = integrate_paths(grid, grid_samples["sum_vx"] / N, log_f, log_i, self.V_now, reaction, self.cut,
-                              self.fine_step, self.hist_lo, self.hist, moments, counts, self.integrals, V_end, keys)
+        u_variance = grid_samples["var_vx"] / N ** 2      # DSMC's undrawn bath noise adds to <W^2>
+        bad = integrate_paths(grid, grid_samples["sum_vx"] / N, u_variance, log_f, log_i, self.V_now, reaction,
+                              self.cut, self.fine_step, self.hist_lo, self.hist, self.object_series.arrays(), counts,
+                              self.integrals, V_end, keys)
         if bad:
             raise ValueError("collision log is inconsistent: V_before differs from the previous V_after")
-        u_variance = grid_samples["var_vx"] / N ** 2      # DSMC's undrawn bath noise adds to <W^2>
-        moments[:, W2] += 0.5 * (u_variance[:-1] + u_variance[1:])[:, None]
         self.totals[:N_COUNTS] += counts.sum(axis=0).astype(np.int64)
         self.totals[N_COUNTS] += recollisions
         self._count_jumps(keys)
         if self.keep_logs:
             self.kept_V.append(V_end)
-        values[:, N_MOMENTS * K:] = counts / np.diff(grid)[:, None]
+        rates[:] = counts / np.diff(grid)[:, None]
 
     def _cover(self, V) -> None:
         """Grow the fine histogram to cover every V in ``V``."""
@@ -299,7 +298,7 @@ class WindowStatistics:
         if self.series is None or self.series.count == 0:
             return None
         spec, N, m = self.spec, self.spec.gas.n_disks, self.spec.gas.mass
-        blocks, means = self.series.kept(), self.series.means()
+        blocks, means = self.series.kept(), self.series.means()     # the gas, the rates, the layer
         summary = {"duration": self.duration}
         T_g, T_g_err = jackknife(lambda a, b, c: 0.5 * m * (c - a * a - b * b), *blocks[:GAS_VX2],
                                  means=means[:GAS_VX2])
@@ -308,7 +307,7 @@ class WindowStatistics:
         summary["disk_collision_rate"] = 2.0 * float(self.last["n_dd"][0] - self.first["n_dd"][0]) / (N * self.duration)
         p_V = W = T_r = None
         if self.has_object:
-            summary.update(self._object_summary(blocks, means))
+            summary.update(self._object_summary(blocks, means, self.object_series.kept(), self.object_series.means()))
             T_r = summary["T_r"]
             p_V, W = self._distributions()
         if self.layered:
@@ -325,20 +324,23 @@ class WindowStatistics:
                            collision_log=self._kept_log(),
                            mean_vx_variance=float(means[GAS_VX2] - means[GAS_VX] * means[GAS_VX]))
 
-    def _object_summary(self, blocks, means) -> dict:
-        """Summary values and errors of the K >= 1 objects in one gas (``_err`` beside each).
+    def _object_summary(self, blocks, means, moment_blocks, moment_means) -> dict:
+        """Summary values and errors of the K >= 1 objects in one gas (``_err`` beside each), from
+        the kept blocks and exact means of the gas series (``blocks``, ``means``: the gas, then the
+        collision rates) and of the objects' moments (``moment_*``; both block series have had the
+        same samples, so their blocks are the same intervals).
 
         Each value is the mean over the objects of the object's own value; its error comes from
         blocking (means) or the block jackknife (T_r, xi, eta) of the series of all objects
         together, so fluctuations the objects share (the gas's u and T_g) count in it."""
         K, M = self.objects, self.spec.object.mass
-        moment = {name: slice(N_GAS + row * K, N_GAS + (row + 1) * K)
+        moment = {name: slice(row * K, (row + 1) * K)
                   for row, name in ((M1, "m1"), (M2, "m2"), (M3, "m3"), (W1, "w1"), (W2, "w2"))}
-        rate_row = N_GAS + N_MOMENTS * K
+        rate_row = N_GAS
 
         def joint(*names):
-            return dict(series=[s for name in names for s in blocks[moment[name]]],
-                        means=[v for name in names for v in means[moment[name]]])
+            return dict(series=[s for name in names for s in moment_blocks[moment[name]]],
+                        means=[v for name in names for v in moment_means[moment[name]]])
 
         def temperature(a, b):
             return M * mean(b - a * a)
@@ -356,8 +358,10 @@ class WindowStatistics:
                              means=[*j["means"], *means[list(gas)]])
 
         gas = (GAS_VX, GAS_VY, GAS_V2)
-        stats = {"mean_V": (mean(means[moment["m1"]]), block_average(column_means(blocks[moment["m1"]]))[1]),
-                 "mean_V_gas": (mean(means[moment["w1"]]), block_average(column_means(blocks[moment["w1"]]))[1]),
+        stats = {"mean_V": (mean(moment_means[moment["m1"]]),
+                            block_average(column_means(moment_blocks[moment["m1"]]))[1]),
+                 "mean_V_gas": (mean(moment_means[moment["w1"]]),
+                                block_average(column_means(moment_blocks[moment["w1"]]))[1]),
                  "T_r": jack(temperature, 2, ("m1", "m2")),
                  "T_r_gas": jack(temperature, 2, ("w1", "w2")),
                  "xi": jack(lambda a, b, c: mean(c - 3 * a * b + 2 * a * a * a), 3, ("m1", "m2", "m3")),
@@ -429,6 +433,8 @@ class WindowStatistics:
         if self.first is None:
             return {}
         state = {f"series.{k}": v for k, v in self.series.get_state().items()}
+        if self.object_series is not None:
+            state.update({f"object_series.{k}": v for k, v in self.object_series.get_state().items()})
         state.update(first=self.first, last=self.last, integrals=self.integrals, totals=self.totals,
                      hist=self.hist, hist_lo=np.array(self.hist_lo), jump_keys=self.jump_keys,
                      jump_counts=self.jump_counts)
@@ -446,6 +452,9 @@ class WindowStatistics:
             return
         self._start(state["first"], state.get("V_start"))
         self.series.set_state({k[len("series."):]: v for k, v in state.items() if k.startswith("series.")})
+        if self.object_series is not None:
+            self.object_series.set_state({k[len("object_series."):]: v for k, v in state.items()
+                                          if k.startswith("object_series.")})
         self.last, self.integrals, self.totals = state["last"], state["integrals"], state["totals"]
         self.hist, self.hist_lo = state["hist"], int(state["hist_lo"])
         self.jump_keys, self.jump_counts = state["jump_keys"], state["jump_counts"]

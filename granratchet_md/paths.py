@@ -6,6 +6,10 @@ just after it, u has moved by the disk's share of the impulse, ``reaction (V_aft
 V_before)``); between these points it is taken linear. :func:`integrate_paths` integrates, for
 every object and every sample interval ``[grid[i], grid[i+1]]``, V, V^2, V^3, W = V - u and W^2
 exactly on that path, counts the collisions, and adds the time spent at each V to a histogram.
+The interval means go straight into the objects' block series
+(:class:`granratchet_md.statistics.BlockSeries`, N_MOMENTS x K series), with no array of
+intervals x objects in between (K test objects sampled every interval would otherwise write and
+read 5 K values per interval).
 
 A collision belongs to the interval ``grid[i] <= t < grid[i+1]`` (a collision at a sample's time
 comes after the sample, as in the engines). The log is read once, in time order (no sort by
@@ -24,10 +28,12 @@ from numba import njit
 from .records import (COLLISION_LOG_DTYPE, LOG_APPROACH, LOG_OBJECT, LOG_RECOLLISION, LOG_TIME, LOG_U,
                       LOG_V_AFTER, LOG_V_BEFORE)
 from .reductions import neumaier
+from .statistics import close_sample, push_value
 
 LOG_COLUMNS = len(COLLISION_LOG_DTYPE.names)
 
-#: rows of ``moments``: interval means of V, V^2, V^3, W, W^2
+#: the objects' moments: interval means of V, V^2, V^3, W, W^2; object k's moment q is series
+#: ``q K + k`` of their block series
 M1, M2, M3, W1, W2 = range(5)
 N_MOMENTS = 5
 #: rows of ``counts``: collisions above the cut, all collisions, recollisions above the cut
@@ -83,16 +89,19 @@ def _segment(acc, k, V, a, b, dt):
 
 
 @njit(cache=True)
-def integrate_paths(grid, u_grid, log_f, log_i, V_now, reaction, cut, fine_step, hist_lo, hist, moments,
+def integrate_paths(grid, u_grid, u_variance, log_f, log_i, V_now, reaction, cut, fine_step, hist_lo, hist, series,
                     counts, integrals, V_end, jump_keys):
     """Integrate K objects' paths over the ``n = len(grid) - 1`` intervals of ``grid``.
 
-    ``u_grid``: u at the grid times; ``log_f``, ``log_i``: the collisions ``grid[0] <= t <
+    ``u_grid``: u at the grid times; ``u_variance``: the variance of u at the grid times not
+    resolved by ``u_grid`` (DSMC's undrawn bath noise; its interval mean adds to <W^2>);
+    ``log_f``, ``log_i``: the collisions ``grid[0] <= t <
     grid[n]`` in time order (:func:`log_views`), each naming its object; ``V_now`` (K,): every V
     at ``grid[0]``, left at V at ``grid[n]``. ``reaction``: the disk's share of an impulse on u
     per unit Delta V (-(M/m)/N; 0 for test objects); ``cut``: the approach speed a collision
-    must exceed to count in ``COUNTS`` and ``RECOLLISIONS``. Written: ``moments`` (n,
-    N_MOMENTS, K), ``counts`` (n, N_COUNTS), ``V_end`` (n,) (object 0's V at the end of each
+    must exceed to count in ``COUNTS`` and ``RECOLLISIONS``. Appended: n samples of the
+    N_MOMENTS x K series ``series`` (:meth:`BlockSeries.arrays`: object k's moment q is series
+    ``q K + k``). Written: ``counts`` (n, N_COUNTS), ``V_end`` (n,) (object 0's V at the end of each
     interval), ``jump_keys`` (rows,) (each collision's jump on the fine lattice,
     ``JUMP_KEY_*``); added to: ``hist`` (time at V in the bin ``floor(V / fine_step) -
     hist_lo``) and ``integrals``. Each object's segments are added in time order, the segments
@@ -149,9 +158,13 @@ def integrate_paths(grid, u_grid, log_f, log_i, V_now, reaction, cut, fine_step,
             _segment(acc, k, V, a[k], V - u_grid[i + 1], dt)
             hist[int(math.floor(V / fine_step)) - hist_lo] += dt
             for q in range(N_MOMENTS):
-                moments[i, q, k] = acc[k, q] / width
+                value = acc[k, q] / width
+                if q == W2:
+                    value += 0.5 * (u_variance[i] + u_variance[i + 1])
+                push_value(series, q * K + k, value)
             sv, cv = neumaier(sv, cv, acc[k, M1])
             sv2, cv2 = neumaier(sv2, cv2, acc[k, M2])
+        close_sample(series)
         V_end[i] = V_now[0]
         counts[i, COUNTS] = kept
         counts[i, COUNTS_ALL] = every

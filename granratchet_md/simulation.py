@@ -58,8 +58,9 @@ class NotConvergedWarning(UserWarning):
     """The measured window is too short for the object's statistics to have converged."""
 
 
-#: version of the window statistics' part of a checkpoint (another one is refused)
-WINDOW_LAYOUT = 1
+#: version of the window statistics' part of a checkpoint (another one is refused): 2 = the
+#: objects' moments in a block series of their own (``object_series.*``)
+WINDOW_LAYOUT = 2
 
 
 def checkpoint_meta(engine: str, spec, seed: int, state_layout: int, keep_logs: bool = False) -> dict:

@@ -126,34 +126,48 @@ def jackknife(f, *series, block: int | None = None, means=None) -> tuple[float, 
     return value, sem
 
 
-@njit(cache=True)
-def _add_samples(values, blocks, pending, totals, compensations, shape) -> None:
-    """Append the rows of ``values`` (n x series) in order: Neumaier totals, the pending block's
-    sums, a block mean whenever the pending block is full, neighbours merged when ``blocks``
-    (capacity x series) is. ``shape``: [blocks in use, block length, samples in the pending
-    block, samples in all]."""
+@njit(cache=True, _nrt=False, inline="always")
+def push_value(arrays, r, v) -> None:
+    """Series r's value ``v`` of the sample being appended to the :meth:`BlockSeries.arrays`
+    ``arrays``: its Neumaier total and the pending block's sum (close the sample with
+    :func:`close_sample` once every series has its value)."""
+    _, pending, totals, compensations, _ = arrays
+    totals[r], compensations[r] = neumaier(totals[r], compensations[r], v)
+    pending[r] += v
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def close_sample(arrays) -> None:
+    """End the sample whose values :func:`push_value` added: a block mean whenever the pending
+    block is full, neighbours merged when ``blocks`` (capacity x series) is. ``shape``: [blocks
+    in use, block length, samples in the pending block, samples in all]."""
+    blocks, pending, _, _, shape = arrays
     capacity, series = blocks.shape
-    for c in range(values.shape[0]):
+    shape[2] += 1
+    shape[3] += 1
+    if shape[2] == shape[1]:
+        b = shape[0]
         for r in range(series):
-            v = values[c, r]
-            totals[r], compensations[r] = neumaier(totals[r], compensations[r], v)
-            pending[r] += v
-        shape[2] += 1
-        shape[3] += 1
-        if shape[2] == shape[1]:
-            b = shape[0]
-            for r in range(series):
-                blocks[b, r] = pending[r] / shape[1]
-                pending[r] = 0.0
-            shape[0] = b + 1
-            shape[2] = 0
-            if shape[0] == capacity:
-                half = capacity // 2
-                for k in range(half):
-                    for r in range(series):
-                        blocks[k, r] = 0.5 * (blocks[2 * k, r] + blocks[2 * k + 1, r])
-                shape[0] = half
-                shape[1] *= 2
+            blocks[b, r] = pending[r] / shape[1]
+            pending[r] = 0.0
+        shape[0] = b + 1
+        shape[2] = 0
+        if shape[0] == capacity:
+            half = capacity // 2
+            for k in range(half):
+                for r in range(series):
+                    blocks[k, r] = 0.5 * (blocks[2 * k, r] + blocks[2 * k + 1, r])
+            shape[0] = half
+            shape[1] *= 2
+
+
+@njit(cache=True, _nrt=False)
+def _add_samples(values, arrays) -> None:
+    """Append the rows of ``values`` (n x series) in order to :meth:`BlockSeries.arrays`."""
+    for c in range(values.shape[0]):
+        for r in range(values.shape[1]):
+            push_value(arrays, r, values[c, r])
+        close_sample(arrays)
 
 
 class BlockSeries:
@@ -174,7 +188,12 @@ class BlockSeries:
     def add(self, values) -> None:
         """Append the rows of ``values`` (n x series): n more samples of every series."""
         values = np.ascontiguousarray(values, dtype=float)
-        _add_samples(values, self.blocks, self.pending, self.totals, self.compensations, self.shape)
+        _add_samples(values, self.arrays())
+
+    def arrays(self) -> tuple:
+        """``(blocks, pending, totals, compensations, shape)``: what a kernel appends samples to
+        in place, value by value (:func:`push_value`, :func:`close_sample`)."""
+        return self.blocks, self.pending, self.totals, self.compensations, self.shape
 
     @property
     def series(self) -> int:

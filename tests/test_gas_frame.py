@@ -11,6 +11,7 @@ from granratchet_md.engines import get_engine
 from granratchet_md.paths import W1, W2, integrate_paths, log_views
 from granratchet_md.records import COLLISION_LOG_DTYPE
 from granratchet_md.spec import load_spec
+from granratchet_md.statistics import BlockSeries
 
 
 def test_gas_frame_means_integrate_the_piecewise_path_exactly():
@@ -26,10 +27,12 @@ def test_gas_frame_means_integrate_the_piecewise_path_exactly():
     reaction = -0.25
     # u is linear between known points; at a collision it is log["u"] just before, and jumps
     log["u"] = [0.1 + 0.4 * (-0.3), -0.2, -0.2 + 0.5 * 0.5]
-    moments, counts, V_end = np.empty((3, 5, 1)), np.empty((3, 3)), np.empty(3)
-    bad = integrate_paths(grid, u_at, *log_views(log), np.array([0.5]), reaction, 0.0, 0.01, -100, np.zeros(200),
-                          moments, counts, np.zeros(4), V_end, np.empty(len(log), dtype=np.int64))
-    w1, w2 = moments[:, W1, 0], moments[:, W2, 0]
+    series, counts, V_end = BlockSeries(5, capacity=4), np.empty((3, 3)), np.empty(3)   # blocks of 1 interval
+    bad = integrate_paths(grid, u_at, np.zeros(4), *log_views(log), np.array([0.5]), reaction, 0.0, 0.01, -100,
+                          np.zeros(200), series.arrays(), counts, np.zeros(4), V_end,
+                          np.empty(len(log), dtype=np.int64))
+    assert series.count == 3 and series.kept().shape == (5, 3)
+    w1, w2 = series.kept()[W1], series.kept()[W2]
     assert bad == 0 and list(counts[:, 1]) == [1, 1, 1] and list(V_end) == [-0.3, 0.7, 0.2]
     t = np.linspace(0.0, 3.0, 3_000_001)[:-1] + 0.5e-6
 
