@@ -16,8 +16,12 @@ rms error of eta_gas over the repeats and
   table the same from a straight-line fit of the stepping time against the object collisions
   over every K (:func:`object_cost_fit`).
 
+With ``--split`` the first and the last K also run once more each, in fresh processes, driven
+chunk by chunk here so that the stepping time splits into the kernel's and the window
+statistics' (:func:`split_times`); the object collision's cost is then given for each part.
+
     python benchmarks/dsmc_test_objects.py [--objects 1 16 64 256 1024] [--duration 4e4] [--repeat 1]
-        [--keep-logs] [--json]
+        [--keep-logs] [--json] [--split]
 """
 
 from __future__ import annotations
@@ -56,6 +60,45 @@ def measure(objects: int, duration: float, keep_logs: bool = False, seed: int = 
             "max_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2 ** 20}
 
 
+def split_times(objects: int, duration: float, seed: int = 1) -> dict:
+    """One run driven chunk by chunk in this process (as :func:`granratchet_md.driver.drive`
+    does, without writers): the seconds in the kernel (``Stepper.advance``) and in the window
+    statistics (``WindowStatistics.take``), the final measurement's and the counters."""
+    from dsmc.stepper import Stepper
+    from granratchet_md.observables import WindowStatistics
+
+    spec = spec_for(objects, duration, seed)
+    stepper, window = Stepper(spec), WindowStatistics(spec)
+    t_end = spec.run.equilibration + spec.run.duration
+    kernel = statistics_s = 0.0
+    while stepper.time < t_end:
+        start = time.perf_counter()
+        stepper.advance(min(t_end, stepper.time + stepper.chunk_time()))
+        middle = time.perf_counter()
+        if stepper.time >= spec.run.equilibration:
+            window.take(stepper)
+        kernel, statistics_s = kernel + middle - start, statistics_s + time.perf_counter() - middle
+    start = time.perf_counter()
+    window.measurement()
+    counters = stepper.counters()
+    return {"objects": objects, "kernel": kernel, "statistics": statistics_s,
+            "measurement": time.perf_counter() - start, "collisions": counters["collisions"],
+            "object_collisions": counters["object_collisions"]}
+
+
+def split_report(first: dict, last: dict) -> str:
+    """The object collision's cost in each part, from two :func:`split_times` runs."""
+    per_dd = first["kernel"] / first["collisions"]
+    extra = last["object_collisions"] - first["object_collisions"]
+    kernel = (last["kernel"] - first["kernel"]) / extra
+    stats = (last["statistics"] - first["statistics"]) / extra
+    return (f"split K = {first['objects']} -> {last['objects']}: kernel {first['kernel']:.2f} -> {last['kernel']:.2f} s, "
+            f"window statistics {first['statistics']:.2f} -> {last['statistics']:.2f} s, final measurement "
+            f"{last['measurement']:.2f} s; per object collision: kernel {kernel * 1e9:.0f} ns "
+            f"({kernel / per_dd:.2f} disk-disk collisions of {per_dd * 1e9:.0f} ns), statistics {stats * 1e9:.0f} ns "
+            f"({stats / per_dd:.2f}), together {(kernel + stats) / per_dd:.2f}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--objects", type=int, nargs="+", default=[1, 16, 64, 256, 1024])
@@ -63,11 +106,16 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--json", action="store_true", help="one JSON object per run per line")
     ap.add_argument("--keep-logs", action="store_true", help="keep the collision log and series (on disk)")
+    ap.add_argument("--split", action="store_true", help="split the stepping time into kernel and statistics")
+    ap.add_argument("--split-one", type=int, help=argparse.SUPPRESS)   # the child of --split
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)   # the child: one run of K objects
     ap.add_argument("--seed", type=int, default=1, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.one is not None:
         print(json.dumps(measure(args.one, args.duration, args.keep_logs, args.seed)))
+        return
+    if args.split_one is not None:
+        print(json.dumps(split_times(args.split_one, args.duration)))
         return
     measure(1, 200.0)                                            # compile once, in the parent
     rows = {}
@@ -107,6 +155,12 @@ def main(argv=None):
               f"{max(r['max_rss_gb'] for r in rs):>9.2f}{r0['log_gb']:>8.2f}")
     if len(rows) >= 3:
         print(object_cost_fit(rows))
+    if args.split and len(args.objects) >= 2:
+        parts = [json.loads(subprocess.run([sys.executable, __file__, "--split-one", str(k), "--duration",
+                                            str(args.duration)], capture_output=True, text=True,
+                                           check=True).stdout.strip().splitlines()[-1])
+                 for k in (args.objects[0], args.objects[-1])]
+        print(split_report(*parts))
 
 
 def object_cost_fit(rows) -> str:

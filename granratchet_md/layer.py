@@ -19,7 +19,14 @@ from the correlated samples, :mod:`granratchet_md.statistics`):
 * ``layer_normal_velocity_<side>``: ``<sum (v - V e_x).n> / <N_in>`` in units of
   sqrt(T_g/m), outward positive: 0 in an elastic equilibrium, and near 0 in any stationary
   state (no disk accumulates over a face; what flows in and does not leave along the normal
-  leaves along the face: -0.004 ... -0.007 at alpha_2 = 0.1 in the paper run).
+  leaves along the face: -0.004 ... -0.007 at alpha_2 = 0.1 in the paper run);
+* ``layer_leaving_fraction_<side>``: the share of the inner layer's disks that move away from
+  the face, ``<N_leaving> / <N_in>`` with ``(v - V e_x).n > 0``: 1/2 in an elastic equilibrium
+  (the velocities at contact are Maxwellian, even in v.n). A face of restitution alpha sends
+  each disk away at alpha times its normal speed of approach, so the disks leaving stay 1/alpha
+  times as long in the layer as they took to arrive: without recollisions and with a face that
+  does not move, the share is 1 / (1 + alpha) and the layer's density over its elastic value
+  (1 + 1/alpha) / 2 (docs/derivations.md, "The contact layer").
 
 A side without flat faces (a disk-shaped object) reports None.
 """
@@ -35,14 +42,16 @@ from .records import LAYER_SIDES
 from .statistics import block_average, jackknife
 
 #: the layer's series per side in the window statistics: N_in, (3 N_in - N_out) / 2,
-#: sum |v - u|^2 and sum (v - V e_x).n over the inner layer, at the end of each interval
-INNER, CONTACT, SPREAD, NORMAL = range(4)
-SERIES_PER_SIDE = 4
+#: sum |v - u|^2 and sum (v - V e_x).n over the inner layer and its disks leaving the face, at
+#: the end of each interval
+INNER, CONTACT, SPREAD, NORMAL, LEAVING = range(5)
+SERIES_PER_SIDE = 5
 N_SERIES = SERIES_PER_SIDE * len(LAYER_SIDES)
 #: the summary keys of the contact layer (None where there is none: DSMC, the theory, no object)
 LAYER_KEYS = ("layer_thickness",) + tuple(f"{key}_{side}{err}" for side in LAYER_SIDES
                                           for key in ("layer_density", "contact_density", "layer_temperature",
-                                                      "layer_normal_velocity") for err in ("", "_err"))
+                                                      "layer_normal_velocity", "layer_leaving_fraction")
+                                          for err in ("", "_err"))
 
 
 def layer_thickness(spec) -> float | None:
@@ -86,6 +95,7 @@ def interval_series(samples, n_disks: int) -> np.ndarray:
                                                                     + uy * samples[f"layer_{side}_vy"])
                                 + inner * (ux * ux + uy * uy))
         out[:, col + NORMAL] = samples[f"layer_{side}_vn"]
+        out[:, col + LEAVING] = samples[f"layer_{side}_leaving"]
     return out
 
 
@@ -106,7 +116,7 @@ def layer_summary(spec, body, h: float, blocks, means, gas_blocks, gas_means) ->
         col = k * SERIES_PER_SIDE
         length = lengths[side]
         stats = dict.fromkeys(("layer_density", "contact_density", "layer_temperature",
-                               "layer_normal_velocity"), (None, None))
+                               "layer_normal_velocity", "layer_leaving_fraction"), (None, None))
         if length > 0.0:
             area = n * h * length
             stats["layer_density"] = (float(means[col + INNER]) / area,
@@ -121,6 +131,9 @@ def layer_summary(spec, body, h: float, blocks, means, gas_blocks, gas_means) ->
                 lambda c, s2, sn, a, b, v2: 0.5 * m * s2 / c / t_g(a, b, v2), *series, means=values)
             stats["layer_normal_velocity"] = jackknife(
                 lambda c, s2, sn, a, b, v2: sn / c / math.sqrt(t_g(a, b, v2) / m), *series, means=values)
+            stats["layer_leaving_fraction"] = jackknife(lambda c, leaving: leaving / c, blocks[col + INNER],
+                                                        blocks[col + LEAVING],
+                                                        means=[means[col + INNER], means[col + LEAVING]])
         for key, (value, err) in stats.items():
             summary[f"{key}_{side}"], summary[f"{key}_{side}_err"] = value, err
     return summary

@@ -31,15 +31,16 @@ LAYER_SIDES = ("left", "right")
 #: per side, the sums over the disks of the contact layer at a sample (EDMD, which knows every
 #: position): the disks whose centre lies in the rectangle of thickness h over a flat face
 #: (``inner``: 0 <= s < h from the contact surface; ``outer``: h <= s < 2 h), and over the inner
-#: ones their velocity sums and their relative normal velocity (v - V e_x).n (outward > 0)
-LAYER_FIELDS = ("inner", "outer", "vx", "vy", "v2", "vn")
+#: ones their velocity sums, their relative normal velocity (v - V e_x).n (outward > 0) and the
+#: number of them leaving the face ((v - V e_x).n > 0)
+LAYER_FIELDS = ("inner", "outer", "vx", "vy", "v2", "vn", "leaving")
 #: EDMD's gas sample: SAMPLE_DTYPE's columns, then ``layer_<side>_<field>`` (float64)
 LAYER_SAMPLE_DTYPE = np.dtype(SAMPLE_DTYPE.descr + [(f"layer_{side}_{field}", "f8") for side in LAYER_SIDES
                                                     for field in LAYER_FIELDS])
 #: the first layer column of a LAYER_SAMPLE_DTYPE row; side k's field f is column
 #: ``LAYER_COLUMN + k * len(LAYER_FIELDS) + f``
 LAYER_COLUMN = len(SAMPLE_DTYPE.names)
-(LAYER_INNER, LAYER_OUTER, LAYER_VX, LAYER_VY, LAYER_V2, LAYER_VN) = range(len(LAYER_FIELDS))
+(LAYER_INNER, LAYER_OUTER, LAYER_VX, LAYER_VY, LAYER_V2, LAYER_VN, LAYER_LEAVING) = range(len(LAYER_FIELDS))
 
 
 def gas_samples(samples) -> np.ndarray:

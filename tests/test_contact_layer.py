@@ -91,7 +91,8 @@ def test_layer_holds_the_disks_over_the_flat_faces(name):
             if q.distance >= h:
                 expected[base + 1] += 1
                 continue
-            expected[base: base + len(LAYER_FIELDS)] += [1, 0, vx, vy, vx * vx + vy * vy, (vx - V) * nx + vy * ny]
+            vn = (vx - V) * nx + vy * ny
+            expected[base: base + len(LAYER_FIELDS)] += [1, 0, vx, vy, vx * vx + vy * vy, vn, vn > 0]
     np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9)
     assert expected[0] > 20 and expected[len(LAYER_FIELDS)] > 20     # both sides were met
 
@@ -122,7 +123,8 @@ def elastic_piston():
 def test_elastic_equilibrium_layer(elastic_piston, side):
     """Both faces of the piston: the contact density (extrapolated from the two layers) is the
     contact theorem's 1 + 2 phi chi (phi of the bulk density, Henderson's chi; 1.575), the layer's
-    temperature is T_g and its mean normal velocity 0, each within 3 standard errors; the
+    temperature is T_g, its mean normal velocity 0 and half its disks leave the face, each within 3
+    standard errors; the
     contact density's error below 0.02 (a thirtieth of the excess over the bulk). Measured here:
     1.540 +- 0.014 and 1.553 +- 0.015; the piston's faces sit 0.7-1 % below the infinite wall's
     value in longer runs too, by the layer and by the collision rate alike (docs/derivations.md)."""
@@ -133,6 +135,7 @@ def test_elastic_equilibrium_layer(elastic_piston, side):
     assert abs(contact - wall_contact(phi)) < 3 * err, (contact, err, wall_contact(phi))
     assert abs(s[f"layer_temperature_{side}"] - 1.0) < 3 * s[f"layer_temperature_{side}_err"]
     assert abs(s[f"layer_normal_velocity_{side}"]) < 3 * s[f"layer_normal_velocity_{side}_err"]
+    assert abs(s[f"layer_leaving_fraction_{side}"] - 0.5) < 3 * s[f"layer_leaving_fraction_{side}_err"]
     # the layer's mean density lies below the contact value: the density falls off the wall
     assert s[f"layer_density_{side}"] < contact
 

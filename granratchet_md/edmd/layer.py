@@ -19,8 +19,8 @@ from granratchet_md.edmd.layout import (EXT_XMAX, EXT_XMIN, EXT_YMAX, EXT_YMIN, 
                                         NCY, NEXT, OV, OY, R_E, T, VX, VY, WX, WY, X, Y)
 from granratchet_md.edmd.predict import object_at, wrap
 from granratchet_md.geometry import FLAT_TOLERANCE
-from granratchet_md.records import (LAYER_COLUMN, LAYER_FIELDS, LAYER_INNER, LAYER_OUTER, LAYER_V2, LAYER_VN,
-                                    LAYER_VX, LAYER_VY)
+from granratchet_md.records import (LAYER_COLUMN, LAYER_FIELDS, LAYER_INNER, LAYER_LEAVING, LAYER_OUTER, LAYER_V2,
+                                    LAYER_VN, LAYER_VX, LAYER_VY)
 
 #: a centre this far inside the contact surface (round-off at a contact) counts at s = 0
 CONTACT_ROUNDOFF = 1e-9
@@ -32,7 +32,8 @@ CELL_SLACK = 1e-6
 def layer_sums(s, t, samples, row):
     """Write the contact-layer columns of sample ``row`` (``records.LAYER_SAMPLE_DTYPE``) at
     internal time t: per side, the disks in the inner (0 <= s < h) and outer (h <= s < 2 h)
-    layer and, over the inner one, sum v_x, sum v_y, sum |v|^2 and sum (v - V e_x).n; zeros
+    layer and, over the inner one, sum v_x, sum v_y, sum |v|^2, sum (v - V e_x).n and how many
+    leave the face ((v - V e_x).n > 0); zeros
     without an object or with ``par[LAYER_H] = 0``."""
     O, par = s.O, s.par
     h = par[LAYER_H]
@@ -78,5 +79,7 @@ def _add_disk(s, i, t, ox, oy, V, h, samples, row):
         samples[row, base + LAYER_VX] += vx
         samples[row, base + LAYER_VY] += vy
         samples[row, base + LAYER_V2] += vx * vx + vy * vy
-        samples[row, base + LAYER_VN] += (vx - V) * nx + vy * ny
+        vn = (vx - V) * nx + vy * ny
+        samples[row, base + LAYER_VN] += vn
+        samples[row, base + LAYER_LEAVING] += 1.0 if vn > 0.0 else 0.0
         return
