@@ -24,8 +24,9 @@ objects share one gas, so their values are not independent).
 
 The statistics stream (:class:`WindowStatistics`): the run hands over its samples and
 collisions chunk by chunk, and what is kept does not grow with the window: the series as block
-means (:class:`granratchet_md.statistics.BlockSeries`, at most 4096 blocks per series), exact
-totals, and P(V) and W(V|V') counted on a fine lattice that every bin choice coarsens exactly.
+means (:class:`granratchet_md.statistics.BlockSeries`, at most 4096 blocks per series, fewer
+for a window of many series: :func:`window_capacity`), exact totals, and P(V) and W(V|V')
+counted on a fine lattice that every bin choice coarsens exactly.
 The collision log and the full series are kept only when asked for (``keep_logs``), and then
 on disk as the run goes (:class:`granratchet_md.spill.Spill`), handed back memory-mapped. Every sum
 runs in an order independent of the chunking, so a window added in chunks gives the numbers of
@@ -105,6 +106,22 @@ def default_edges(centre: float, std: float, h: float, width: float = 6.0) -> np
 #: sum |v|^2 / N at the end of each interval, and u^2 (for Var(u))
 GAS_VX, GAS_VY, GAS_V2, GAS_VX2 = range(4)
 N_GAS = 4
+#: the values (blocks x series) a window's block series keep at most, 16 MB: the capacity of
+#: BlockSeries (4096 blocks) is halved for windows of many series (more than ~100 DSMC test
+#: objects), down to MIN_CAPACITY blocks
+WINDOW_VALUES = 1 << 21
+MIN_CAPACITY = 256
+
+
+def window_capacity(series: int) -> int:
+    """The block capacity of a window with ``series`` series in all: ``BlockSeries.CAPACITY``,
+    halved while capacity x series exceeds WINDOW_VALUES, at least MIN_CAPACITY. Memory first
+    touched costs more than the values' arithmetic on a shared machine: 4096 blocks of the 5127
+    series of 1024 test objects are 168 MB, written once per block and twice per merge."""
+    capacity = BlockSeries.CAPACITY
+    while capacity > MIN_CAPACITY and capacity * series > WINDOW_VALUES:
+        capacity //= 2
+    return capacity
 #: bins the fine histogram of V gets beyond the range met so far when it grows
 HIST_PAD = 64
 #: the most bins the fine histogram may span (an object this fast is a broken run)
@@ -227,8 +244,10 @@ class WindowStatistics:
             self.objects = len(self.V_start)
         self.layered = self.layer_h > 0.0 and "layer_left_inner" in (sample.dtype.names or ())
         self.body = Body.from_spec(self.spec) if self.layered else None
-        self.series = BlockSeries(N_GAS + (N_COUNTS if self.has_object else 0) + (N_LAYER_SERIES if self.layered else 0))
-        self.object_series = BlockSeries(N_MOMENTS * self.objects) if self.has_object else None
+        gas_series = N_GAS + (N_COUNTS if self.has_object else 0) + (N_LAYER_SERIES if self.layered else 0)
+        capacity = window_capacity(gas_series + N_MOMENTS * self.objects)     # one block length for both
+        self.series = BlockSeries(gas_series, capacity)
+        self.object_series = BlockSeries(N_MOMENTS * self.objects, capacity) if self.has_object else None
         if self.keep_logs:
             self.kept_samples.append(gas_samples(sample))
 

@@ -141,3 +141,22 @@ def test_test_objects_read_from_one_log_in_time_order_are_each_object_on_its_own
         rows = log[(log["time"] >= lo) & (log["time"] < samples["time"][b - 1])]
         chunked.add(rows, samples[a:b], V_start if a == 0 else None)
     assert chunked.measurement().summary == together
+
+
+def test_window_capacity_keeps_the_block_table_small_for_many_test_objects():
+    """4096 blocks up to ~100 test objects (every preset's window), then halved so that blocks x
+    series stay within WINDOW_VALUES, never below MIN_CAPACITY; a window of 1024 test objects
+    keeps both its block series at that capacity, so their blocks stay the same intervals."""
+    from granratchet_md.observables import MIN_CAPACITY, WINDOW_VALUES, window_capacity
+    from granratchet_md.spec import load_spec
+    from granratchet_md.statistics import BlockSeries
+
+    assert window_capacity(4) == window_capacity(5 * 64 + 7) == BlockSeries.CAPACITY
+    for series in (5 * 256 + 7, 5 * 1024 + 7, 10 ** 6):
+        c = window_capacity(series)
+        assert c >= MIN_CAPACITY and (c * series <= WINDOW_VALUES or c == MIN_CAPACITY) and c % 2 == 0
+        assert c == MIN_CAPACITY or 2 * c * series > WINDOW_VALUES
+    spec = load_spec("triangle").replace({"dsmc.test_objects": 1024})
+    window = WindowStatistics(spec)
+    window._start(np.zeros(1, dtype=SAMPLE_DTYPE), np.zeros(1024))
+    assert window.series.blocks.shape[0] == window.object_series.blocks.shape[0] == 256
