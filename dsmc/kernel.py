@@ -115,14 +115,7 @@ def _majorants(c, sums, t, t_ref):
 def _bounds(c, g_max, c0, quanta):
     """:class:`layout.Bounds` from the majorants and the objects' speed quanta ``quanta = sum m``."""
     rate_obj = c.rate_obj * (c.objects * c0 + c.quantum * quanta)
-    return Bounds(g_max, c0, 1.0 / c0, rate_obj, 1.0 / (c.rate_dd * g_max + rate_obj))
-
-
-@njit(cache=True, _nrt=False, inline="always")
-def _requantised(c, bounds, quanta):
-    """``bounds`` with the objects' speed quanta changed to ``quanta`` (the gas's majorants kept)."""
-    rate_obj = c.rate_obj * (c.objects * bounds.w_max + c.quantum * quanta)
-    return Bounds(bounds.g_max, bounds.w_max, bounds.inv_w_max, rate_obj, 1.0 / (c.rate_dd * bounds.g_max + rate_obj))
+    return Bounds(g_max, c0, rate_obj, 1.0 / (c.rate_dd * g_max + rate_obj))
 
 
 @njit(cache=True, _nrt=False, inline="always")
@@ -372,7 +365,7 @@ def _pick_object(s, c, x, bounds):
     if c.objects == 1:
         obj = 0
     elif x < c.objects * c0:
-        obj = min(np.int64(x * bounds.inv_w_max), c.objects - 1)
+        obj = min(np.int64(x / c0), c.objects - 1)
     else:
         obj = speed_tree.find(s.speed_tree, np.int64((x - c.objects * c0) * c.inv_quantum), c.top)
         obj = min(obj, c.objects - 1)
@@ -411,7 +404,7 @@ def _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log, quanta):
         if c.reaction:      # the gas took the impulse: the majorants follow it
             bounds = _rates(c, sums, t, t_ref, quanta)
         else:               # test objects: only this object's majorant moved
-            bounds = _requantised(c, bounds, quanta)
+            bounds = _bounds(c, bounds.g_max, bounds.w_max, quanta)
     return sums, bounds, counts, quanta
 
 

@@ -31,8 +31,8 @@ State = namedtuple("State", ["gas", "sc", "cnt", "par", "rng", "table", "V", "V_
 Sums = namedtuple("Sums", ["s1x", "s1y", "s2", "s0"])
 #: the majorant of the disk-disk |g|, the part c0 = k sqrt(T_est/m) + |u| common to every
 #: object's majorant of a disk's speed relative to it (object k's is c0 + q m_k,
-#: :mod:`dsmc.speed_tree`) and 1 / c0, the object candidates' rate R_obj and 1 / R
-Bounds = namedtuple("Bounds", ["g_max", "w_max", "inv_w_max", "rate_obj", "inv_rate"])
+#: :mod:`dsmc.speed_tree`), the object candidates' rate R_obj and 1 / R
+Bounds = namedtuple("Bounds", ["g_max", "w_max", "rate_obj", "inv_rate"])
 #: the OU weight W = exp(Gamma (t_w - t_ref)) of the last candidate and 1 / W
 Weight = namedtuple("Weight", ["w", "inv_w"])
 #: candidates, collisions and bound violations, disk-disk and object

@@ -26,7 +26,8 @@ from the correlated samples, :mod:`granratchet_md.statistics`):
   each disk away at alpha times its normal speed of approach, so the disks leaving stay 1/alpha
   times as long in the layer as they took to arrive: without recollisions and with a face that
   does not move, the share is 1 / (1 + alpha) and the layer's density over its elastic value
-  (1 + 1/alpha) / 2 (docs/derivations.md, "The contact layer").
+  (1 + 1/alpha) / 2 (docs/derivations.md, "What the layer is made of", which measures how far
+  from that an inelastic face is).
 
 A side without flat faces (a disk-shaped object) reports None.
 """

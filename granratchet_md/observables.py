@@ -106,6 +106,10 @@ def default_edges(centre: float, std: float, h: float, width: float = 6.0) -> np
 #: sum |v|^2 / N at the end of each interval, and u^2 (for Var(u))
 GAS_VX, GAS_VY, GAS_V2, GAS_VX2 = range(4)
 N_GAS = 4
+#: bins the fine histogram of V gets beyond the range met so far when it grows
+HIST_PAD = 64
+#: the most bins the fine histogram may span (an object this fast is a broken run)
+HIST_MAX = 1 << 26
 #: the values (blocks x series) a window's block series keep at most, 16 MB: the capacity of
 #: BlockSeries (4096 blocks) is halved for windows of many series (more than ~100 DSMC test
 #: objects), down to MIN_CAPACITY blocks
@@ -122,10 +126,6 @@ def window_capacity(series: int) -> int:
     while capacity > MIN_CAPACITY and capacity * series > WINDOW_VALUES:
         capacity //= 2
     return capacity
-#: bins the fine histogram of V gets beyond the range met so far when it grows
-HIST_PAD = 64
-#: the most bins the fine histogram may span (an object this fast is a broken run)
-HIST_MAX = 1 << 26
 
 
 @dataclass(frozen=True)
