@@ -41,12 +41,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .paths import (COUNTS, COUNTS_ALL, COMP_V, COMP_V2, INT_V, INT_V2, JUMP_KEY_OFFSET, JUMP_KEY_SCALE, M1, M2, M3,
-                    N_COUNTS, N_MOMENTS, RECOLLISIONS, W1, W2, fine_index, integrate_paths, log_views,
-                    scan_log)
+                    N_COUNTS, N_MOMENTS, RECOLLISIONS, W1, W2, fine_index, integrate_paths, scan_log)
 from .geometry import Body
 from .layer import N_SERIES as N_LAYER_SERIES
 from .layer import interval_series, layer_summary, layer_thickness
-from .records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE, gas_samples
+from .records import COLLISION_LOG_DTYPE, LOG_TIME, SAMPLE_DTYPE, as_records, gas_samples, log_rows
 from .reductions import column_means, mean, total
 from .results import Histogram, TransitionRates
 from .spill import Spill
@@ -196,32 +195,34 @@ class WindowStatistics:
     # ------------------------------------------------------------------ streaming
     def take(self, stepper) -> None:
         """Add what ``stepper`` recorded since the last call (:meth:`Stepper.take_measured`)."""
-        log, samples = stepper.take_measured()
-        if len(samples):
-            self.add(log, samples, stepper.window_start_velocities() if self.first is None else None)
+        V_start = stepper.window_start_velocities() if self.first is None else None
+        stepper.take_measured(lambda rows, samples: self.add(rows, samples, V_start))
 
     def add(self, log, samples, V_start=None) -> None:
         """Add the next gas samples (``SAMPLE_DTYPE``, in time order, the first of the window at
-        its start) and the collisions before the last of them (``COLLISION_LOG_DTYPE``, in time
-        order); ``V_start``: every object's V at the window's start (with the first samples)."""
+        its start) and the collisions before the last of them (``COLLISION_LOG_DTYPE`` records
+        or the kernels' rows, :func:`records.log_rows`; in time order); ``V_start``: every
+        object's V at the window's start (with the first samples)."""
         samples = np.asarray(samples)
         if samples.dtype.names is None:
             samples = np.asarray(samples, dtype=SAMPLE_DTYPE)
-        log = np.zeros(0, COLLISION_LOG_DTYPE) if log is None else np.asarray(log, dtype=COLLISION_LOG_DTYPE)
+        log = log_rows(np.zeros(0, COLLISION_LOG_DTYPE) if log is None else log)
         if len(samples) == 0:
+            if len(log):
+                raise ValueError("collisions handed over without a gas sample after them")
             return
         if self.first is None:
             self._start(samples[:1], V_start)
             samples = samples[1:]
         if self.keep_logs:
-            self.kept_log.append(log)
+            self.kept_log.append(as_records(log, COLLISION_LOG_DTYPE))
             self.kept_samples.append(gas_samples(samples))
         if len(samples) == 0:
             if len(log):
                 raise ValueError("collisions handed over without a gas sample after them")
             return
         grid = np.concatenate([self.last["time"], samples["time"]])
-        if len(log) and not (log["time"][0] >= grid[0] and log["time"][-1] < grid[-1]):
+        if len(log) and not (log[0, LOG_TIME] >= grid[0] and log[-1, LOG_TIME] < grid[-1]):
             raise ValueError(f"collisions outside [{grid[0]}, {grid[-1]}) handed over with these samples")
         N = self.spec.gas.n_disks
         values = np.empty((len(samples), self.series.series))      # one row per interval
@@ -256,8 +257,7 @@ class WindowStatistics:
         first): the moments appended to :attr:`object_series`, the collision rates written into
         ``rates`` (one row per interval, N_COUNTS columns)."""
         K, N = self.objects, self.spec.gas.n_disks
-        log_f, log_i = log_views(log)
-        V_min, V_max, outside, recollisions = scan_log(log_f, log_i, K)
+        V_min, V_max, outside, recollisions = scan_log(log, K)
         if outside:
             raise ValueError(f"collision log names objects outside 0 ... {K - 1}")
         if V_min != V_min:
@@ -269,7 +269,7 @@ class WindowStatistics:
         keys = np.empty(len(log), dtype=np.int64)
         reaction = -(self.spec.object.mass / self.spec.gas.mass) / N if K == 1 else 0.0
         u_variance = grid_samples["var_vx"] / N ** 2      # DSMC's undrawn bath noise adds to <W^2>
-        bad = integrate_paths(grid, grid_samples["sum_vx"] / N, u_variance, log_f, log_i, self.V_now, reaction,
+        bad = integrate_paths(grid, grid_samples["sum_vx"] / N, u_variance, log, self.V_now, reaction,
                               self.cut, self.fine_step, self.hist_lo, self.hist, self.object_series.arrays(), counts,
                               self.integrals, V_end, keys)
         if bad:

@@ -15,7 +15,9 @@ A collision belongs to the interval ``grid[i] <= t < grid[i+1]`` (a collision at
 comes after the sample, as in the engines). The log is read once, in time order (no sort by
 object): every sum runs interval by interval, collision by collision inside an interval, then
 object by object for the segments that close it, whatever the rows handed over at once, so a
-window integrated in chunks gives bit-identical numbers to the window integrated whole.
+window integrated in chunks gives bit-identical numbers to the window integrated whole. The
+objects' running sums are kept moment by moment (N_MOMENTS x K), so that closing an interval is
+a few loops over the objects that the compiler vectorises.
 """
 
 from __future__ import annotations
@@ -25,12 +27,11 @@ import math
 import numpy as np
 from numba import njit
 
-from .records import (COLLISION_LOG_DTYPE, LOG_APPROACH, LOG_OBJECT, LOG_RECOLLISION, LOG_TIME, LOG_U,
+from .records import (LOG_APPROACH, LOG_OBJECT, LOG_RECOLLISION, LOG_TIME, LOG_U,
                       LOG_V_AFTER, LOG_V_BEFORE)
 from .reductions import neumaier
 from .statistics import close_sample, push_value
 
-LOG_COLUMNS = len(COLLISION_LOG_DTYPE.names)
 
 #: the objects' moments: interval means of V, V^2, V^3, W, W^2; object k's moment q is series
 #: ``q K + k`` of their block series
@@ -48,55 +49,48 @@ JUMP_KEY_OFFSET = np.int64(1 << 30)
 JUMP_KEY_SCALE = np.int64(1 << 31)
 
 
-def log_views(log) -> tuple:
-    """The collision log (``records.COLLISION_LOG_DTYPE``, every field 8 bytes) as two (rows, 10)
-    views of its memory, float64 and int64, indexed by the ``records.LOG_*`` columns: what
-    :func:`integrate_paths` reads, without copying a column."""
-    log = np.ascontiguousarray(log, dtype=COLLISION_LOG_DTYPE)
-    return log.view(np.float64).reshape(-1, LOG_COLUMNS), log.view(np.int64).reshape(-1, LOG_COLUMNS)
-
-
 @njit(cache=True, _nrt=False)
-def scan_log(log_f, log_i, K):
-    """One pass over a log's rows (:func:`log_views`): ``(V_min, V_max, outside, recollisions)``,
+def scan_log(log, K):
+    """One pass over a log's rows (:func:`records.log_rows`): ``(V_min, V_max, outside, recollisions)``,
     the range of V_after, the number of rows naming an object outside 0 ... K - 1, and the
     number of rows marked as recollisions (whatever their approach speed). V_min and V_max
     are NaN when a V_after is not finite; (inf, -inf) for no rows."""
     V_min, V_max = math.inf, -math.inf
     outside = 0
     recollisions = 0
-    for j in range(log_f.shape[0]):
-        k = log_i[j, LOG_OBJECT]
-        if k < 0 or k >= K:
+    for j in range(log.shape[0]):
+        k = log[j, LOG_OBJECT]
+        if not (k >= 0.0 and k < K):            # NaN too
             outside += 1
-        V = log_f[j, LOG_V_AFTER]
+        V = log[j, LOG_V_AFTER]
         if not math.isfinite(V):
             V_min = V_max = math.nan
         elif V_min == V_min:
             V_min, V_max = min(V_min, V), max(V_max, V)
-        recollisions += log_i[j, LOG_RECOLLISION]
+        recollisions += log[j, LOG_RECOLLISION] == 1.0
     return V_min, V_max, outside, recollisions
 
 
 @njit(cache=True, inline="always")
 def _segment(acc, k, V, a, b, dt):
-    """Add the segment of length dt with V constant and W linear from a to b to object k's sums."""
-    acc[k, M1] += dt * V
-    acc[k, M2] += dt * V * V
-    acc[k, M3] += dt * V * V * V
-    acc[k, W1] += dt * 0.5 * (a + b)
-    acc[k, W2] += dt * (a * a + a * b + b * b) / 3.0
+    """Add the segment of length dt with V constant and W linear from a to b to object k's sums
+    (``acc``: N_MOMENTS x K)."""
+    acc[M1, k] += dt * V
+    acc[M2, k] += dt * V * V
+    acc[M3, k] += dt * V * V * V
+    acc[W1, k] += dt * 0.5 * (a + b)
+    acc[W2, k] += dt * (a * a + a * b + b * b) / 3.0
 
 
 @njit(cache=True)
-def integrate_paths(grid, u_grid, u_variance, log_f, log_i, V_now, reaction, cut, fine_step, hist_lo, hist, series,
+def integrate_paths(grid, u_grid, u_variance, log, V_now, reaction, cut, fine_step, hist_lo, hist, series,
                     counts, integrals, V_end, jump_keys):
     """Integrate K objects' paths over the ``n = len(grid) - 1`` intervals of ``grid``.
 
     ``u_grid``: u at the grid times; ``u_variance``: the variance of u at the grid times not
     resolved by ``u_grid`` (DSMC's undrawn bath noise; its interval mean adds to <W^2>);
-    ``log_f``, ``log_i``: the collisions ``grid[0] <= t <
-    grid[n]`` in time order (:func:`log_views`), each naming its object; ``V_now`` (K,): every V
+    ``log``: the collisions ``grid[0] <= t < grid[n]`` in time order, as rows
+    (:func:`records.log_rows`), each naming its object; ``V_now`` (K,): every V
     at ``grid[0]``, left at V at ``grid[n]``. ``reaction``: the disk's share of an impulse on u
     per unit Delta V (-(M/m)/N; 0 for test objects); ``cut``: the approach speed a collision
     must exceed to count in ``COUNTS`` and ``RECOLLISIONS``. Appended: n samples of the
@@ -111,59 +105,59 @@ def integrate_paths(grid, u_grid, u_variance, log_f, log_i, V_now, reaction, cut
     """
     K = V_now.shape[0]
     n = grid.shape[0] - 1
-    rows = log_f.shape[0]
-    t_a = np.empty(K)              # start of each object's current segment ...
-    a = np.empty(K)                # ... and W there
-    acc = np.zeros((K, N_MOMENTS))
+    rows = log.shape[0]
+    t_a = np.full(K, grid[0])      # start of each object's current segment ...
+    a = V_now - u_grid[0]          # ... and W there
+    dt = np.empty(K)
+    acc = np.zeros((N_MOMENTS, K))
     bad = 0
     j = 0
     sv, cv, sv2, cv2 = integrals[INT_V], integrals[COMP_V], integrals[INT_V2], integrals[COMP_V2]
     for i in range(n):
-        g0 = grid[i]
         g1 = grid[i + 1]
-        for k in range(K):
-            t_a[k] = g0
-            a[k] = V_now[k] - u_grid[i]
-            for q in range(N_MOMENTS):
-                acc[k, q] = 0.0
         kept = 0
         every = 0
         again = 0
-        while j < rows and log_f[j, LOG_TIME] < g1:
-            time = log_f[j, LOG_TIME]
-            k = log_i[j, LOG_OBJECT]
-            V_before, V_after, u = log_f[j, LOG_V_BEFORE], log_f[j, LOG_V_AFTER], log_f[j, LOG_U]
+        while j < rows and log[j, LOG_TIME] < g1:
+            time = log[j, LOG_TIME]
+            k = np.int64(log[j, LOG_OBJECT])
+            V_before, V_after, u = log[j, LOG_V_BEFORE], log[j, LOG_V_AFTER], log[j, LOG_U]
             V = V_now[k]
-            dt = time - t_a[k]
-            _segment(acc, k, V, a[k], V - u, dt)
-            bin_V = int(math.floor(V / fine_step))
-            hist[bin_V - hist_lo] += dt
+            _segment(acc, k, V, a[k], V - u, time - t_a[k])
+            hist[int(math.floor(V / fine_step)) - hist_lo] += time - t_a[k]
             if abs(V_before - V) > 1e-9 * (1.0 + abs(V)):
                 bad += 1
             jump_keys[j] = ((np.int64(math.floor(V_before / fine_step)) + JUMP_KEY_OFFSET) * JUMP_KEY_SCALE
                             + np.int64(math.floor(V_after / fine_step)) + JUMP_KEY_OFFSET)
             every += 1
-            if log_f[j, LOG_APPROACH] > cut:
+            if log[j, LOG_APPROACH] > cut:
                 kept += 1
-                if log_i[j, LOG_RECOLLISION] == 1:
+                if log[j, LOG_RECOLLISION] == 1.0:
                     again += 1
             V_now[k] = V_after
             a[k] = V_after - (u + reaction * (V_after - V_before))
             t_a[k] = time
             j += 1
-        width = g1 - g0
+        # the segments that close the interval, object by object: loops over k that vectorise
+        u1 = u_grid[i + 1]
         for k in range(K):
-            V = V_now[k]
-            dt = g1 - t_a[k]
-            _segment(acc, k, V, a[k], V - u_grid[i + 1], dt)
-            hist[int(math.floor(V / fine_step)) - hist_lo] += dt
-            for q in range(N_MOMENTS):
-                value = acc[k, q] / width
-                if q == W2:
-                    value += 0.5 * (u_variance[i] + u_variance[i + 1])
-                push_value(series, q * K + k, value)
-            sv, cv = neumaier(sv, cv, acc[k, M1])
-            sv2, cv2 = neumaier(sv2, cv2, acc[k, M2])
+            dt[k] = g1 - t_a[k]
+            _segment(acc, k, V_now[k], a[k], V_now[k] - u1, dt[k])
+            t_a[k] = g1
+            a[k] = V_now[k] - u1
+        for k in range(K):
+            hist[int(math.floor(V_now[k] / fine_step)) - hist_lo] += dt[k]
+            sv, cv = neumaier(sv, cv, acc[M1, k])
+            sv2, cv2 = neumaier(sv2, cv2, acc[M2, k])
+        width = g1 - grid[i]
+        for q in (M1, M2, M3, W1):
+            for k in range(K):
+                push_value(series, q * K + k, acc[q, k] / width)
+                acc[q, k] = 0.0
+        unresolved = 0.5 * (u_variance[i] + u_variance[i + 1])
+        for k in range(K):
+            push_value(series, W2 * K + k, acc[W2, k] / width + unresolved)
+            acc[W2, k] = 0.0
         close_sample(series)
         V_end[i] = V_now[0]
         counts[i, COUNTS] = kept

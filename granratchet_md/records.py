@@ -1,8 +1,10 @@
 """What the simulations record while they run: the object's collision log and the gas samples.
 
 Both are rows of float64 columns that a numba kernel appends to a :class:`RowBuffer`; their
-column names and types are the two dtypes below, and the structured views of
-:meth:`RowBuffer.records` are what the observables (:mod:`granratchet_md.observables`) read.
+column names and types are the two dtypes below. The observables
+(:mod:`granratchet_md.observables`) read the log's rows as the kernel wrote them (no copy: an
+interval of 1024 test objects logs ~400 collisions) and the samples as structured records
+(:meth:`RowBuffer.take`).
 """
 
 from __future__ import annotations
@@ -82,6 +84,20 @@ def as_records(rows, dtype: np.dtype) -> np.ndarray:
     return out
 
 
+def log_rows(log) -> np.ndarray:
+    """A collision log as the float64 rows (n, columns) kernels write (:data:`COLLISION_LOG_DTYPE`'s
+    columns ``LOG_*``, integers as floats): ``log`` itself when it is such rows already, else a
+    copy of the structured array's fields (the inverse of :func:`as_records`)."""
+    log = np.asarray(log)
+    columns = len(COLLISION_LOG_DTYPE.names)
+    if log.dtype.names is None:
+        return np.ascontiguousarray(log, dtype=np.float64).reshape(-1, columns)
+    rows = np.empty((len(log), columns))
+    for c, name in enumerate(COLLISION_LOG_DTYPE.names):
+        rows[:, c] = log[name]
+    return rows
+
+
 class RowBuffer:
     """Rows that a kernel fills: ``array`` (capacity x columns, float64) and ``n`` rows in use.
 
@@ -116,10 +132,14 @@ class RowBuffer:
         return as_records(self.array[: self.n], self.dtype)
 
     def take(self, n: int) -> np.ndarray:
-        """Remove the first ``n`` rows in use and return them as :meth:`records` would; the
-        rest move to the front (the kernel then appends after them)."""
+        """Remove the first ``n`` rows in use and return them as :meth:`records` would."""
         rows = as_records(self.array[:n], self.dtype)
+        self.drop(n)
+        return rows
+
+    def drop(self, n: int) -> None:
+        """Remove the first ``n`` rows in use; the rest move to the front (the kernel then
+        appends after them)."""
         rest = self.n - n
         self.array[:rest] = self.array[n: self.n].copy()
         self.n = rest
-        return rows

@@ -167,20 +167,22 @@ class Stepper:
         self.samples.restore(state["samples"])
         self.time = float(state["time"])
 
-    def take_measured(self):
-        """``(log, samples)`` recorded since the last call, removed from the buffers (so their
-        memory does not grow with the run): every gas sample, and the collisions before the last
-        of them; the later ones stay, as they belong to the interval after it (a collision at a
+    def take_measured(self, consume) -> None:
+        """Hand what was recorded since the last call to ``consume(rows, samples)``, then remove
+        it from the buffers (so their memory does not grow with the run): every gas sample
+        (``SAMPLE_DTYPE`` records), and the collisions before the last of them as the kernel's
+        rows (:func:`records.log_rows`; a view of the buffer, valid during the call only); the
+        later collisions stay, as they belong to the interval after it (a collision at a
         sample's time comes after the sample)."""
         cnt = self.state.cnt
         samples = self.samples.take(self.samples.n)
         cnt[self.SAMPLE_BASE] += len(samples)
-        if len(samples) == 0:
-            return self.log.take(0), samples
-        times = self.log.array[: self.log.n, LOG_TIME]
-        log = self.log.take(int(np.searchsorted(times, samples["time"][-1], side="left")))
+        n_rows = 0
+        if len(samples):
+            n_rows = int(np.searchsorted(self.log.array[: self.log.n, LOG_TIME], samples["time"][-1], side="left"))
+        consume(self.log.array[:n_rows], samples)
+        self.log.drop(n_rows)
         cnt[self.LOG_FILL] = self.log.n
-        return log, samples
 
     def measured(self):
         """``(log, samples, V_start)`` in the buffers (the measured window so far, unless

@@ -10,7 +10,6 @@ import pytest
 
 from granratchet_md.driver import CheckpointMismatch, load_checkpoint, save_checkpoint
 from granratchet_md.edmd import Stepper, run
-from granratchet_md.edmd import layout as L
 from granratchet_md.edmd.layout import STATE_LAYOUT
 from granratchet_md.edmd.cells import CELL_SIDE_FACTOR
 from granratchet_md.edmd.stepper import OverlapError, bath_epsilon, edmd_parameters

@@ -6,8 +6,7 @@ import numpy as np
 import pytest
 
 from granratchet_md.observables import Window, WindowStatistics, measure
-from granratchet_md.records import SAMPLE_DTYPE
-from granratchet_md.records import COLLISION_LOG_DTYPE
+from granratchet_md.records import COLLISION_LOG_DTYPE, SAMPLE_DTYPE, as_records, log_rows
 from granratchet_md.spec import Spec
 
 from .conftest import small_dict
@@ -78,7 +77,8 @@ def test_gas_only_result_has_null_object_keys():
 
 def test_a_window_added_in_chunks_gives_the_numbers_of_the_whole_window():
     """The statistics stream: the window handed over in uneven chunks (each with the collisions
-    before its last sample) gives bit-identical summaries, P(V), W and kept logs."""
+    before its last sample, as records or as the kernels' rows) gives bit-identical summaries,
+    P(V), W and kept logs."""
     spec = Spec.from_dict(small_dict())
     log, V, _, samples = synthetic(n_jumps=3000)
     whole = measure(spec, log, samples, Window(10.0, 110.0, V[0]))
@@ -88,6 +88,10 @@ def test_a_window_added_in_chunks_gives_the_numbers_of_the_whole_window():
         part = samples[a:b]
         lo = -np.inf if a == 0 else samples["time"][a - 1]
         rows = log[(log["time"] >= lo) & (log["time"] < part["time"][-1])]
+        if a % 2:                    # the kernels' rows: the records' fields as float64 columns
+            rows = log_rows(rows)
+            np.testing.assert_array_equal(as_records(rows, COLLISION_LOG_DTYPE), log[(log["time"] >= lo)
+                                                                                    & (log["time"] < part["time"][-1])])
         chunked.add(rows, part, V[0] if a == 0 else None)
     r = chunked.measurement()
     assert r.summary == whole.summary
