@@ -122,3 +122,23 @@ def test_a_step_onto_a_rung_whose_ingredient_is_absent_is_unexplained_only_beyon
     assert unexplained_sentence([point], ("eta_gas",)).startswith("Unexplained: none (of 1 steps")
 
 
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_the_contact_layer_context_is_each_quantity_over_its_equilibrium_value_minus_one(side):
+    """The layer's sizes (validation.causes.measure) vanish in an elastic equilibrium: contact
+    density at Enskog's flat-wall value, layer temperature T_g, half the layer leaving; each
+    departure is signed, and a quantity no run reports is None."""
+    from granratchet_md.layer import wall_contact
+    from validation.causes import measure
+
+    phi = 0.05
+    at_rest = {f"contact_density_{side}": wall_contact(phi), f"layer_temperature_{side}": 1.0,
+               f"layer_leaving_fraction_{side}": 0.5}
+    names = (f"contact density {side}", f"layer temperature {side}", f"leaving share {side}")
+    assert [measure(n, {"a": [at_rest], "b": [], "phi": phi}) for n in names] == [0.0, 0.0, 0.0]
+    shuttle = {f"contact_density_{side}": 3.0 * wall_contact(phi), f"layer_temperature_{side}": 0.5,
+               f"layer_leaving_fraction_{side}": 0.625}
+    got = [measure(n, {"a": [shuttle], "b": [], "phi": phi}) for n in names]
+    assert got == pytest.approx([2.0, -0.5, 0.25], rel=1e-12)
+    assert all(measure(n, {"a": [{}], "b": [], "phi": phi}) is None for n in names)

@@ -85,9 +85,11 @@ def _kurtosis(summaries):
 
 def measure(name: str, context: dict):
     """The size (a fraction) of cause ``name`` at a point, or None where it cannot be measured.
-    ``contact density <side>`` and ``layer temperature <side>`` are signed: EDMD's contact
-    density over Enskog's flat-wall value 1 + 2 phi chi, minus 1, and the layer's temperature
-    over T_g, minus 1 (:mod:`granratchet_md.layer`).
+    ``contact density <side>``, ``layer temperature <side>`` and ``leaving share <side>`` are
+    signed: EDMD's contact density over Enskog's flat-wall value 1 + 2 phi chi, minus 1; the
+    layer's temperature over T_g, minus 1; the share of the layer's disks leaving the face over
+    its equilibrium value 1/2, minus 1 (``2 f - 1``: the layer's net outflow, 0 at an elastic face
+    in equilibrium; :mod:`granratchet_md.layer`).
 
     ``context``: the comparison's ``a``/``b`` summaries and the spec numbers ``M``, ``m``, ``N``,
     ``phi``, ``tau_b`` (:func:`validation.compare.compare_records`)."""
@@ -128,6 +130,9 @@ def measure(name: str, context: dict):
     if name.startswith("layer temperature "):
         t = _mean(a, f"layer_temperature_{name.split()[-1]}")
         return None if t is None else t - 1.0
+    if name.startswith("leaving share "):
+        f = _mean(a, f"layer_leaving_fraction_{name.split()[-1]}")
+        return None if f is None else 2.0 * f - 1.0
     raise KeyError(name)
 
 

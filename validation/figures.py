@@ -350,8 +350,10 @@ def contact_layer_figure(records, path) -> Path:
     """EDMD's contact layer over the right faces (alpha_2) at the Figs. 3-4 points, against
     alpha_2, one line per eps^2 (the simulation engines that report it: edmd, edmd_swap):
     left, the contact density over Enskog's flat-wall value 1 + 2 phi chi (log scale; 1 =
-    molecular chaos at Enskog's density); right, the layer's temperature over T_g. One standard
-    error; replicas averaged (:func:`validation.compare.combine`)."""
+    molecular chaos at Enskog's density); middle, the layer's temperature over T_g; right, the
+    share of the layer's disks leaving the face, against 1/(1 + alpha_2), what slow departures
+    from a fixed face without returns alone would give (docs/derivations.md, "What the layer is
+    made of"). One standard error; replicas averaged (:func:`validation.compare.combine`)."""
     from granratchet_md.layer import wall_contact
 
     from .compare import combine
@@ -361,15 +363,18 @@ def contact_layer_figure(records, path) -> Path:
         if is_figure_run(r) and r.summary.get("contact_density_right") is not None:
             key = (r.engine, float(f"{r.spec.mass_ratio:.6g}"))
             runs.setdefault(key, {}).setdefault(r.spec.object.restitution_right, []).append(r)
-    fig, (left, right) = plt.subplots(1, 2, figsize=(10.8, 3.8))
+    fig, (left, right, leaving) = plt.subplots(1, 3, figsize=(14.4, 3.8))
     colours = plt.get_cmap("viridis")
     eps_all = sorted({eps2 for _, eps2 in runs}, reverse=True)
     for (engine, eps2), by_alpha in sorted(runs.items(), key=lambda kv: (kv[0][0], -kv[0][1])):
         colour = colours(eps_all.index(eps2) / max(len(eps_all) - 1, 1))
         alphas = sorted(by_alpha)
         wall = [wall_contact(by_alpha[a][0].spec.gas.packing_fraction) for a in alphas]
-        for ax, key, scale in ((left, "contact_density_right", wall), (right, "layer_temperature_right", None)):
+        for ax, key, scale in ((left, "contact_density_right", wall), (right, "layer_temperature_right", None),
+                               (leaving, "layer_leaving_fraction_right", None)):
             est = [combine([r.summary for r in by_alpha[a]], key, engine) for a in alphas]
+            if any(e is None for e in est):          # a run from before the layer counted its leaving disks
+                continue
             ys = [e.value / (scale[i] if scale else 1.0) for i, e in enumerate(est)]
             es = [e.err / (scale[i] if scale else 1.0) for i, e in enumerate(est)]
             ax.errorbar(alphas, ys, yerr=es, fmt="-o" if engine == "edmd" else "--s", ms=4, capsize=2,
@@ -380,9 +385,14 @@ def contact_layer_figure(records, path) -> Path:
     left.set_yscale("log")
     left.axhline(1.0, color="0.6", lw=0.8)
     right.axhline(1.0, color="0.6", lw=0.8)
+    alphas = np.linspace(0.05, 1.0, 50)
+    leaving.plot(alphas, 1.0 / (1.0 + alphas), color="0.5", lw=1.0, ls=":", label="1/(1 + alpha_2)")
+    leaving.axhline(0.5, color="0.6", lw=0.8)
     left.set_ylabel("contact density / Enskog's flat-wall value", fontsize=8)
     right.set_ylabel("layer temperature / T_g", fontsize=8)
-    for ax in (left, right):
+    leaving.set_ylabel("share of the layer's disks leaving the face", fontsize=8)
+    leaving.legend(fontsize=7, frameon=False)
+    for ax in (left, right, leaving):
         ax.set_xlabel("alpha_2 (restitution of the right faces)")
     if runs:
         left.legend(fontsize=7, frameon=False)

@@ -47,9 +47,9 @@ INGREDIENTS = {
 #: |kurtosis/3 - 1| of the gas, M/(N m) (the centre-of-mass noise and the feedback of a finite
 #: gas scale with it), chi_wall - 1 at contact (Enskog), and for EDMD the rung's own
 #: recollision fraction and its contact layer per side (contact density over Enskog's, layer
-#: temperature over T_g, each minus 1)
+#: temperature over T_g, the share of the layer's disks leaving the face over 1/2, each minus 1)
 LAYER_CONTEXT = ("contact density left", "contact density right", "layer temperature left",
-                 "layer temperature right")
+                 "layer temperature right", "leaving share left", "leaving share right")
 CONTEXT = {"dsmc_rest": ("gas shape",), "dsmc_test": ("finite N",), "dsmc": ("finite N",),
            "dsmc_enskog": ("density",), "edmd_swap": ("recollisions",) + LAYER_CONTEXT,
            "edmd": ("recollisions",) + LAYER_CONTEXT}

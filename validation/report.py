@@ -273,8 +273,9 @@ CAPTIONS = {
        for obs in ("eta_gas", "mean_V_gas")},
     "contact_layer.png": ("The contact layer", "EDMD's disks within 0.1 sigma of the right faces (restitution "
                           "alpha_2) at the Figs. 3-4 points: their density at contact over Enskog's flat-wall "
-                          "value 1 + 2 phi chi (which dsmc_enskog assumes) and their temperature over T_g; "
-                          "docs/derivations.md, 'The contact layer'"),
+                          "value 1 + 2 phi chi (which dsmc_enskog assumes), their temperature over T_g and "
+                          "the share of them leaving the face (1/2 at an elastic face; 1/(1 + alpha_2) from "
+                          "slow departures alone); docs/derivations.md, 'The contact layer'"),
     "ladder_map.png": ("The ladder on the regime map", "one panel per step of the ladder at the map points: green "
                        "where the step lies within 3 errors in eta_gas, <V>_gas and the collision rate, red where "
                        "not; x = log10(tau_b/tau_dd), y = log10(tau_dr0/tau_b), the paper's regime boundaries"),
