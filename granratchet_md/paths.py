@@ -109,6 +109,9 @@ def integrate_paths(grid, u_grid, u_variance, log, V_now, reaction, cut, fine_st
     t_a = np.full(K, grid[0])      # start of each object's current segment ...
     a = V_now - u_grid[0]          # ... and W there
     dt = np.empty(K)
+    bin_now = np.empty(K, np.int64)    # each V's bin on the fine lattice, floor(V / fine_step)
+    for k in range(K):
+        bin_now[k] = np.int64(math.floor(V_now[k] / fine_step))
     acc = np.zeros((N_MOMENTS, K))
     bad = 0
     j = 0
@@ -124,11 +127,12 @@ def integrate_paths(grid, u_grid, u_variance, log, V_now, reaction, cut, fine_st
             V_before, V_after, u = log[j, LOG_V_BEFORE], log[j, LOG_V_AFTER], log[j, LOG_U]
             V = V_now[k]
             _segment(acc, k, V, a[k], V - u, time - t_a[k])
-            hist[int(math.floor(V / fine_step)) - hist_lo] += time - t_a[k]
+            hist[bin_now[k] - hist_lo] += time - t_a[k]
             if abs(V_before - V) > 1e-9 * (1.0 + abs(V)):
                 bad += 1
-            jump_keys[j] = ((np.int64(math.floor(V_before / fine_step)) + JUMP_KEY_OFFSET) * JUMP_KEY_SCALE
-                            + np.int64(math.floor(V_after / fine_step)) + JUMP_KEY_OFFSET)
+            bin_before = bin_now[k] if V_before == V else np.int64(math.floor(V_before / fine_step))
+            bin_now[k] = np.int64(math.floor(V_after / fine_step))
+            jump_keys[j] = (bin_before + JUMP_KEY_OFFSET) * JUMP_KEY_SCALE + bin_now[k] + JUMP_KEY_OFFSET
             every += 1
             if log[j, LOG_APPROACH] > cut:
                 kept += 1
@@ -146,7 +150,7 @@ def integrate_paths(grid, u_grid, u_variance, log, V_now, reaction, cut, fine_st
             t_a[k] = g1
             a[k] = V_now[k] - u1
         for k in range(K):
-            hist[int(math.floor(V_now[k] / fine_step)) - hist_lo] += dt[k]
+            hist[bin_now[k] - hist_lo] += dt[k]
             sv, cv = neumaier(sv, cv, acc[M1, k])
             sv2, cv2 = neumaier(sv2, cv2, acc[M2, k])
         width = g1 - grid[i]
