@@ -16,9 +16,11 @@ rms error of eta_gas over the repeats and
   table the same from a straight-line fit of the stepping time against the object collisions
   over every K (:func:`object_cost_fit`).
 
-With ``--split`` the first and the last K also run once more each, in fresh processes, driven
-chunk by chunk here so that the stepping time splits into the kernel's and the window
-statistics' (:func:`split_times`); the object collision's cost is then given for each part.
+With ``--split`` the first and the last K also run ``--repeat`` times more each, alternating in
+one fresh process (their ratio against a baseline run beside it, not an hour apart), driven
+chunk by chunk so that the stepping time splits into the kernel's and the window statistics'
+(:func:`split_times`); the object collision's cost is then given for each part from the
+medians.
 
     python benchmarks/dsmc_test_objects.py [--objects 1 16 64 256 1024] [--duration 4e4] [--repeat 1]
         [--keep-logs] [--json] [--split]
@@ -86,15 +88,35 @@ def split_times(objects: int, duration: float, seed: int = 1) -> dict:
             "object_collisions": counters["object_collisions"]}
 
 
-def split_report(first: dict, last: dict) -> str:
-    """The object collision's cost in each part, from two :func:`split_times` runs."""
-    per_dd = first["kernel"] / first["collisions"]
-    extra = last["object_collisions"] - first["object_collisions"]
-    kernel = (last["kernel"] - first["kernel"]) / extra
-    stats = (last["statistics"] - first["statistics"]) / extra
-    return (f"split K = {first['objects']} -> {last['objects']}: kernel {first['kernel']:.2f} -> {last['kernel']:.2f} s, "
-            f"window statistics {first['statistics']:.2f} -> {last['statistics']:.2f} s, final measurement "
-            f"{last['measurement']:.2f} s; per object collision: kernel {kernel * 1e9:.0f} ns "
+def split_pair(first: int, last: int, duration: float, repeat: int) -> list:
+    """:func:`split_times` of K = ``first`` and ``last``, alternating, ``repeat`` times each, in
+    this process (compiled once, before)."""
+    split_times(first, 200.0)
+    return [split_times(k, duration) for _ in range(repeat) for k in (first, last)]
+
+
+def split_report(runs: list) -> str:
+    """The object collision's cost in each part, from the medians of :func:`split_pair`'s runs
+    (every run's seconds printed)."""
+    by_k = {}
+    for r in runs:
+        by_k.setdefault(r["objects"], []).append(r)
+    (k1, rs1), (k2, rs2) = by_k.items()
+    med = {(k, part): statistics.median(r[part] for r in rs) for k, rs in by_k.items()
+           for part in ("kernel", "statistics", "measurement")}
+    per_dd = med[k1, "kernel"] / rs1[0]["collisions"]
+    extra = rs2[0]["object_collisions"] - rs1[0]["object_collisions"]
+    kernel = (med[k2, "kernel"] - med[k1, "kernel"]) / extra
+    stats = (med[k2, "statistics"] - med[k1, "statistics"]) / extra
+    def seconds(rs, part):
+        return " ".join(f"{r[part]:.2f}" for r in rs)
+
+    every = "; ".join(f"K = {k}: kernel {seconds(rs, 'kernel')} s, statistics {seconds(rs, 'statistics')} s"
+                      for k, rs in by_k.items())
+    return (f"split K = {k1} -> {k2} ({len(rs1)} runs each, alternating in one process; {every}): medians "
+            f"kernel {med[k1, 'kernel']:.2f} -> {med[k2, 'kernel']:.2f} s, window statistics "
+            f"{med[k1, 'statistics']:.2f} -> {med[k2, 'statistics']:.2f} s, final measurement "
+            f"{med[k2, 'measurement']:.2f} s; per object collision: kernel {kernel * 1e9:.0f} ns "
             f"({kernel / per_dd:.2f} disk-disk collisions of {per_dd * 1e9:.0f} ns), statistics {stats * 1e9:.0f} ns "
             f"({stats / per_dd:.2f}), together {(kernel + stats) / per_dd:.2f}")
 
@@ -107,15 +129,15 @@ def main(argv=None):
     ap.add_argument("--json", action="store_true", help="one JSON object per run per line")
     ap.add_argument("--keep-logs", action="store_true", help="keep the collision log and series (on disk)")
     ap.add_argument("--split", action="store_true", help="split the stepping time into kernel and statistics")
-    ap.add_argument("--split-one", type=int, help=argparse.SUPPRESS)   # the child of --split
+    ap.add_argument("--split-pair", type=int, nargs=2, help=argparse.SUPPRESS)   # the child of --split
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)   # the child: one run of K objects
     ap.add_argument("--seed", type=int, default=1, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.one is not None:
         print(json.dumps(measure(args.one, args.duration, args.keep_logs, args.seed)))
         return
-    if args.split_one is not None:
-        print(json.dumps(split_times(args.split_one, args.duration)))
+    if args.split_pair is not None:
+        print(json.dumps(split_pair(*args.split_pair, args.duration, args.repeat)))
         return
     measure(1, 200.0)                                            # compile once, in the parent
     rows = {}
@@ -156,11 +178,10 @@ def main(argv=None):
     if len(rows) >= 3:
         print(object_cost_fit(rows))
     if args.split and len(args.objects) >= 2:
-        parts = [json.loads(subprocess.run([sys.executable, __file__, "--split-one", str(k), "--duration",
-                                            str(args.duration)], capture_output=True, text=True,
-                                           check=True).stdout.strip().splitlines()[-1])
-                 for k in (args.objects[0], args.objects[-1])]
-        print(split_report(*parts))
+        out = subprocess.run([sys.executable, __file__, "--split-pair", str(args.objects[0]), str(args.objects[-1]),
+                              "--duration", str(args.duration), "--repeat", str(args.repeat)],
+                             capture_output=True, text=True, check=True)
+        print(split_report(json.loads(out.stdout.strip().splitlines()[-1])))
 
 
 def object_cost_fit(rows) -> str:

@@ -83,18 +83,17 @@ def test_the_gas_frame_is_compared_where_the_runs_have_it():
 def test_a_differing_point_gives_the_sizes_of_its_pairs_causes_and_judges_nothing_by_them():
     """master vs dsmc differs by 10 % of T_r: "differs" whatever the measured causes (M/(N m) =
     0.25 or 0.01 is context, largest first), "agrees" when it passes."""
-    from validation.causes import AGREES, DIFFERS, classify
+    from validation.causes import AGREES, DIFFERS
 
     sim = [summary(T_r_gas=1.10, T_r_gas_err=0.01, T_g=1.0, T_g_err=0.001, tau_dr0=1e4)]
     theory = [summary(T_r_gas=1.00, T_g=1.0, tau_dr0=1e4)]
     context = {"M": 100.0, "m": 1.0, "N": 400, "phi": 0.02, "tau_b": 100.0}
     c = compare(theory, sim, "master", "dsmc", context=context)
-    verdict, causes = classify(c)
-    assert not c.passed and verdict == DIFFERS and causes[0] == ("finite N", 0.25)
+    assert not c.passed and c.verdict == DIFFERS and c.causes[0] == ("finite N", 0.25)
     c = compare(theory, sim, "master", "dsmc", context={**context, "N": 10000})
-    assert classify(c)[0] == DIFFERS and dict(classify(c)[1])["finite N"] == 0.01
+    assert c.verdict == DIFFERS and dict(c.causes)["finite N"] == 0.01
     close = compare(theory, [summary(T_r_gas=1.0, T_r_gas_err=0.01)], "master", "dsmc", context=context)
-    assert classify(close)[0] == AGREES
+    assert close.verdict == AGREES
 
 
 def test_a_step_onto_a_rung_whose_ingredient_is_absent_is_unexplained_only_beyond_its_errors():

@@ -109,3 +109,32 @@ def test_only_systems_an_n_sweep_ran_are_fitted():
     (lim,) = limits_from_records(swept)
     assert lim["n_disks"] == [100, 200] and lim["limit"]["mean_V_gas"] == pytest.approx(0.1)
     assert lim["records"] == [column[1]]
+
+
+def test_limit_is_an_n_sweep_stored_like_any_other(tmp_path, capsys):
+    """`granratchet limit ... -o DIR` stores its runs as a sweep (one point per N, labelled
+    gas.n_disks, seeded as every sweep is), a rerun finds them stored and runs nothing, and the
+    stored runs give the same fit as validate's limits (validation.limit.limits_from_records)."""
+    from validation.limit import limit_sweep, limits_from_records
+    from validation.store import load_runs
+    from validation.sweep import run_seed
+
+    spec = load_spec(HEAVY).replace({"run.duration": 2.0e4})
+    path = tmp_path / "heavy.toml"
+    path.write_text(spec.to_toml())
+    args = ["limit", str(path), "--engine", "dsmc", "--n-disks", "100", "200", "--json", "--workers", "2",
+            "--quiet", "-o", str(tmp_path / "runs")]
+    assert main(args) == 0
+    first = json.loads(capsys.readouterr().out)
+    records, errors, manifests = load_runs(tmp_path / "runs")
+    assert not errors and [m["name"] for m in manifests] == ["limit"]
+    sweep = limit_sweep(spec, "dsmc", [200, 100])
+    assert sorted(r.label["gas.n_disks"] for r in records) == [100, 200]
+    assert {r.seed for r in records} == {run_seed(spec.run.seed, p.key, 0) for p in sweep.points}
+    assert len({r.seed for r in records}) == 2          # each N its own stream
+    stamps = sorted(p.stat().st_mtime_ns for p in (tmp_path / "runs").rglob("r0.json"))
+    assert main(args) == 0                               # everything stored: nothing runs again
+    assert json.loads(capsys.readouterr().out) == first
+    assert sorted(p.stat().st_mtime_ns for p in (tmp_path / "runs").rglob("r0.json")) == stamps
+    (fitted,) = limits_from_records(records)
+    assert fitted["limit"]["eta_gas"] == pytest.approx(first["limit"]["eta_gas"], rel=1e-12)

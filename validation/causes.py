@@ -19,9 +19,9 @@ point from the runs' own summaries and the spec:
   when the gas has few disks);
 * ``density``: chi - 1 = 2 phi g(sigma), the excess of the contact density over the dilute gas.
 
-Verdict (:func:`classify`): "agrees" when the comparison passes (:mod:`validation.compare`),
-"differs" when it does not; the causes' sizes are reported beside it as context and judge
-nothing (a rule "a cause at least half the deviation explains it" compared numbers of
+Verdict (``Comparison.verdict``): "agrees" when the comparison passes (:mod:`validation.compare`),
+"differs" when it does not; the causes' sizes (``Comparison.causes``, :func:`measured_causes`)
+are reported beside it as context and judge nothing (a rule "a cause at least half the deviation explains it" compared numbers of
 different kinds: docs/validation.md). Which ingredient makes which part of a deviation is
 measured by the ladder's controlled steps (:mod:`validation.ladder`), and "unexplained" is a
 step that its rung's mechanism cannot produce there (:data:`validation.ladder.ABSENT`).
@@ -136,14 +136,14 @@ def measure(name: str, context: dict):
     raise KeyError(name)
 
 
-def classify(comparison) -> tuple[str, list]:
-    """(verdict, causes) of a comparison: "agrees" or "differs" (the comparison's pass), and the
-    (name, size) of the pair's measured causes, largest first (context, not a verdict)."""
-    pair = PAIR_BY_ENGINES.get((comparison.engine_a, comparison.engine_b))
+def measured_causes(engine_a: str, engine_b: str, context: dict) -> list:
+    """The (name, size) of the measured causes of pair (a, b) at a point (:data:`PAIRS`;
+    ``context`` as for :func:`measure`), largest first: context, not a verdict."""
+    pair = PAIR_BY_ENGINES.get((engine_a, engine_b))
     names = pair.causes if pair is not None else ()
-    causes = [(n, v) for n in names if (v := measure(n, comparison.context)) is not None]
+    causes = [(n, v) for n in names if (v := measure(n, context)) is not None]
     causes.sort(key=lambda c: -c[1])
-    return (AGREES if comparison.passed else DIFFERS), causes
+    return causes
 
 
 def format_causes(causes, limit: int = 3) -> str:

@@ -72,12 +72,15 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_regime_map(args) -> int:
-    from .regime_map import load_map, run_map
+    from .regime_map import load_map, restrict, run_map
 
-    sweep, _ = load_map(args.map)
+    if args.engines:                       # they replace the file's: the map is built for them
+        sweep, pairs = load_map(args.map, engines=usable_engines(_requested(args, ())))
+    else:
+        sweep, pairs = load_map(args.map)
+        sweep, pairs = restrict(sweep, pairs, usable_engines(sweep.engines))
     writable_dir(args.out, "-o")
-    outcome = run_map(args.map, args.out, engines=usable_engines(_requested(args, sweep.engines)),
-                      keep_logs=args.keep_logs, **_sweep_kwargs(args))
+    outcome = run_map(sweep, pairs, args.out, keep_logs=args.keep_logs, **_sweep_kwargs(args))
     print((outcome.out_dir / "regime_map.md").read_text())
     return _finish(outcome, "regime map")
 
@@ -98,7 +101,7 @@ def cmd_validate(args) -> int:
     # the preset's own engines unless asked (its maps run more rungs than its figures)
     engines = usable_engines(_requested(args, preset["engines"])) if args.engines else None
     writable_dir(args.out, "-o")
-    from .compare import format_pair_summary
+    from .tables import format_pair_summary
 
     index, outcomes, analysis = validate(args.preset, args.out, engines=engines, keep_logs=args.keep_logs,
                                          **_sweep_kwargs(args))
@@ -117,11 +120,10 @@ def cmd_limit(args) -> int:
     engine = usable_engines([args.engine])[0]
     if args.workers is not None and args.workers < 1:
         raise SpecError("--workers", "must be a positive integer")
-    spec = load_spec(args.spec)
-    if args.seed is not None:
-        spec = spec.replace("run.seed", args.seed)
-    result = limit(spec, engine, args.n_disks, workers=args.workers, scheduler=args.scheduler,
-                   progress=False if args.quiet else None)
+    if args.out is not None:
+        writable_dir(args.out, "-o")
+    result = limit(load_spec(args.spec), engine, args.n_disks, out_dir=args.out, base_seed=args.seed,
+                   workers=args.workers, scheduler=args.scheduler, progress=False if args.quiet else None)
     print(json.dumps(jsonable(result), allow_nan=False) if args.json else format_limit(result))
     return 0
 
@@ -132,7 +134,10 @@ def register_limit(subparsers) -> None:
     p.add_argument("--engine", required=True, help=f"one of {', '.join(ENGINES)}")
     p.add_argument("--n-disks", type=int, nargs="+", required=True, metavar="N", help="two or more disk numbers")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
-    p.add_argument("--seed", type=int, help="override run.seed (every N runs with it)")
+    p.add_argument("--seed", type=int, help="base seed of the N sweep (default: run.seed); each N's seed is "
+                   "drawn from it as in every sweep")
+    p.add_argument("-o", "--out", metavar="DIR", help="store the runs there as a sweep (a rerun skips those "
+                   "stored); default: a temporary directory")
     p.add_argument("--workers", type=int, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask cluster, e.g. tcp://host:8786")
     p.add_argument("--quiet", action="store_true", help="no progress lines")

@@ -22,7 +22,7 @@ Verdict rule (stated once, used by the table, the regime map and the report):
   ``(T_r/M)^(3/2)`` for ``xi`` and ``|value|`` for ``T_r``, ``T_g``, ``eta`` and the collision
   rates. The relative difference reported is ``d / scale``.
 * Each pair of engines tests one assumption (:data:`validation.causes.PAIRS`); each point
-  gives the measured sizes of what can break it (:func:`validation.causes.classify`) as context.
+  gives the measured sizes of what can break it (:attr:`Comparison.causes`) as context.
 * An observable passes when ``|d| <= Z_MAX * sigma`` with ``Z_MAX = 3``; a pair passes when
   every compared observable passes (with six observables a true agreement fails by chance
   with probability ~1.6 %).
@@ -32,11 +32,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from itertools import combinations
 
-from granratchet_md.engines import ENGINES, display_rank, is_simulation, systematic
+from granratchet_md.engines import display_rank, is_simulation, systematic
 
-from .causes import AGREES, PAIRS, assumption, classify, format_causes
+from .causes import AGREES, DIFFERS, PAIRS, assumption, measured_causes
 
 #: Observables compared, in table order (keys of the RunResult summary; errors under "<key>_err").
 OBSERVABLES = ("mean_V_gas", "T_r_gas", "xi", "T_g", "eta_gas", "collision_rate")
@@ -92,6 +93,17 @@ class Comparison:
     @property
     def pair(self) -> str:
         return f"{self.engine_a} vs {self.engine_b}"
+
+    @property
+    def verdict(self) -> str:
+        """"agrees" when the comparison passes, else "differs" (:mod:`validation.causes`)."""
+        return AGREES if self.passed else DIFFERS
+
+    @cached_property
+    def causes(self) -> list:
+        """The (name, size) of the pair's measured causes at the point, largest first: context,
+        not a verdict (:func:`validation.causes.measured_causes`, computed once)."""
+        return measured_causes(self.engine_a, self.engine_b, self.context)
 
 
 def combine(summaries: list, key: str, engine: str) -> Estimate | None:
@@ -234,7 +246,7 @@ def pair_summary(comparisons) -> list:
         groups.setdefault(c.pair, []).append(c)
     out = []
     for pair, group in groups.items():
-        verdicts = [classify(c)[0] for c in group]
+        verdicts = [c.verdict for c in group]
         with_rows = [c for c in group if c.rows]
         worst = max(with_rows, key=lambda c: abs(c.worst.z), default=None)
         out.append(PairSummary(pair, assumption(group[0].engine_a, group[0].engine_b), len(group),
@@ -242,55 +254,3 @@ def pair_summary(comparisons) -> list:
     return out
 
 
-def estimate_text(estimate: Estimate, engine: str) -> str:
-    """``value ± err``; a theory value shows its systematic allowance instead of a zero error."""
-    if is_simulation(engine):
-        return f"{estimate.value:.4g} ± {estimate.err:.2g}"
-    return f"{estimate.value:.4g} (allowance {systematic(engine):.0%})"
-
-
-def format_pair_summary(comparisons) -> str:
-    """Markdown table: per engine pair, the assumption, the points that agree and differ, the
-    worst deviation."""
-    lines = ["| pair | tests | agrees | differs | worst observable | at point | a | b | z | relative |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
-    for p in pair_summary(comparisons):
-        head = f"| {p.pair} | {p.assumption} | {p.agrees} | {p.differs} "
-        w, c = p.worst_row, p.worst
-        if w is None:
-            lines.append(head + "| - | | | | | |")
-            continue
-        lines.append(head + f"| {w.observable} | {format_label(c.label)} | {estimate_text(w.a, c.engine_a)} "
-                     f"| {estimate_text(w.b, c.engine_b)} | {w.z:+.2f} | {w.relative:+.2%} |")
-    return "\n".join(lines + ["", thresholds_text()])
-
-
-def format_table(comparisons) -> str:
-    """Markdown table: one line per comparison with its verdict, worst observable and the
-    measured sizes of its pair's causes."""
-    lines = ["| pair | point | verdict | worst observable | a | b | z | relative | causes' sizes there |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    for c in comparisons:
-        w = c.worst
-        if w is None:
-            lines.append(f"| {c.pair} | {format_label(c.label)} | no common observable | | | | | | |")
-            continue
-        verdict, causes = classify(c)
-        lines.append(
-            f"| {c.pair} | {format_label(c.label)} | {verdict} | {w.observable} "
-            f"| {estimate_text(w.a, c.engine_a)} | {estimate_text(w.b, c.engine_b)} | {w.z:+.2f} "
-            f"| {w.relative:+.2%} | {format_causes(causes)} |")
-    lines.append("")
-    lines.append(thresholds_text())
-    return "\n".join(lines)
-
-
-def thresholds_text() -> str:
-    """The verdict rule in one paragraph (printed under every table)."""
-    allowances = ", ".join(f"{e.name} {e.systematic:.0%}" for e in ENGINES.values() if e.systematic)
-    return (f"Pass: |a - b| <= {Z_MAX:g} sigma for every observable, sigma^2 = err_a^2 + err_b^2 + "
-            f"sys_a^2 + sys_b^2; theory engines have err = 0 and a systematic allowance of "
-            f"({allowances}) of the observable's scale (sqrt(T_r/M) for mean_V, (T_r/M)^1.5 for xi, "
-            f"|value| otherwise); simulations have none. Relative = (a - b) / scale. Beside each "
-            f"point, the measured sizes of what can break the pair's assumption (validation.causes): "
-            f"context, not a verdict; the ladder's steps say which ingredient makes a deviation.")

@@ -11,15 +11,21 @@ least squares in x = 1/N with the runs' standard errors; the intercept ``a`` and
 the limit, chi^2 (with N_points - 2 degrees of freedom) says whether the 1/N law describes the
 runs.
 
-The same fit serves stored sweeps (:func:`limits_from_records`): validate's ``limit`` sweeps
-rerun Figs. 3-4 points at other N, and the report compares each limit with master
-(:func:`limit_comparisons`, :func:`every_comparison`).
+``granratchet limit`` is an N sweep (:func:`limit_sweep`) run and stored like any other
+(:func:`validation.runner.run_sweep`; seeds from the sweep's base seed, so each N has its own
+stream) and fitted from its stored runs. The same fit serves every stored sweep
+(:func:`limits_from_records`): validate's ``limit`` sweeps rerun Figs. 3-4 points at other N,
+and the report compares each limit with master (:func:`limit_comparisons`,
+:func:`every_comparison`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import json
 import math
-import sys
+import tempfile
+from pathlib import Path
 
 import numpy as np
 
@@ -28,7 +34,9 @@ from granratchet_md.spec import SpecError, load_spec
 
 from .compare import combine, compare, compare_records
 from .identity import size_free_key
-from .runner import execute_run, open_executor, warm_up
+from .runner import run_sweep
+from .store import load_runs, record_paths
+from .sweep import Point, Sweep
 
 #: the keys fitted (contract: at least these), then the lab-frame ones for comparison
 LIMIT_KEYS = ("mean_V_gas", "T_r_gas", "eta_gas", "T_g", "collision_rate", "mean_V", "T_r", "eta")
@@ -60,30 +68,42 @@ def fit_inverse_n(n_disks, values, errors) -> dict:
     return {"a": float(a), "a_err": a_err, "b": float(b), "b_err": b_err, "chi2": chi2, "dof": len(y) - 2}
 
 
-def limit(spec, engine: str, n_disks, *, workers=None, scheduler=None, progress=None) -> dict:
-    """Run ``engine`` on ``spec`` at each of ``n_disks`` and fit every key of LIMIT_KEYS.
-
-    Returns the JSON object of ``granratchet limit``: ``n_disks``, ``runs`` (the summaries),
-    ``limit`` (``{key: a, key_err: error}``), ``slope`` (b and its error), ``chi2`` and ``dof``.
-    """
+def limit_sweep(spec, engine: str, n_disks, base_seed: int | None = None) -> Sweep:
+    """The N sweep of ``spec``: one point per N of ``n_disks`` (label ``gas.n_disks``,
+    :func:`spec_at`), run once by ``engine``, seeded from ``base_seed`` (None: ``run.seed``) as
+    every sweep is (:func:`validation.sweep.run_seed`)."""
     spec = load_spec(spec)
     n_disks = sorted(int(n) for n in n_disks)
     if len(n_disks) < 2 or len(set(n_disks)) != len(n_disks) or n_disks[0] < 2:
         raise SpecError("--n-disks", f"needs at least two different disk numbers >= 2, got {n_disks}")
-    specs = [spec_at(spec, n) for n in n_disks]
-    seed = spec.run.seed
-    with open_executor(workers, scheduler) as executor:
-        warm_up([(specs[0], engine)])
-        futures = [executor.submit(execute_run, s, engine, seed) for s in specs]
-        outcomes = []
-        for n, future in zip(n_disks, futures):
-            outcome = future.result()
-            if outcome["status"] != "ok":
-                raise RuntimeError(f"{engine} at N = {n} failed: {outcome['error']}")
-            outcomes.append(outcome["result"])
-            if progress is not False:
-                print(f"limit: N = {n} done ({outcome['wall_seconds']:.1f} s)", file=sys.stderr)
-    runs = [r.summary_dict() for r in outcomes]
+    base_seed = spec.run.seed if base_seed is None else int(base_seed)
+    points = tuple(Point(label={"gas.n_disks": n}, spec=spec_at(spec, n)) for n in n_disks)
+    return Sweep(name="limit", points=points, engines=(engine,), base_seed=base_seed,
+                 definition={"limit": {"engine": engine, "n_disks": n_disks}, "base": spec.to_dict()})
+
+
+def limit(spec, engine: str, n_disks, *, out_dir=None, base_seed=None, workers=None, scheduler=None,
+          progress=None) -> dict:
+    """Run ``engine`` on ``spec`` at each of ``n_disks`` (:func:`limit_sweep`) and fit every key of
+    LIMIT_KEYS from the stored runs.
+
+    ``out_dir``: where the runs are stored (a rerun skips those already there; None: a temporary
+    directory, removed after the fit). Returns the JSON object of ``granratchet limit``:
+    ``engine``, ``n_disks``, ``runs`` (the summaries), ``limit`` (``{key: a, key_err: error}``),
+    ``slope`` (b and its error), ``chi2`` and ``dof``.
+    """
+    sweep = limit_sweep(spec, engine, n_disks, base_seed)
+    with contextlib.ExitStack() as stack:
+        where = Path(out_dir) if out_dir is not None else Path(
+            stack.enter_context(tempfile.TemporaryDirectory(prefix="granratchet-limit-")))
+        outcome = run_sweep(sweep, where, workers=workers, scheduler=scheduler, progress=progress)
+        for point, _, replica in outcome.failed:
+            error = json.loads(record_paths(where, point, engine, replica)[2].read_text())["error"]
+            raise RuntimeError(f"{engine} at N = {point.label['gas.n_disks']} failed: {error}")
+        records, _, _ = load_runs(where)
+    by_point = {r.spec_hash: r.summary for r in records if r.engine == engine}
+    runs = [by_point[p.key] for p in sweep.points]
+    n_disks = [p.spec.gas.n_disks for p in sweep.points]
     return {"engine": engine, "n_disks": n_disks, "runs": runs, **fit_runs(n_disks, runs)}
 
 

@@ -18,10 +18,11 @@ from pathlib import Path
 
 from granratchet_md.engines import available_engines, display_rank, is_simulation
 
-from . import figures, ladder, regime_map
+from . import figures, ladder
 from .analysis import analyse
-from .causes import AGREES, classify, format_causes
-from .compare import estimate_text, format_label, format_table, pair_summary, thresholds_text
+from .causes import AGREES, format_causes
+from .compare import format_label, pair_summary
+from .tables import estimate_text, format_table, map_table, thresholds_text
 from .identity import size_free_key
 
 STYLE = """
@@ -79,13 +80,12 @@ def verdict_section(comparisons) -> str:
                     "worst observable", "at point", "a vs b", "z", "relative"], rows, classes)
     differing = []
     for c in comparisons:
-        verdict, causes = classify(c)
-        if verdict == AGREES or c.worst is None:
+        if c.verdict == AGREES or c.worst is None:
             continue
         w = c.worst
-        differing.append([c.pair, format_label(c.label), verdict, w.observable,
+        differing.append([c.pair, format_label(c.label), c.verdict, w.observable,
                           f"{estimate_text(w.a, c.engine_a)} vs {estimate_text(w.b, c.engine_b)}",
-                          f"{w.z:+.2f}", f"{w.relative:+.2%}", format_causes(causes)])
+                          f"{w.z:+.2f}", f"{w.relative:+.2%}", format_causes(c.causes)])
     details = [[c.pair, format_label(c.label), r.observable, estimate_text(r.a, c.engine_a),
                 estimate_text(r.b, c.engine_b), f"{r.z:+.2f}", f"{r.relative:+.2%}", "pass" if r.passed else "FAIL"]
                for c in comparisons for r in c.rows]
@@ -185,8 +185,7 @@ def points_markdown(records, comparisons) -> str:
     def verdict_of(c):
         if c is None:
             return "-"
-        v, causes = classify(c)
-        return v if v == AGREES else f"{v} ({format_causes(causes, 2)})"
+        return c.verdict if c.verdict == AGREES else f"{c.verdict} ({format_causes(c.causes, 2)})"
 
     def theory_cells(spec):
         theory = theory_at.get(size_free_key(spec), {})
@@ -300,11 +299,11 @@ def write_files(analysis, directory) -> dict:
     for obs in ("eta_gas", "mean_V_gas"):
         files[f"ladder_{obs}.png"] = figures.ladder_figure(analysis.ladder, obs, directory / f"ladder_{obs}.png")
     files["contact_layer.png"] = figures.contact_layer_figure(analysis.records, directory / "contact_layer.png")
-    ladder_map = regime_map.plot_ladder_map(analysis.ladder, directory / "ladder_map.png")
+    ladder_map = figures.ladder_map_figure(analysis.ladder, directory / "ladder_map.png")
     if ladder_map is not None:
         files["ladder_map.png"] = ladder_map
     for i, m in enumerate(analysis.maps):
-        files[f"regime_map_{i}.png"] = regime_map.plot_map(m.points, m.pairs, m.comparisons,
+        files[f"regime_map_{i}.png"] = figures.regime_map_figure(m.points, m.pairs, m.comparisons,
                                                            directory / f"regime_map_{i}.png")
     files["ladder.json"] = directory / "ladder.json"
     files["ladder.json"].write_text(json.dumps(analysis.ladder, indent=1) + "\n")
@@ -344,7 +343,7 @@ def build_report(root, report_dir, analysis=None) -> Path:
         body.append("<h2>Regime map</h2>")
     for i, m in enumerate(analysis.maps):
         body.append(_figure(f"Regime map {m.directory.name}", files[f"regime_map_{i}.png"], MAP_CAPTION))
-        rows = regime_map.map_table(m.points, m.pairs, m.comparisons)
+        rows = map_table(m.points, m.pairs, m.comparisons)
         if rows:
             body.append(_table(list(rows[0]), [list(r.values()) for r in rows]))
         body.append("<details><summary>map comparisons, worst observable per point</summary><pre>"

@@ -19,7 +19,7 @@ import math
 from pathlib import Path
 
 from .analysis import analyse
-from .compare import format_pair_summary
+from .tables import format_pair_summary
 from .report import write_files
 
 

@@ -29,7 +29,7 @@ from granratchet_md.spec import load_spec
 
 from .figures import FIG3_MASS_RATIOS
 from .limit import spec_at
-from .regime_map import run_map
+from .regime_map import load_map, run_map
 from .regimes import spec_with_tau_b_over_tau_dd
 from .analysis import analyse
 from .report import build_report
@@ -193,7 +193,8 @@ def validate(preset, out_dir, *, engines=None, workers=None, scheduler=None, pro
                 + [(sweeps[0].points[0].spec, e) for m in maps for e in m["engines"]] if sweeps else [])
         options = {"executor": executor, "progress": progress, "warm": False, "stop": threading.Event()}
         parts = [threads.submit(run_sweep, sweep, out_dir / sweep.name, **options) for sweep in sweeps]
-        parts += [threads.submit(run_map, m, out_dir / m["name"], keep_logs=keep_logs, **options) for m in maps]
+        parts += [threads.submit(run_map, *load_map(m), out_dir / m["name"], keep_logs=keep_logs, **options)
+                  for m in maps]
         try:
             outcomes = [part.result() for part in parts]
         except KeyboardInterrupt:   # Ctrl-C reaches this thread only: stop the sweeps' threads too
