@@ -40,8 +40,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .paths import (COUNTS, COUNTS_ALL, COMP_V, COMP_V2, INT_V, INT_V2, JUMP_KEY_OFFSET, JUMP_KEY_SCALE, M1, M2, M3,
-                    N_COUNTS, N_MOMENTS, RECOLLISIONS, W1, W2, fine_index, integrate_paths, scan_log)
+from .paths import (COUNTS, COUNTS_ALL, COUNTS_RIGHT, COMP_V, COMP_V2, INT_V, INT_V2, JUMP_KEY_OFFSET, JUMP_KEY_SCALE,
+                    M1, M2, M3, N_COUNTS, N_MOMENTS, RECOLLISIONS, RECOLLISIONS_RIGHT, W1, W2, fine_index,
+                    integrate_paths, scan_log)
 from .geometry import Body
 from .layer import N_SERIES as N_LAYER_SERIES
 from .layer import interval_series, layer_summary, layer_thickness
@@ -393,10 +394,20 @@ class WindowStatistics:
             stats["recollision_fraction"] = jackknife(
                 lambda r, c: r / c, blocks[rate_row + RECOLLISIONS], blocks[rate_row + COUNTS],
                 means=[float(self.totals[RECOLLISIONS]), float(self.totals[COUNTS])])
+        # per side (records.LAYER_SIDES): the right faces' rows, the left faces' the rest
+        right = [(blocks[rate_row + row], float(self.totals[row])) for row in (COUNTS_RIGHT, RECOLLISIONS_RIGHT)]
+        total = [(blocks[rate_row + row], float(self.totals[row])) for row in (COUNTS, RECOLLISIONS)]
+        sides = {"right": right, "left": [(b - b_right, t - t_right) for (b, t), (b_right, t_right) in zip(total, right)]}
+        for side, ((count_blocks, count), (again_blocks, again)) in sides.items():
+            stats[f"collision_rate_{side}"] = (count / scale, block_average(count_blocks / K)[1])
+            if count:
+                stats[f"recollision_fraction_{side}"] = jackknife(lambda r, c: r / c, again_blocks, count_blocks,
+                                                                  means=[again, count])
         summary = {}
         for key, (value, err) in stats.items():
             summary[key], summary[f"{key}_err"] = value, err
-        summary.setdefault("recollision_fraction", None)
+        for key in ("recollision_fraction", "recollision_fraction_left", "recollision_fraction_right"):
+            summary.setdefault(key, None)
         every = int(self.totals[COUNTS_ALL])
         summary["recollision_fraction_all"] = int(self.totals[N_COUNTS]) / every if every else None
         summary["collision_cut"] = self.cut

@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .records import (LOG_APPROACH, LOG_OBJECT, LOG_RECOLLISION, LOG_TIME, LOG_U,
+from .records import (LOG_APPROACH, LOG_NX, LOG_OBJECT, LOG_RECOLLISION, LOG_TIME, LOG_U,
                       LOG_V_AFTER, LOG_V_BEFORE)
 from .reductions import neumaier
 from .statistics import close_sample, push_value
@@ -37,9 +37,10 @@ from .statistics import close_sample, push_value
 #: ``q K + k`` of their block series
 M1, M2, M3, W1, W2 = range(5)
 N_MOMENTS = 5
-#: rows of ``counts``: collisions above the cut, all collisions, recollisions above the cut
-COUNTS, COUNTS_ALL, RECOLLISIONS = range(3)
-N_COUNTS = 3
+#: rows of ``counts``: collisions above the cut, all collisions, recollisions above the cut, and
+#: of them those on the right faces (contact normal n_x >= 0, :data:`records.LAYER_SIDES`)
+COUNTS, COUNTS_ALL, RECOLLISIONS, COUNTS_RIGHT, RECOLLISIONS_RIGHT = range(5)
+N_COUNTS = 5
 #: entries of ``integrals``: the integrals of V and V^2 over the window, summed over the objects
 #: (Neumaier sums and their compensations)
 INT_V, INT_V2, COMP_V, COMP_V2 = range(4)
@@ -93,7 +94,8 @@ def integrate_paths(grid, u_grid, u_variance, log, V_now, reaction, cut, fine_st
     (:func:`records.log_rows`), each naming its object; ``V_now`` (K,): every V
     at ``grid[0]``, left at V at ``grid[n]``. ``reaction``: the disk's share of an impulse on u
     per unit Delta V (-(M/m)/N; 0 for test objects); ``cut``: the approach speed a collision
-    must exceed to count in ``COUNTS`` and ``RECOLLISIONS``. Appended: n samples of the
+    must exceed to count in ``COUNTS`` and ``RECOLLISIONS`` (and, on the right faces, contact
+    normal n_x >= 0, in ``COUNTS_RIGHT`` and ``RECOLLISIONS_RIGHT``). Appended: n samples of the
     N_MOMENTS x K series ``series`` (:meth:`BlockSeries.arrays`: object k's moment q is series
     ``q K + k``). Written: ``counts`` (n, N_COUNTS), ``V_end`` (n,) (object 0's V at the end of each
     interval), ``jump_keys`` (rows,) (each collision's jump on the fine lattice,
@@ -118,9 +120,9 @@ def integrate_paths(grid, u_grid, u_variance, log, V_now, reaction, cut, fine_st
     sv, cv, sv2, cv2 = integrals[INT_V], integrals[COMP_V], integrals[INT_V2], integrals[COMP_V2]
     for i in range(n):
         g1 = grid[i + 1]
-        kept = 0
+        kept = kept_right = 0
         every = 0
-        again = 0
+        again = again_right = 0
         while j < rows and log[j, LOG_TIME] < g1:
             time = log[j, LOG_TIME]
             k = np.int64(log[j, LOG_OBJECT])
@@ -135,9 +137,12 @@ def integrate_paths(grid, u_grid, u_variance, log, V_now, reaction, cut, fine_st
             jump_keys[j] = (bin_before + JUMP_KEY_OFFSET) * JUMP_KEY_SCALE + bin_now[k] + JUMP_KEY_OFFSET
             every += 1
             if log[j, LOG_APPROACH] > cut:
+                right = log[j, LOG_NX] >= 0.0
                 kept += 1
+                kept_right += right
                 if log[j, LOG_RECOLLISION] == 1.0:
                     again += 1
+                    again_right += right
             V_now[k] = V_after
             a[k] = V_after - (u + reaction * (V_after - V_before))
             t_a[k] = time
@@ -167,6 +172,8 @@ def integrate_paths(grid, u_grid, u_variance, log, V_now, reaction, cut, fine_st
         counts[i, COUNTS] = kept
         counts[i, COUNTS_ALL] = every
         counts[i, RECOLLISIONS] = again
+        counts[i, COUNTS_RIGHT] = kept_right
+        counts[i, RECOLLISIONS_RIGHT] = again_right
     integrals[INT_V], integrals[COMP_V], integrals[INT_V2], integrals[COMP_V2] = sv, cv, sv2, cv2
     return bad
 

@@ -47,6 +47,10 @@ SUMMARY_KEYS = (
     "recollision_fraction", "target_reached", "candidates",
     "collision_rate_all", "collision_rate_all_err", "recollision_fraction_err", "recollision_fraction_all",
     "collision_cut",
+    # per side of the object (records.LAYER_SIDES: contact normal n_x < 0 / n_x >= 0), simulations only
+    "collision_rate_left", "collision_rate_left_err", "collision_rate_right", "collision_rate_right_err",
+    "recollision_fraction_left", "recollision_fraction_left_err", "recollision_fraction_right",
+    "recollision_fraction_right_err",
 ) + LAYER_KEYS
 #: the counters of a simulation's ``diagnostics["counters"]`` and what each means; a name means
 #: one thing in every engine that reports it (``SHARED_COUNTERS`` in both simulations), and

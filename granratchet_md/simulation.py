@@ -59,8 +59,9 @@ class NotConvergedWarning(UserWarning):
 
 
 #: version of the window statistics' part of a checkpoint (another one is refused): 2 = the
-#: objects' moments in a block series of their own (``object_series.*``)
-WINDOW_LAYOUT = 2
+#: objects' moments in a block series of their own (``object_series.*``); 3 = the collision
+#: counts per side of the object among the gas series (``paths.COUNTS_RIGHT``)
+WINDOW_LAYOUT = 3
 
 
 def checkpoint_meta(engine: str, spec, seed: int, state_layout: int, keep_logs: bool = False) -> dict:

@@ -159,6 +159,24 @@ def test_contact_density_is_the_faces_collision_flux(elastic_piston, side, norma
     assert abs(contact - from_flux) < 3 * math.hypot(err, flux_err), (contact, err, from_flux, flux_err)
 
 
+@pytest.mark.parametrize("side, right", [("left", False), ("right", True)])
+def test_the_collision_rate_per_side_counts_the_log_and_is_even_in_equilibrium(elastic_piston, side, right):
+    """`collision_rate_<side>` (the window statistics' interval counts) is the kept log's count of
+    the collisions above the cut on that side (normal n_x >= 0 for the right) over the window,
+    the two sides add up to `collision_rate`, and in the elastic equilibrium the two faces of the
+    piston are hit alike (within 3 combined standard errors), as are their recollision fractions."""
+    spec, s, log = elastic_piston
+    on_side = (log["normal_x"] >= 0.0) == right
+    above = log["approach_speed"] > s["collision_cut"]
+    assert s[f"collision_rate_{side}"] == pytest.approx((on_side & above).sum() / s["duration"], rel=1e-12)
+    again = (on_side & above & (log["recollision"] == 1)).sum() / (on_side & above).sum()
+    assert s[f"recollision_fraction_{side}"] == pytest.approx(again, rel=1e-12)
+    assert s["collision_rate_left"] + s["collision_rate_right"] == pytest.approx(s["collision_rate"], rel=1e-12)
+    for key in ("collision_rate", "recollision_fraction"):
+        diff = s[f"{key}_left"] - s[f"{key}_right"]
+        assert abs(diff) < 3 * math.hypot(s[f"{key}_left_err"], s[f"{key}_right_err"]), (key, diff)
+
+
 def test_the_layer_thickness_moves_no_object_observable():
     """The layer only observes: with h = 0.1 (the default), its half and none, an inelastic
     triangle's run gives the same object and gas summary, value for value (the layer's own
