@@ -103,11 +103,17 @@ def integrate_paths(grid, u_grid, u_variance, log, V_now, reaction, cut, fine_st
     hist_lo``) and ``integrals``. Each object's segments are added in time order, the segments
     that close an interval object by object after its collisions.
 
-    Returns the number of rows whose V_before differs from the V before them (an inconsistent log).
+    Returns the number of rows whose V_before differs from the V before them (an inconsistent log);
+    raises ValueError when an array's shape does not fit (the writes are not bounds-checked).
     """
     K = V_now.shape[0]
     n = grid.shape[0] - 1
     rows = log.shape[0]
+    if (u_grid.shape[0] != n + 1 or u_variance.shape[0] != n + 1 or counts.shape[0] != n
+            or counts.shape[1] != N_COUNTS or V_end.shape[0] != n or jump_keys.shape[0] != rows
+            or series[0].shape[1] != N_MOMENTS * K or integrals.shape[0] != 4):
+        raise ValueError("integrate_paths: u_grid and u_variance must hold n + 1 values, counts be "
+                         "(n, N_COUNTS), V_end (n,), jump_keys one per row, the series N_MOMENTS K")
     t_a = np.full(K, grid[0])      # start of each object's current segment ...
     a = V_now - u_grid[0]          # ... and W there
     dt = np.empty(K)

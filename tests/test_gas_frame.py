@@ -8,7 +8,7 @@ from granratchet_md.edmd import layout as L
 from granratchet_md.edmd.stepper import Stepper as EdmdStepper
 from dsmc.stepper import Stepper as DsmcStepper
 from granratchet_md.engines import get_engine
-from granratchet_md.paths import W1, W2, integrate_paths
+from granratchet_md.paths import N_COUNTS, W1, W2, integrate_paths
 from granratchet_md.records import log_rows
 from granratchet_md.records import COLLISION_LOG_DTYPE
 from granratchet_md.spec import load_spec
@@ -28,11 +28,15 @@ def test_gas_frame_means_integrate_the_piecewise_path_exactly():
     reaction = -0.25
     # u is linear between known points; at a collision it is log["u"] just before, and jumps
     log["u"] = [0.1 + 0.4 * (-0.3), -0.2, -0.2 + 0.5 * 0.5]
-    series, counts, V_end = BlockSeries(5, capacity=4), np.empty((3, 3)), np.empty(3)   # blocks of 1 interval
+    series, counts, V_end = BlockSeries(5, capacity=4), np.empty((3, N_COUNTS)), np.empty(3)   # blocks of 1 interval
     bad = integrate_paths(grid, u_at, np.zeros(4), log_rows(log), np.array([0.5]), reaction, 0.0, 0.01, -100,
                           np.zeros(200), series.arrays(), counts, np.zeros(4), V_end,
                           np.empty(len(log), dtype=np.int64))
     assert series.count == 3 and series.kept().shape == (5, 3)
+    with pytest.raises(ValueError, match="counts"):      # a counts array one column short: refused, not overrun
+        integrate_paths(grid, u_at, np.zeros(4), log_rows(log), np.array([0.5]), reaction, 0.0, 0.01, -100,
+                        np.zeros(200), BlockSeries(5, capacity=4).arrays(), np.empty((3, N_COUNTS - 1)), np.zeros(4),
+                        np.empty(3), np.empty(len(log), dtype=np.int64))
     w1, w2 = series.kept()[W1], series.kept()[W2]
     assert bad == 0 and list(counts[:, 1]) == [1, 1, 1] and list(V_end) == [-0.3, 0.7, 0.2]
     t = np.linspace(0.0, 3.0, 3_000_001)[:-1] + 0.5e-6
