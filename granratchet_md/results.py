@@ -259,8 +259,10 @@ class RunResult:
                                     counts=g["counts"][()] if "counts" in g else None,
                                     time_at=g["time_at"][()] if "time_at" in g else None)
             frames = _read_frames(f) if "particles" in f else None
+            summary = json.loads(_str(gr.attrs["summary"]))
+            summary.update({k: None for k in SUMMARY_KEYS if k not in summary})   # a file of an older summary
             return cls(engine=_str(par["engine"]), spec=spec, seed=None if seed < 0 else seed,
-                       summary=json.loads(_str(gr.attrs["summary"])), series=series,
+                       summary=summary, series=series,
                        collision_log=log, p_V=p_V, W=W,
                        diagnostics=json.loads(_str(gr.attrs["diagnostics"])), frames=frames)
 

@@ -68,6 +68,22 @@ def test_h5md_round_trip_is_exact(tmp_path, triangle_spec):
         assert np.array_equal(back.frames[key], result.frames[key])
 
 
+def test_a_file_written_before_a_summary_key_existed_reads_with_it_none(tmp_path, triangle_spec):
+    """Stored runs outlive the summary contract: a file whose summary lacks a key added since
+    (e.g. collision_rate_right) reads back with that key None and every other value kept."""
+    import h5py
+
+    result = make_result(triangle_spec)
+    path = result.write_h5md(tmp_path / "run.h5")
+    with h5py.File(path, "r+") as f:
+        summary = json.loads(f["granratchet"].attrs["summary"])
+        del summary["collision_rate_right"], summary["collision_rate_right_err"]
+        f["granratchet"].attrs["summary"] = json.dumps(summary)
+    back = RunResult.read_h5md(path)
+    assert back.summary["collision_rate_right"] is None and back.summary["collision_rate_right_err"] is None
+    assert back.summary["mean_V"] == result.summary["mean_V"] == 0.1
+
+
 def test_file_is_h5md_conformant_for_pyh5md(tmp_path, triangle_spec):
     path = make_result(triangle_spec).write_h5md(tmp_path / "run.h5")
     with pyh5md.File(str(path), "r") as f:  # asserts version, author and creator

@@ -245,19 +245,33 @@ def test_the_ladder_json_is_recomputed_from_the_stored_runs(validated):
     """ladder.json beside the report: every point run by master and DSMC has both rungs, in the
     ladder's order, with the runs' own values and errors; each step is the value minus the rung
     below, its error the two combined, ``within`` is |step| <= 3 errors, and the steps add up to
-    the last rung minus the first; the point's context sizes the DSMC rung's ingredient."""
+    the last rung minus the first; the point's context sizes the DSMC rung's ingredient. Each
+    system with an N -> infinity limit has its ladder of the limits too: master, then the fitted
+    limit with the fit's error."""
     import math
 
-    from validation.ladder import OBSERVABLES, RUNGS
+    from validation.ladder import LIMIT_RUNGS, OBSERVABLES, RUNGS
+    from validation.limit import limits_from_records
     from validation.store import load_runs
 
     out, index, _ = validated
-    points = json.loads((index.parent / "ladder.json").read_text())
+    every = json.loads((index.parent / "ladder.json").read_text())
     records = load_runs(out)[0]
     by_key = {}
     for r in records:
         by_key.setdefault(r.physics_key, {})[r.engine] = r.summary
-    assert points and all(set(p["observables"]) == set(OBSERVABLES) for p in points)
+    assert every and all(set(p["observables"]) == set(OBSERVABLES) for p in every)
+    points, limit_points = [p for p in every if not p["limit"]], [p for p in every if p["limit"]]
+    fits = {lim["records"][0].physics_key: lim["limit"] for lim in limits_from_records(records)}
+    assert len(limit_points) == len(fits) == 2
+    for p in limit_points:
+        key = p["point"].removesuffix(" N->inf")
+        for obs in ("eta_gas", "collision_rate"):
+            rungs = p["observables"][obs]
+            assert [r["engine"] for r in rungs] == [e for e in LIMIT_RUNGS if e in ("master", "dsmc N->inf")]
+            assert rungs[0]["value"] == by_key[key]["master"][obs]
+            assert (rungs[1]["value"], rungs[1]["error"]) == (fits[key][obs], fits[key][f"{obs}_err"])
+            assert rungs[1]["step"] == rungs[1]["value"] - rungs[0]["value"]
     for p in points:
         runs = by_key[p["point"]]
         rungs = p["observables"]["eta_gas"]
@@ -280,6 +294,8 @@ def test_the_ladder_json_is_recomputed_from_the_stored_runs(validated):
 
     sentences = findings(points)
     assert len(sentences) > 1 and all(s.startswith("master -> dsmc (adds ") for s in sentences[:-1]), sentences
+    limits = [s for s in findings(every) if s not in sentences]     # one per observable, after its own steps
+    assert len(limits) == 2 and all(s.startswith("N -> infinity: master -> dsmc N->inf (adds ") for s in limits), limits
     assert sentences[-1].startswith("Unexplained: none can be named here")   # an inelastic gas, a bath
     page = index.read_text()
     assert page.index("<h2>Findings</h2>") < page.index("<h2>The paper's figures</h2>") < page.index("Pass/fail")

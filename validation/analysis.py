@@ -56,7 +56,7 @@ def analyse(root) -> Analysis:
         raise FileNotFoundError(f"no such run directory: {root}")
     records, errors, manifests = load_runs(root)
     limits = limits_from_records(records)
-    points = ladder.ladders(records)
+    points = ladder.ladders(records, limits)
     maps = []
     for directory in regime_map.find_maps(root):
         mine = [r for r in records if directory in r.h5_path.parents]

@@ -309,7 +309,7 @@ def ladder_figure(points, observable, path) -> Path:
     figure_keys = {"object.mass_ratio", "object.restitution_right"}
     by_eps = {}
     for p in points:
-        if set(p["label"]) == figure_keys:
+        if set(p["label"]) == figure_keys and not p.get("limit"):
             by_eps.setdefault(p["spec"]["mass_ratio"], []).append(p)
     eps_all = sorted(by_eps, reverse=True) or [None]
     cols = 2 if len(eps_all) > 1 else 1

@@ -33,6 +33,11 @@ from validation.compare import combine
 from validation.regimes import predict
 
 RUNGS = ("master", "dsmc_rest", "dsmc_test", "dsmc", "dsmc_enskog", "edmd_swap", "edmd")
+#: the ladder of a system's N -> infinity limits (validation.limit, fitted a + b/N): the rungs
+#: without finite-N noise of the gas's centre of mass, then the fitted limits
+LIMIT_RUNGS = ("master", "dsmc_rest", "dsmc N->inf", "edmd N->inf")
+#: every rung in one order (the ranks of figures and findings)
+ORDER = RUNGS + tuple(e for e in LIMIT_RUNGS if e not in RUNGS)
 #: what each rung adds to the one below
 INGREDIENTS = {
     "master": "the Markov limit: a Maxwellian gas at rest at the theory's T_g, N -> infinity",
@@ -42,6 +47,9 @@ INGREDIENTS = {
     "dsmc_enskog": "the contact density (Enskog factors)",
     "edmd_swap": "the exact gas's spatial dynamics, with molecular chaos at the object",
     "edmd": "the object's correlations with the disks that hit it",
+    "dsmc N->inf": "the object's feedback on the gas, finite N removed (DSMC at several N, a + b/N)",
+    "edmd N->inf": "the contact density, the exact gas's dynamics and the object's correlations with the "
+                   "disks that hit it, finite N removed (EDMD at several N, a + b/N)",
 }
 #: the measured quantities (:func:`validation.causes.measure`) that size each rung's ingredient:
 #: |kurtosis/3 - 1| of the gas, M/(N m) (the centre-of-mass noise and the feedback of a finite
@@ -76,9 +84,14 @@ def _rung_value(summaries, key, engine, v_scale):
     return est.value, est.err
 
 
-def _v_scale(by_engine, mass):
+def rank(engine: str) -> int:
+    """The place of a rung in :data:`ORDER`."""
+    return ORDER.index(engine)
+
+
+def _v_scale(by_engine, mass, order=RUNGS):
     """sqrt(T_r_gas / M) of the lowest rung present (theory engines report T_r_gas = T_r)."""
-    for engine in RUNGS:
+    for engine in order:
         if engine in by_engine:
             est = combine(by_engine[engine], "T_r_gas", engine)
             if est is not None and est.value > 0:
@@ -91,14 +104,15 @@ def absent_at(spec) -> dict:
     return {engine: why for engine, (why, test) in ABSENT.items() if test(spec)}
 
 
-def rungs_of(by_engine: dict, key: str, v_scale: float, absent=()) -> list:
+def rungs_of(by_engine: dict, key: str, v_scale: float, absent=(), order=RUNGS) -> list:
     """The ladder of one observable: a list of rung objects (``engine``, ``ingredient``,
     ``value``, ``error``, ``below`` (the rung the step is taken from), ``step``, ``step_error``,
     ``within``, ``unexplained``) over the rungs present. ``absent``: the rungs whose ingredient
     is absent at the point (:func:`absent_at`); a step beyond 3 errors onto one of them, with no
-    rung skipped, is unexplained (None for the first rung)."""
+    rung skipped, is unexplained (None for the first rung). ``order``: the rungs, lowest first
+    (:data:`RUNGS`, or :data:`LIMIT_RUNGS` for a system's limits)."""
     out, below = [], None
-    for engine in RUNGS:
+    for engine in order:
         if engine not in by_engine:
             continue
         got = _rung_value(by_engine[engine], key, engine, v_scale)
@@ -114,7 +128,7 @@ def rungs_of(by_engine: dict, key: str, v_scale: float, absent=()) -> list:
             step = value - below["value"]
             step_error = math.hypot(rung["error"], below["error"])
             within = bool(abs(step) <= WITHIN * step_error) if step_error > 0 else step == 0.0
-            adjacent = RUNGS.index(engine) == RUNGS.index(below["engine"]) + 1
+            adjacent = order.index(engine) == order.index(below["engine"]) + 1
             rung.update(below=below["engine"], step=step, step_error=step_error, within=within,
                         unexplained=not within and adjacent and engine in absent)
         out.append(rung)
@@ -139,32 +153,49 @@ def _regime(spec) -> str | None:
         return None
 
 
-def ladders(records) -> list:
+def ladders(records, limits=()) -> list:
     """Every point's ladders (a list of JSON-able dicts): ``point`` (physics key), ``label``,
     ``regime`` ("i", "ii" or "iii", predicted), ``absent`` (:func:`absent_at`), ``spec`` (mass_ratio, restitution_right,
-    n_disks, packing_fraction, tau_b), ``observables``: key -> :func:`rungs_of`, and ``context``
-    (:func:`context_of`). Points with fewer than two rungs are left out."""
+    n_disks, packing_fraction, tau_b), ``limit`` (False), ``observables``: key -> :func:`rungs_of`, and
+    ``context`` (:func:`context_of`). Points with fewer than two rungs are left out.
+
+    Then, for every system with N -> infinity limits (``limits``:
+    :func:`validation.limit.limits_from_records` of ``records``), its ladder over
+    :data:`LIMIT_RUNGS` at the limit's largest N (``limit`` True, ``point`` the physics key plus
+    " N->inf", ``spec.n_disks`` None): master and dsmc_rest as run there, the fitted limits with
+    their fit errors."""
     points = {}
     for r in records:
         if r.spec.object is None or r.engine not in RUNGS:
             continue
         entry = points.setdefault(r.physics_key, {"label": r.label, "spec": r.spec, "engines": {}})
         entry["engines"].setdefault(r.engine, []).append(r.summary)
-    out = []
-    for key, entry in points.items():
-        if len(entry["engines"]) < 2:
-            continue
-        spec = entry["spec"]
-        v_scale = _v_scale(entry["engines"], spec.object.mass)
-        absent = absent_at(spec)
-        observables = {obs: rungs_of(entry["engines"], obs, v_scale, absent) for obs in OBSERVABLES}
-        out.append({"point": key, "label": entry["label"], "regime": _regime(spec), "absent": absent,
-                    "spec": {"mass_ratio": spec.mass_ratio, "restitution_right": spec.object.restitution_right,
-                             "n_disks": spec.gas.n_disks, "packing_fraction": spec.gas.packing_fraction,
-                             "tau_b": spec.bath.relaxation_time if spec.bath.enabled else None},
-                    "observables": observables, "context": context_of(entry["engines"], spec)})
+    systems = {}
+    for lim in limits:
+        ref = lim["records"][0]
+        system = systems.setdefault(ref.physics_key, {"label": ref.label, "spec": ref.spec, "engines": {}})
+        system["engines"].update({e: s for e, s in points.get(ref.physics_key, {}).get("engines", {}).items()
+                                  if e in LIMIT_RUNGS})
+        system["engines"][f"{lim['engine']} N->inf"] = [lim["limit"]]
+    out = [_point(key, entry, RUNGS) for key, entry in points.items() if len(entry["engines"]) >= 2]
     out.sort(key=lambda p: (-p["spec"]["mass_ratio"], p["spec"]["restitution_right"], p["spec"]["n_disks"]))
-    return out
+    limit_points = [_point(key, entry, LIMIT_RUNGS) for key, entry in systems.items() if len(entry["engines"]) >= 2]
+    limit_points.sort(key=lambda p: (-p["spec"]["mass_ratio"], p["spec"]["restitution_right"]))
+    return out + limit_points
+
+
+def _point(key, entry, order) -> dict:
+    """One point's ladders over the rungs ``order`` (:func:`ladders`)."""
+    spec, limit = entry["spec"], order is LIMIT_RUNGS
+    v_scale = _v_scale(entry["engines"], spec.object.mass, order)
+    absent = absent_at(spec)
+    return {"point": f"{key} N->inf" if limit else key, "label": entry["label"], "regime": _regime(spec),
+            "absent": absent, "limit": limit,
+            "spec": {"mass_ratio": spec.mass_ratio, "restitution_right": spec.object.restitution_right,
+                     "n_disks": None if limit else spec.gas.n_disks, "packing_fraction": spec.gas.packing_fraction,
+                     "tau_b": spec.bath.relaxation_time if spec.bath.enabled else None},
+            "observables": {obs: rungs_of(entry["engines"], obs, v_scale, absent, order) for obs in OBSERVABLES},
+            "context": context_of(entry["engines"], spec)}
 
 
 def findings(points, observables=("eta_gas", "mean_V_gas")) -> list:
@@ -178,12 +209,13 @@ def findings(points, observables=("eta_gas", "mean_V_gas")) -> list:
         for p in points:
             for r in p["observables"][obs]:
                 if r["step"] is not None:
-                    steps.setdefault((r["below"], r["engine"]), []).append((p, r))
-        for (below, engine), found in sorted(steps.items(), key=lambda kv: (RUNGS.index(kv[0][1]),
-                                                                          RUNGS.index(kv[0][0]))):
-            skipped = RUNGS[RUNGS.index(below) + 1:RUNGS.index(engine)]
+                    steps.setdefault((bool(p.get("limit")), r["below"], r["engine"]), []).append((p, r))
+        for (limit, below, engine), found in sorted(steps.items(), key=lambda kv: (kv[0][0], rank(kv[0][2]),
+                                                                                 rank(kv[0][1]))):
+            order = LIMIT_RUNGS if limit else RUNGS
+            skipped = order[order.index(below) + 1:order.index(engine)]
             adds = "; ".join(INGREDIENTS[e] for e in skipped + (engine,))
-            head = f"{below} -> {engine} (adds {adds})"
+            head = f"{'N -> infinity: ' if limit else ''}{below} -> {engine} (adds {adds})"
             beyond = [(p, r) for p, r in found if not r["within"]]
             if not beyond:
                 out.append(f"{head}: the step in {obs} is within 3 errors at all {len(found)} points.")

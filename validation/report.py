@@ -225,13 +225,13 @@ def ladder_section(points) -> str:
     rung below (steps beyond 3 errors in bold)."""
     if not points:
         return "<p>No point was run by two rungs of the ladder.</p>"
-    present = [e for e in ladder.RUNGS if any(r["engine"] == e for p in points for rs in p["observables"].values()
+    present = [e for e in ladder.ORDER if any(r["engine"] == e for p in points for rs in p["observables"].values()
                                                for r in rs)]
     rows = []
     for p in points:
         for obs, rungs in p["observables"].items():
             by = {r["engine"]: r for r in rungs}
-            cells = [format_label(p["label"]), p["regime"] or "-", obs]
+            cells = [format_label(p["label"]) + (", N -> infinity" if p.get("limit") else ""), p["regime"] or "-", obs]
             for e in present:
                 r = by.get(e)
                 if r is None:
