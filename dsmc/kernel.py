@@ -95,7 +95,8 @@ RESUM_EVERY = 1 << 24       # candidates between exact recomputations of the gas
 @njit(cache=True, _nrt=False, inline="always")
 def consts(par, n):
     """The constants of a kernel call (:class:`layout.Consts`) from ``par`` and N."""
-    return Consts(par[P_RATE_DD], par[P_RATE_OBJ], par[P_TB_M], 0.5 * (1.0 + par[P_ALPHA_DD]), par[P_EPS2],
+    inv_rate_obj = 1.0 / par[P_RATE_OBJ] if par[P_RATE_OBJ] != 0.0 else 0.0
+    return Consts(par[P_RATE_DD], par[P_RATE_OBJ], inv_rate_obj, par[P_TB_M], 0.5 * (1.0 + par[P_ALPHA_DD]), par[P_EPS2],
                   par[P_GAMMA], par[P_GAMMA] > 0.0, par[P_PREFETCH] != 0.0, np.int64(par[P_OBJECTS]),
                   par[P_REACTION] != 0.0, float(n), par[P_K], par[P_QUANTUM], 1.0 / par[P_QUANTUM],
                   np.int64(par[P_TREE_TOP]))
@@ -115,7 +116,7 @@ def _majorants(c, sums, t, t_ref):
 def _bounds(c, g_max, c0, quanta):
     """:class:`layout.Bounds` from the majorants and the objects' speed quanta ``quanta = sum m``."""
     rate_obj = c.rate_obj * (c.objects * c0 + c.quantum * quanta)
-    return Bounds(g_max, c0, rate_obj, 1.0 / (c.rate_dd * g_max + rate_obj))
+    return Bounds(g_max, c0, 1.0 / c0, rate_obj, 1.0 / (c.rate_dd * g_max + rate_obj))
 
 
 @njit(cache=True, _nrt=False, inline="always")
@@ -246,8 +247,8 @@ def _disk_candidate(s, c, sums, g_max, weight):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _object_candidate(s, c, sums, V, w_max, weight):
-    """Eq. "rules" between a random disk and an object of velocity V, accepted with probability
+def _object_candidate(s, c, sums, j, V, w_max, weight):
+    """Eq. "rules" between disk j (drawn uniformly) and an object of velocity V, accepted with probability
     Phi(w) / (W w_max) (``w_max``: this object's majorant; :func:`geometry.impact_flux`,
     w = v - V x); the contact normal is then drawn with density F(theta) max(0, -w.k_perp)
     (:func:`geometry.sample_impact`). The disk gets the opposite impulse unless the object is a
@@ -256,7 +257,6 @@ def _object_candidate(s, c, sums, V, w_max, weight):
     gas, rs = s.gas, s.rng
     s1x, s1y, s2, s0 = sums
     w_now, inv_w = weight
-    j = np.int64(uniform(rs) * gas.shape[0])
     vx, vy, wj = gas[j, 0], gas[j, 1], gas[j, 2]
     u = uniform(rs) * w_max
     s1x -= wj * vx
@@ -365,7 +365,7 @@ def _pick_object(s, c, x, bounds):
     if c.objects == 1:
         obj = 0
     elif x < c.objects * c0:
-        obj = min(np.int64(x / c0), c.objects - 1)
+        obj = min(np.int64(x * bounds.inv_w_max), c.objects - 1)
     else:
         obj = speed_tree.find(s.speed_tree, np.int64((x - c.objects * c0) * c.inv_quantum), c.top)
         obj = min(obj, c.objects - 1)
@@ -387,8 +387,10 @@ def _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log, quanta):
         sums, accepted, violated = _disk_candidate(s, c, sums, bounds.g_max, weight)
         return sums, bounds, Counts(counts.cand_dd + 1, counts.coll_dd + accepted, counts.cand_obj,
                                     counts.coll_obj, counts.viol_dd + violated, counts.viol_obj), quanta
-    obj, V, m, w_max = _pick_object(s, c, (x - r_dd) / c.rate_obj, bounds)
-    sums, hit = _object_candidate(s, c, sums, V, w_max, weight)
+    j = np.int64(uniform(rs) * s.gas.shape[0])    # the disk first: its row loads during the pick
+    prefetch_row(s.gas, j)
+    obj, V, m, w_max = _pick_object(s, c, (x - r_dd) * c.inv_rate_obj, bounds)
+    sums, hit = _object_candidate(s, c, sums, j, V, w_max, weight)
     counts = Counts(counts.cand_dd, counts.coll_dd, counts.cand_obj + 1, counts.coll_obj + hit.accepted,
                     counts.viol_dd, counts.viol_obj + hit.violated)
     if hit.accepted:

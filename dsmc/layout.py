@@ -31,8 +31,8 @@ State = namedtuple("State", ["gas", "sc", "cnt", "par", "rng", "table", "V", "V_
 Sums = namedtuple("Sums", ["s1x", "s1y", "s2", "s0"])
 #: the majorant of the disk-disk |g|, the part c0 = k sqrt(T_est/m) + |u| common to every
 #: object's majorant of a disk's speed relative to it (object k's is c0 + q m_k,
-#: :mod:`dsmc.speed_tree`), the object candidates' rate R_obj and 1 / R
-Bounds = namedtuple("Bounds", ["g_max", "w_max", "rate_obj", "inv_rate"])
+#: :mod:`dsmc.speed_tree`) and 1 / c0, the object candidates' rate R_obj and 1 / R
+Bounds = namedtuple("Bounds", ["g_max", "w_max", "inv_w_max", "rate_obj", "inv_rate"])
 #: the OU weight W = exp(Gamma (t_w - t_ref)) of the last candidate and 1 / W
 Weight = namedtuple("Weight", ["w", "inv_w"])
 #: candidates, collisions and bound violations, disk-disk and object
@@ -41,9 +41,9 @@ Counts = namedtuple("Counts", ["cand_dd", "coll_dd", "cand_obj", "coll_obj", "vi
 #: (the disks' mean x-velocity just before it) and the disk's approach speed -(v - V x).n
 Hit = namedtuple("Hit", ["V_after", "accepted", "violated", "nx", "ny", "disk", "u", "approach"])
 #: the constants of a kernel call, from ``par``: R_dd / g_max, one object's candidate rate per
-#: unit of its majorant, T_b / m, (1 + alpha_dd) / 2, eps^2, Gamma, bath on, prefetch on, K,
+#: unit of its majorant and its inverse (0 without objects), T_b / m, (1 + alpha_dd) / 2, eps^2, Gamma, bath on, prefetch on, K,
 #: reaction, N (float), majorant factor, the speed quantum q and 1 / q, the speed tree's first step
-Consts = namedtuple("Consts", ["rate_dd", "rate_obj", "tb_m", "half_1pa", "eps2", "gamma", "bath", "prefetch",
+Consts = namedtuple("Consts", ["rate_dd", "rate_obj", "inv_rate_obj", "tb_m", "half_1pa", "eps2", "gamma", "bath", "prefetch",
                                "objects", "reaction", "n", "k", "quantum", "inv_quantum", "top"])
 
 # ------------------------------------------------------------------ parameter slots (par)

@@ -61,11 +61,12 @@ def find(tree, r, top):
     K = tree.shape[0] - 1
     pos = 0
     step = top
-    while step > 0:
+    while step > 0:     # without data-dependent branches: a descent's turns are coin flips
         nxt = pos + step
-        if nxt <= K and tree[nxt] <= r:
-            pos = nxt
-            r -= tree[nxt]
+        below = tree[min(nxt, K)]
+        take = nxt <= K and below <= r
+        pos = nxt if take else pos
+        r = r - below if take else r
         step >>= 1
     return pos
 

@@ -307,7 +307,7 @@ class Body:
                                self.face_alpha])
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline="always")
 def impact_flux(table, wx, wy):
     """``Phi(w) / W`` (units of speed): the rate at which a disk with velocity ``w = v - V x``
     relative to the body meets its contact surface, per unit density and per unit of the
