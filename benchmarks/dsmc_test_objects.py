@@ -63,10 +63,11 @@ def measure(objects: int, duration: float, keep_logs: bool = False, seed: int = 
 
 
 def split_times(objects: int, duration: float, seed: int = 1) -> dict:
-    """One run driven chunk by chunk in this process (as :func:`granratchet_md.driver.drive`
-    does, without writers): the seconds in the kernel (``Stepper.advance``) and in the window
+    """One run driven chunk by chunk, taken in the stepper's steps, in this process (as
+    :func:`granratchet_md.driver.drive` does, without writers): the seconds in the kernel (``Stepper.advance``) and in the window
     statistics (``WindowStatistics.take``), the final measurement's and the counters."""
     from dsmc.stepper import Stepper
+    from granratchet_md.driver import take_targets
     from granratchet_md.observables import WindowStatistics
 
     spec = spec_for(objects, duration, seed)
@@ -74,12 +75,13 @@ def split_times(objects: int, duration: float, seed: int = 1) -> dict:
     t_end = spec.run.equilibration + spec.run.duration
     kernel = statistics_s = 0.0
     while stepper.time < t_end:
-        start = time.perf_counter()
-        stepper.advance(min(t_end, stepper.time + stepper.chunk_time()))
-        middle = time.perf_counter()
-        if stepper.time >= spec.run.equilibration:
-            window.take(stepper)
-        kernel, statistics_s = kernel + middle - start, statistics_s + time.perf_counter() - middle
+        for target in take_targets(stepper, min(t_end, stepper.time + stepper.chunk_time())):
+            start = time.perf_counter()
+            stepper.advance(target)
+            middle = time.perf_counter()
+            if stepper.time >= spec.run.equilibration:
+                window.take(stepper)
+            kernel, statistics_s = kernel + middle - start, statistics_s + time.perf_counter() - middle
     start = time.perf_counter()
     window.measurement()
     counters = stepper.counters()

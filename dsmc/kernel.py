@@ -73,7 +73,7 @@ import numpy as np
 from numba import njit
 
 from granratchet_md.geometry import impact_flux, sample_impact
-from granratchet_md.prefetch import prefetch_row
+from granratchet_md.prefetch import prefetch_item, prefetch_row
 from granratchet_md.records import (LOG_APPROACH, LOG_DISK, LOG_NX, LOG_NY, LOG_OBJECT, LOG_RECOLLISION,
                                     LOG_TIME, LOG_U, LOG_V_AFTER, LOG_V_BEFORE)
 from granratchet_md.rng import exponential, next_uint64, normal, uniform
@@ -113,17 +113,18 @@ def _majorants(c, sums, t, t_ref):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _bounds(c, g_max, c0, quanta):
-    """:class:`layout.Bounds` from the majorants and the objects' speed quanta ``quanta = sum m``."""
+def _bounds(c, g_max, c0, inv_c0, quanta):
+    """:class:`layout.Bounds` from the majorants (``inv_c0 = 1 / c0``) and the objects' speed
+    quanta ``quanta = sum m``."""
     rate_obj = c.rate_obj * (c.objects * c0 + c.quantum * quanta)
-    return Bounds(g_max, c0, 1.0 / c0, rate_obj, 1.0 / (c.rate_dd * g_max + rate_obj))
+    return Bounds(g_max, c0, inv_c0, rate_obj, 1.0 / (c.rate_dd * g_max + rate_obj))
 
 
 @njit(cache=True, _nrt=False, inline="always")
 def _rates(c, sums, t, t_ref, quanta):
     """The majorants, R_obj and 1/R (:class:`layout.Bounds`) from the current estimate of the gas."""
     g_max, c0 = _majorants(c, sums, t, t_ref)
-    return _bounds(c, g_max, c0, quanta)
+    return _bounds(c, g_max, c0, 1.0 / c0, quanta)
 
 
 @njit(cache=True, _nrt=False)
@@ -139,7 +140,7 @@ def candidate_rate(sc, par, tree, Vs):
     """R = R_dd + R_obj (1/time) of the state's majorants; fills ``tree`` from ``Vs``."""
     c = consts(par, par[P_N])
     quanta = speed_tree.build(tree, Vs, c.inv_quantum) if c.objects else 0
-    return 1.0 / _bounds(c, sc[S_G_MAX], sc[S_W_MAX], quanta).inv_rate
+    return 1.0 / _bounds(c, sc[S_G_MAX], sc[S_W_MAX], 1.0 / sc[S_W_MAX], quanta).inv_rate
 
 
 @njit(cache=True, inline="always")
@@ -247,7 +248,7 @@ def _disk_candidate(s, c, sums, g_max, weight):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _object_candidate(s, c, sums, j, V, w_max, weight):
+def _object_candidate(s, c, sums, j, obj, V, w_max, weight):
     """Eq. "rules" between disk j (drawn uniformly) and an object of velocity V, accepted with probability
     Phi(w) / (W w_max) (``w_max``: this object's majorant; :func:`geometry.impact_flux`,
     w = v - V x); the contact normal is then drawn with density F(theta) max(0, -w.k_perp)
@@ -266,7 +267,11 @@ def _object_candidate(s, c, sums, j, V, w_max, weight):
     if c.bath:
         vx, vy = ou(vx, vy, wj * inv_w, c.tb_m, rs)
     wx = vx - V
-    flux = impact_flux(s.table, wx, vy) if u * u < wx * wx + vy * vy else 0.0   # Phi(w)/W <= |w| <= u: rejected
+    flux = 0.0                                      # Phi(w)/W <= |w| <= u: rejected
+    if u * u < wx * wx + vy * vy:
+        if c.prefetch:
+            prefetch_item(s.seen, j, obj >> 6)     # its recollision bit, read if accepted
+        flux = impact_flux(s.table, wx, vy)
     violated = flux > w_max
     accepted = u < flux
     V_after, nx, ny, approach, u_gas = V, 0.0, 0.0, 0.0, 0.0
@@ -388,9 +393,10 @@ def _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log, quanta):
         return sums, bounds, Counts(counts.cand_dd + 1, counts.coll_dd + accepted, counts.cand_obj,
                                     counts.coll_obj, counts.viol_dd + violated, counts.viol_obj), quanta
     j = np.int64(uniform(rs) * s.gas.shape[0])    # the disk first: its row loads during the pick
-    prefetch_row(s.gas, j)
+    if c.prefetch:
+        prefetch_row(s.gas, j)
     obj, V, m, w_max = _pick_object(s, c, (x - r_dd) * c.inv_rate_obj, bounds)
-    sums, hit = _object_candidate(s, c, sums, j, V, w_max, weight)
+    sums, hit = _object_candidate(s, c, sums, j, obj, V, w_max, weight)
     counts = Counts(counts.cand_dd, counts.coll_dd, counts.cand_obj + 1, counts.coll_obj + hit.accepted,
                     counts.viol_dd, counts.viol_obj + hit.violated)
     if hit.accepted:
@@ -406,7 +412,7 @@ def _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log, quanta):
         if c.reaction:      # the gas took the impulse: the majorants follow it
             bounds = _rates(c, sums, t, t_ref, quanta)
         else:               # test objects: only this object's majorant moved
-            bounds = _bounds(c, bounds.g_max, bounds.w_max, quanta)
+            bounds = _bounds(c, bounds.g_max, bounds.w_max, bounds.inv_w_max, quanta)
     return sums, bounds, counts, quanta
 
 
@@ -431,7 +437,7 @@ def advance(s, log, samples, t_target):
     t, t_next, t_ref = sc[S_TIME], sc[S_T_NEXT], sc[S_T_REF]
     sums = Sums(sc[S_S1X], sc[S_S1Y], sc[S_S2], sc[S_S0])
     quanta = speed_tree.build(s.speed_tree, s.V, c.inv_quantum) if c.objects else 0
-    bounds = _bounds(c, sc[S_G_MAX], sc[S_W_MAX], quanta)
+    bounds = _bounds(c, sc[S_G_MAX], sc[S_W_MAX], 1.0 / sc[S_W_MAX], quanta)
     weight, t_w = Weight(sc[S_W_NOW], sc[S_INV_W]), sc[S_T_W]
     if cnt[C_RING] < 0:
         for k in range(PREFETCH_DEPTH):

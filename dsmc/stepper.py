@@ -18,6 +18,11 @@ from . import kernel as K
 from . import layout as L
 from . import speed_tree
 
+#: logged object collisions between two takes of the window statistics inside a chunk
+#: (:meth:`Stepper.take_time`): 65536 rows are 5 MB, a log buffer that stays in the L3 cache
+#: (at K = 1024 the stepping takes ~20 % less time than with takes per chunk, 100 MB; takes of
+#: 4096 or 16384 rows are slower again: the statistics between them evict the kernel's arrays)
+TAKE_ROWS = 65536
 #: candidates per chunk (a chunk is the unit of progress reports, Ctrl-C and checkpoints)
 CANDIDATES_PER_CHUNK = 2.0e7
 #: and at most this many object candidates: ~1e6 logged collisions, whose buffer (80 MB) stays
@@ -155,6 +160,19 @@ class Stepper(BaseStepper):
         object_rate = rate - float(s.par[L.P_RATE_DD] * s.sc[L.S_G_MAX])
         by_objects = OBJECT_CANDIDATES_PER_CHUNK / object_rate if object_rate > 0.0 else math.inf
         return min(t_end, CANDIDATES_PER_CHUNK / rate, by_objects)
+
+    def take_time(self) -> float:
+        """About TAKE_ROWS logged object collisions, from the object candidates' rate and their
+        acceptance so far (1/4 before any candidate): their rows (80 bytes each) stay in cache
+        until the window takes them (a log buffer that outgrows the caches slows every object
+        candidate that writes into it); inf without objects."""
+        s = self.state
+        object_rate = total_rate(s) - float(s.par[L.P_RATE_DD] * s.sc[L.S_G_MAX])
+        if object_rate <= 0.0:
+            return math.inf
+        candidates, collisions = int(s.cnt[L.C_CAND_OBJ]), int(s.cnt[L.C_COLL_OBJ])
+        acceptance = collisions / candidates if candidates else 0.25
+        return TAKE_ROWS / (object_rate * max(acceptance, 1e-3))
 
     def nonfinite_cause(self) -> str:
         """Names the first disk (or object) whose velocity is not finite."""

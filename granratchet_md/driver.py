@@ -6,14 +6,16 @@
 1. inside a chunk, for every *timed writer* (one with a ``period``, e.g. :class:`FrameWriter`)
    due before the chunk's end: advance to its time, let it write (a stop never changes the
    trajectory, so writers never change the numbers);
-2. advance to the end of the chunk (capped at ``t_end``);
-3. let the window statistics take what the chunk recorded
-   (:class:`granratchet_md.observables.WindowStatistics`: the stepper's buffers are drained);
-4. ask the stop rule ``until(stepper) -> (done, note)`` (a target error reached);
-5. let every *chunk writer* (no ``period``, e.g. :class:`ProgressWriter`) write, with the note;
-6. write the checkpoint (:class:`Checkpoint`) when its wall-clock interval has passed or
+2. advance to the end of the chunk (capped at ``t_end``) and let the window statistics take
+   what was recorded (:class:`granratchet_md.observables.WindowStatistics`: the stepper's
+   buffers are drained); a stepper that asks for it (:meth:`Stepper.take_time`) is advanced
+   in steps inside the chunk, the window taking after each (:func:`take_targets`): the
+   trajectory and the statistics are the same for any steps;
+3. ask the stop rule ``until(stepper) -> (done, note)`` (a target error reached);
+4. let every *chunk writer* (no ``period``, e.g. :class:`ProgressWriter`) write, with the note;
+5. write the checkpoint (:class:`Checkpoint`) when its wall-clock interval has passed or
    Ctrl-C was pressed;
-7. stop on Ctrl-C, on the stop rule, or at ``t_end``.
+6. stop on Ctrl-C, on the stop rule, or at ``t_end``.
 
 At the end every writer closes and the checkpoint is written once more. A first Ctrl-C
 finishes the current chunk, writes the checkpoint and returns with ``interrupted=True`` (the
@@ -241,8 +243,10 @@ def drive(stepper, t_end: float, *, chunk_time: float, writers=(), checkpoint: C
         while stepper.time < t_end and not stop.is_set() and not stopped:
             target = min(t_end, (math.floor(stepper.time / chunk_time + 1e-9) + 1) * chunk_time)
             _write_timed(stepper, timed, target)
-            stepper.advance(target)
-            if window is not None:
+            if window is None:
+                stepper.advance(target)
+            for t in take_targets(stepper, target) if window is not None else ():
+                stepper.advance(t)
                 window.take(stepper)
             note = ""
             if until is not None:
@@ -264,6 +268,17 @@ def drive(stepper, t_end: float, *, chunk_time: float, writers=(), checkpoint: C
         checkpoint.save(stepper, kept)
     return DriveOutcome(interrupted=stop.is_set(), wall_seconds=time.perf_counter() - wall0, resumed=resumed,
                         stopped=stopped)
+
+
+def take_targets(stepper, target: float):
+    """The times up to ``target`` (the last one) at which the window statistics take the
+    recorded rows: steps of ``stepper.take_time()`` from now (none inside when it is inf)."""
+    step = stepper.take_time()
+    t = stepper.time + step
+    while t < target:
+        yield t
+        t += step
+    yield target
 
 
 def _write_timed(stepper, timed, target: float, inclusive: bool = False) -> None:

@@ -42,7 +42,7 @@ import numpy as np
 
 from .paths import (COUNTS, COUNTS_ALL, COUNTS_RIGHT, COMP_V, COMP_V2, INT_V, INT_V2, JUMP_KEY_OFFSET, JUMP_KEY_SCALE,
                     M1, M2, M3, N_COUNTS, N_MOMENTS, RECOLLISIONS, RECOLLISIONS_RIGHT, W1, W2, fine_index,
-                    integrate_paths, scan_log)
+                    integrate_paths, scan_log, tally)
 from .geometry import Body
 from .layer import N_SERIES as N_LAYER_SERIES
 from .layer import interval_series, layer_summary, layer_thickness
@@ -110,6 +110,10 @@ N_GAS = 4
 HIST_PAD = 64
 #: the most bins the fine histogram may span (an object this fast is a broken run)
 HIST_MAX = 1 << 26
+#: jump keys kept pending before they are merged into the counts (8 MB), and the most pairs of
+#: fine bins counted one by one in a merge (:func:`paths.tally`, 32 MB; a sort beyond)
+JUMP_MERGE_ROWS = 1 << 20
+TALLY_MAX = 1 << 22
 #: the values (blocks x series) a window's block series keep at most, 16 MB: the capacity of
 #: BlockSeries (4096 blocks) is halved for windows of many series (more than ~100 DSMC test
 #: objects), down to MIN_CAPACITY blocks
@@ -189,6 +193,7 @@ class WindowStatistics:
         self.totals = np.zeros(N_COUNTS + 1, dtype=np.int64)   # the N_COUNTS counts; recollisions, uncut
         self.hist_lo, self.hist = 0, np.zeros(0)
         self.jump_keys, self.jump_counts = np.zeros(0, np.int64), np.zeros(0, np.int64)
+        self.pending_jumps, self.pending_rows = [], 0     # jump keys not merged yet (_count_jumps)
         self.kept_log = Spill(COLLISION_LOG_DTYPE, "log") if self.keep_logs else None
         self.kept_samples = Spill(SAMPLE_DTYPE, "samples") if self.keep_logs else None
         self.kept_V = Spill(np.float64, "V") if self.keep_logs else None
@@ -296,13 +301,26 @@ class WindowStatistics:
         self.hist_lo, self.hist = new_lo, grown
 
     def _count_jumps(self, keys) -> None:
-        """Add the jumps ``keys`` (:func:`integrate_paths`'s jump keys) to the counts on the fine lattice."""
-        if not len(keys):
+        """Add the jumps ``keys`` (:func:`integrate_paths`'s jump keys) to the counts on the fine
+        lattice: kept pending, merged every JUMP_MERGE_ROWS rows and before the counts are read
+        (:meth:`_merge_jumps`; the counts are the same for any merging)."""
+        if len(keys):
+            self.pending_jumps.append(keys)
+            self.pending_rows += len(keys)
+            if self.pending_rows >= JUMP_MERGE_ROWS:
+                self._merge_jumps()
+
+    def _merge_jumps(self) -> None:
+        """Merge the pending jumps into ``jump_keys`` (sorted, distinct) and ``jump_counts``."""
+        if not self.pending_jumps:
             return
-        keys = np.sort(keys)
-        starts = np.flatnonzero(np.concatenate([[True], keys[1:] != keys[:-1]]))   # runs of one key
-        counts = np.diff(np.append(starts, len(keys)))
-        keys = np.concatenate([self.jump_keys, keys[starts]])       # few distinct keys: a small merge
+        keys = np.concatenate(self.pending_jumps)   # their bins lie in the histogram's (it only grows)
+        self.pending_jumps, self.pending_rows = [], 0
+        if self.hist.size ** 2 <= TALLY_MAX:
+            keys, counts = tally(keys, self.hist_lo, self.hist.size)
+        else:
+            keys, counts = np.unique(keys, return_counts=True)
+        keys = np.concatenate([self.jump_keys, keys])       # few distinct keys: a small merge
         self.jump_keys, where = np.unique(keys, return_inverse=True)
         self.jump_counts = np.bincount(where, weights=np.concatenate([self.jump_counts, counts]),
                                        minlength=len(self.jump_keys)).astype(np.int64)
@@ -429,6 +447,7 @@ class WindowStatistics:
         j = coarse(self.hist_lo + np.arange(self.hist.size))
         time_at = np.bincount(j[j >= 0], weights=self.hist[j >= 0], minlength=bins).astype(float)
         p_V = Histogram(edges, time_at / (weight * np.diff(edges)))
+        self._merge_jumps()
         j_from = coarse(self.jump_keys // JUMP_KEY_SCALE - JUMP_KEY_OFFSET)
         j_to = coarse(self.jump_keys % JUMP_KEY_SCALE - JUMP_KEY_OFFSET)
         inside = (j_from >= 0) & (j_to >= 0)
@@ -462,6 +481,7 @@ class WindowStatistics:
         """Everything a resumed run needs to go on bit-identically (the writer state ``window``)."""
         if self.first is None:
             return {}
+        self._merge_jumps()
         state = {f"series.{k}": v for k, v in self.series.get_state().items()}
         if self.object_series is not None:
             state.update({f"object_series.{k}": v for k, v in self.object_series.get_state().items()})
@@ -488,6 +508,7 @@ class WindowStatistics:
         self.last, self.integrals, self.totals = state["last"], state["integrals"], state["totals"]
         self.hist, self.hist_lo = state["hist"], int(state["hist_lo"])
         self.jump_keys, self.jump_counts = state["jump_keys"], state["jump_counts"]
+        self.pending_jumps, self.pending_rows = [], 0
         if self.has_object:
             self.V_now = state["V_now"]
         if self.keep_logs:

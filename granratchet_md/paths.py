@@ -184,6 +184,22 @@ def integrate_paths(grid, u_grid, u_variance, log, V_now, reaction, cut, fine_st
     return bad
 
 
+@njit(cache=True)
+def tally(keys, lo, size):
+    """``(distinct, counts)``: the distinct jump keys (:func:`integrate_paths`'s) among ``keys``,
+    sorted, and how often each occurs, for keys whose two bins lie in ``[lo, lo + size)``: one
+    pass counting every pair of bins (``size^2`` counters) instead of a sort of the keys."""
+    dense = np.zeros(size * size, np.int64)
+    low = np.int64(JUMP_KEY_SCALE - 1)
+    for key in keys:
+        bin_from = (key >> np.int64(31)) - JUMP_KEY_OFFSET - lo
+        bin_to = (key & low) - JUMP_KEY_OFFSET - lo
+        dense[bin_from * size + bin_to] += 1
+    where = np.flatnonzero(dense)
+    bin_from, bin_to = where // size + lo, where % size + lo
+    return (bin_from + JUMP_KEY_OFFSET) * JUMP_KEY_SCALE + bin_to + JUMP_KEY_OFFSET, dense[where]
+
+
 def fine_index(V, fine_step: float) -> np.ndarray:
     """The bin ``floor(V / fine_step)`` of each V (int64), as :func:`integrate_paths` bins."""
     return np.floor(np.asarray(V, dtype=float) / fine_step).astype(np.int64)

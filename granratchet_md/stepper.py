@@ -20,7 +20,8 @@ An engine subclass supplies its layout and its kernel:
   of the sample in row 0 of the sample buffer (:meth:`take_measured` drains the buffers);
 * :meth:`initial_state`, :meth:`run_kernel` (one kernel call, returning a status below),
   :meth:`window_start_velocities`, :meth:`chunk_time`, :meth:`counters`, :meth:`diagnostics`;
-  optionally :meth:`check` (after every advance), :meth:`nonfinite_cause` and :meth:`frame`.
+  optionally :meth:`check` (after every advance), :meth:`nonfinite_cause`, :meth:`frame` and
+  :meth:`take_time`.
 
 Every kernel returns one of the status codes below and keeps the fill levels of the log and the
 samples in ``state.cnt``; it never raises: a non-finite velocity is reported as ``NONFINITE``,
@@ -29,6 +30,8 @@ leaves a state from which the next call continues the same trajectory.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -92,6 +95,12 @@ class Stepper:
         """Simulation time of one chunk of the driver (short enough for progress, Ctrl-C and
         checkpoints to come often, long enough for their cost not to matter)."""
         raise NotImplementedError
+
+    def take_time(self) -> float:
+        """Simulation time over which the window statistics should take the recorded rows
+        inside a chunk (:func:`granratchet_md.driver.take_targets`), so that the kernel writes
+        its log into a buffer that stays in cache; ``inf`` (the default): once per chunk."""
+        return math.inf
 
     def counters(self) -> dict:
         """Event counts (int); ``collisions`` counts disk-disk collisions in every engine."""

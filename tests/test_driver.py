@@ -10,7 +10,8 @@ import pytest
 from numba import njit
 
 from granratchet_md import rng
-from granratchet_md.driver import Checkpoint, CheckpointMismatch, FrameWriter, Writer, drive, load_checkpoint
+from granratchet_md.driver import (Checkpoint, CheckpointMismatch, FrameWriter, Writer, drive, load_checkpoint,
+                                 take_targets)
 
 
 @njit(cache=True)
@@ -112,3 +113,29 @@ def test_ctrl_c_stops_between_chunks_and_the_run_can_resume(tmp_path, capsys):
     straight = Walk(5)
     drive(straight, 40.0, chunk_time=1.0)
     assert walk2.x[0] == straight.x[0]
+
+
+def test_window_takes_inside_chunks_change_no_number(monkeypatch):
+    """DSMC test objects taken by the window in steps inside the chunks (:func:`take_targets`,
+    a step of ~50 logged collisions here) and once per chunk give bit-identical summaries, P(V),
+    W and counters."""
+    import dsmc.stepper
+    from granratchet_md.engines import get_engine
+    from granratchet_md.spec import Spec
+
+    from .conftest import small_dict
+
+    spec = Spec.from_dict(small_dict(**{"dsmc.test_objects": 8, "run.duration": 400.0}))
+    results = []
+    for rows in (50, 1e12):
+        monkeypatch.setattr(dsmc.stepper, "TAKE_ROWS", rows)
+        t_end = spec.run.equilibration + spec.run.duration
+        targets = list(take_targets(dsmc.stepper.Stepper(spec), t_end))
+        assert targets[-1] == t_end and (len(targets) > 10 if rows == 50 else len(targets) == 1)
+        results.append(get_engine("dsmc")(spec, progress=False))
+    stepped, whole = results
+    assert {k: v for k, v in stepped.summary.items() if k != "wall_seconds"} == \
+        {k: v for k, v in whole.summary.items() if k != "wall_seconds"}
+    np.testing.assert_array_equal(stepped.p_V.density, whole.p_V.density)
+    np.testing.assert_array_equal(stepped.W.counts, whole.W.counts)
+    assert stepped.diagnostics["counters"] == whole.diagnostics["counters"]

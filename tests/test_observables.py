@@ -164,3 +164,21 @@ def test_window_capacity_keeps_the_block_table_small_for_many_test_objects():
     window = WindowStatistics(spec)
     window._start(np.zeros(1, dtype=SAMPLE_DTYPE), np.zeros(1024))
     assert window.series.blocks.shape[0] == window.object_series.blocks.shape[0] == 256
+
+
+def test_tally_counts_the_jump_keys_as_a_sort_does():
+    """:func:`paths.tally` (a counter per pair of fine bins) gives the distinct jump keys and
+    their counts that numpy.unique gives, for keys whose bins lie in [lo, lo + size)."""
+    from granratchet_md.paths import JUMP_KEY_OFFSET, JUMP_KEY_SCALE, tally
+
+    rngen = np.random.default_rng(5)
+    lo, size = -40, 90
+    bins_from = rngen.integers(lo, lo + size, 20000)
+    bins_to = np.clip(bins_from + rngen.integers(-5, 6, 20000), lo, lo + size - 1)
+    keys = (bins_from + JUMP_KEY_OFFSET) * JUMP_KEY_SCALE + bins_to + JUMP_KEY_OFFSET
+    distinct, counts = tally(keys, lo, size)
+    expected = np.unique(keys, return_counts=True)
+    np.testing.assert_array_equal(distinct, expected[0])
+    np.testing.assert_array_equal(counts, expected[1])
+    empty = tally(keys[:0], lo, size)
+    assert len(empty[0]) == len(empty[1]) == 0
