@@ -52,7 +52,8 @@ the exact OU(h) at the times (k + 1/2) h (Strang splitting, O(h^2) bias, docs/ds
 Cost: a disk-disk candidate costs one exponential (its time), two uniforms and, with the bath
 on, two normal pairs and two square roots for the OU updates; the acceptance is
 <|g|>/g_max = sqrt(pi/2)/k = 25%. An object candidate costs one exponential, three uniforms and
-the OU update of one disk; the flux over the faces only when its uniform lies below |w|
+the OU update of one disk (drawn before the object is picked, so that its row loads while the
+pick runs: the pick draws nothing); the flux over the faces only when its uniform lies below |w|
 (``Phi(w) / W <= |w|``: about a quarter of the candidates at k = 5), the contact normal's draw
 (two uniforms) only on acceptance. Ziggurat deviates (:mod:`granratchet_md.rng`), the OU weight
 W(t) carried by a cubic Taylor factor, 1/R kept with the majorants and the pairs of the next
