@@ -17,10 +17,11 @@ rms error of eta_gas over the repeats and
   over every K (:func:`object_cost_fit`).
 
 With ``--split`` the first and the last K also run ``--repeat`` times more each, alternating in
-one fresh process (their ratio against a baseline run beside it, not an hour apart), driven
-chunk by chunk so that the stepping time splits into the kernel's and the window statistics'
+one fresh process (their ratio against a baseline run beside it, not an hour apart; the first K
+for a duration that many times longer that both take about the same wall time), driven chunk by
+chunk so that the stepping time splits into the kernel's and the window statistics'
 (:func:`split_times`); the object collision's cost is then given for each part from the
-medians.
+medians, solving ``time = a (disk-disk collisions) + b (object collisions)`` for the two runs.
 
     python benchmarks/dsmc_test_objects.py [--objects 1 16 64 256 1024] [--duration 4e4] [--repeat 1]
         [--keep-logs] [--json] [--split]
@@ -92,9 +93,12 @@ def split_times(objects: int, duration: float, seed: int = 1) -> dict:
 
 def split_pair(first: int, last: int, duration: float, repeat: int) -> list:
     """:func:`split_times` of K = ``first`` and ``last``, alternating, ``repeat`` times each, in
-    this process (compiled once, before)."""
-    split_times(first, 200.0)
-    return [split_times(k, duration) for _ in range(repeat) for k in (first, last)]
+    this process (compiled once, before). The first K runs ``scale`` times longer, about as long
+    in wall time as the last (``scale`` guessed from the collision counts of two short runs,
+    an object collision at 1.5 disk-disk collisions), so that both meet the machine's drifts alike."""
+    short = {k: split_times(k, 200.0) for k in (first, last)}
+    scale = max(1, round(1.0 + 1.5 * short[last]["object_collisions"] / short[first]["collisions"]))
+    return [split_times(k, duration * (scale if k == first else 1)) for _ in range(repeat) for k in (first, last)]
 
 
 def split_report(runs: list) -> str:
@@ -106,16 +110,22 @@ def split_report(runs: list) -> str:
     (k1, rs1), (k2, rs2) = by_k.items()
     med = {(k, part): statistics.median(r[part] for r in rs) for k, rs in by_k.items()
            for part in ("kernel", "statistics", "measurement")}
-    per_dd = med[k1, "kernel"] / rs1[0]["collisions"]
-    extra = rs2[0]["object_collisions"] - rs1[0]["object_collisions"]
-    kernel = (med[k2, "kernel"] - med[k1, "kernel"]) / extra
-    stats = (med[k2, "statistics"] - med[k1, "statistics"]) / extra
+    (dd1, ob1), (dd2, ob2) = ((rs[0]["collisions"], rs[0]["object_collisions"]) for rs in (rs1, rs2))
+    ratio = dd2 / dd1           # time = a dd + b ob for either K: solved for b, then a
+
+    def per_object(part):
+        return (med[k2, part] - ratio * med[k1, part]) / (ob2 - ratio * ob1)
+
+    kernel, stats = per_object("kernel"), per_object("statistics")
+    per_dd = (med[k1, "kernel"] - kernel * ob1) / dd1
+
     def seconds(rs, part):
         return " ".join(f"{r[part]:.2f}" for r in rs)
 
     every = "; ".join(f"K = {k}: kernel {seconds(rs, 'kernel')} s, statistics {seconds(rs, 'statistics')} s"
                       for k, rs in by_k.items())
-    return (f"split K = {k1} -> {k2} ({len(rs1)} runs each, alternating in one process; {every}): medians "
+    return (f"split K = {k1} -> {k2} ({len(rs1)} runs each, alternating in one process, K = {k1} "
+            f"{dd1 / dd2:.0f}x longer; {every}): medians "
             f"kernel {med[k1, 'kernel']:.2f} -> {med[k2, 'kernel']:.2f} s, window statistics "
             f"{med[k1, 'statistics']:.2f} -> {med[k2, 'statistics']:.2f} s, final measurement "
             f"{med[k2, 'measurement']:.2f} s; per object collision: kernel {kernel * 1e9:.0f} ns "
