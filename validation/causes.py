@@ -37,6 +37,12 @@ from granratchet_md.layer import wall_contact
 AGREES, DIFFERS = "agrees", "differs"
 
 
+def limit_engine(engine: str) -> str:
+    """The name a limit N -> infinity of ``engine`` carries in figures and comparisons:
+    ``edmd N->inf`` (:mod:`validation.limit`)."""
+    return f"{engine} N->inf"
+
+
 @dataclass(frozen=True)
 class Pair:
     """Engines a and b, the assumption that separates them and the causes that can break it."""
@@ -58,9 +64,9 @@ PAIRS = (
          ("gas shape", "finite N", "recollisions")),
     Pair("master", "edmd", "everything at once: the Markov limit and molecular chaos against the exact dynamics",
          ("finite N", "gas temperature", "regime", "recollisions", "density")),
-    Pair("master", "dsmc N->inf", "the Markov limit: a Maxwellian gas at rest at the theory's T_g, finite N "
+    Pair("master", limit_engine("dsmc"), "the Markov limit: a Maxwellian gas at rest at the theory's T_g, finite N "
          "removed (DSMC at several N fitted as a + b/N)", ("gas temperature", "regime", "gas shape", "recollisions")),
-    Pair("master", "edmd N->inf", "the Markov limit and molecular chaos against the exact dynamics, finite N "
+    Pair("master", limit_engine("edmd"), "the Markov limit and molecular chaos against the exact dynamics, finite N "
          "removed (EDMD at several N fitted as a + b/N)", ("gas temperature", "regime", "recollisions", "density")),
     Pair("dsmc_enskog", "edmd", "molecular chaos, at EDMD's collision rates (Enskog factors)",
          ("recollisions", "density")),

@@ -21,9 +21,8 @@ from granratchet_md.results import TransitionRates  # noqa: E402
 
 from granratchet_md.engines import display_rank, is_simulation  # noqa: E402
 
-from .causes import AGREES, DIFFERS  # noqa: E402
+from .causes import AGREES, DIFFERS, limit_engine  # noqa: E402
 from .compare import combine  # noqa: E402
-from .limit import limit_engine  # noqa: E402
 
 #: the mass ratios of the paper's Figs. 3-4, and of Fig. 2's rows
 FIG3_MASS_RATIOS = (10.0, 1.0, 0.1, 0.01)
@@ -356,8 +355,6 @@ def contact_layer_figure(records, path) -> Path:
     from a fixed face without returns alone would give (docs/derivations.md, "What the layer is
     made of"). One standard error; replicas averaged (:func:`validation.compare.combine`)."""
     from granratchet_md.layer import wall_contact
-
-    from .compare import combine
 
     runs = {}
     for r in records:

@@ -28,14 +28,14 @@ import math
 
 from granratchet_md.engines import is_simulation
 from granratchet_md.spec import SpecError
-from validation.causes import measure
+from validation.causes import limit_engine, measure
 from validation.compare import combine
 from validation.regimes import predict
 
 RUNGS = ("master", "dsmc_rest", "dsmc_test", "dsmc", "dsmc_enskog", "edmd_swap", "edmd")
 #: the ladder of a system's N -> infinity limits (validation.limit, fitted a + b/N): the rungs
 #: without finite-N noise of the gas's centre of mass, then the fitted limits
-LIMIT_RUNGS = ("master", "dsmc_rest", "dsmc N->inf", "edmd N->inf")
+LIMIT_RUNGS = ("master", "dsmc_rest", limit_engine("dsmc"), limit_engine("edmd"))
 #: every rung in one order (the ranks of figures and findings)
 ORDER = RUNGS + tuple(e for e in LIMIT_RUNGS if e not in RUNGS)
 #: what each rung adds to the one below
@@ -47,8 +47,8 @@ INGREDIENTS = {
     "dsmc_enskog": "the contact density (Enskog factors)",
     "edmd_swap": "the exact gas's spatial dynamics, with molecular chaos at the object",
     "edmd": "the object's correlations with the disks that hit it",
-    "dsmc N->inf": "the object's feedback on the gas, finite N removed (DSMC at several N, a + b/N)",
-    "edmd N->inf": "the contact density, the exact gas's dynamics and the object's correlations with the "
+    limit_engine("dsmc"): "the object's feedback on the gas, finite N removed (DSMC at several N, a + b/N)",
+    limit_engine("edmd"): "the contact density, the exact gas's dynamics and the object's correlations with the "
                    "disks that hit it, finite N removed (EDMD at several N, a + b/N)",
 }
 #: the measured quantities (:func:`validation.causes.measure`) that size each rung's ingredient:
@@ -176,7 +176,7 @@ def ladders(records, limits=()) -> list:
         system = systems.setdefault(ref.physics_key, {"label": ref.label, "spec": ref.spec, "engines": {}})
         system["engines"].update({e: s for e, s in points.get(ref.physics_key, {}).get("engines", {}).items()
                                   if e in LIMIT_RUNGS})
-        system["engines"][f"{lim['engine']} N->inf"] = [lim["limit"]]
+        system["engines"][limit_engine(lim["engine"])] = [lim["limit"]]
     out = [_point(key, entry, RUNGS) for key, entry in points.items() if len(entry["engines"]) >= 2]
     out.sort(key=lambda p: (-p["spec"]["mass_ratio"], p["spec"]["restitution_right"], p["spec"]["n_disks"]))
     limit_points = [_point(key, entry, LIMIT_RUNGS) for key, entry in systems.items() if len(entry["engines"]) >= 2]

@@ -32,6 +32,7 @@ import numpy as np
 from granratchet_md.engines import is_simulation
 from granratchet_md.spec import SpecError, load_spec
 
+from .causes import limit_engine
 from .compare import combine, compare, compare_records
 from .identity import size_free_key
 from .runner import run_sweep
@@ -152,11 +153,6 @@ def limits_from_records(records) -> list:
 
 #: the observables a limit is compared on (the fitted ones)
 LIMIT_OBSERVABLES = ("mean_V_gas", "T_r_gas", "eta_gas", "T_g", "collision_rate")
-
-
-def limit_engine(engine: str) -> str:
-    """The name a limit of ``engine`` carries in figures and comparisons: ``edmd N->inf``."""
-    return f"{engine} N->inf"
 
 
 def limit_comparisons(records, theory: str = "master", limits=None) -> list:
