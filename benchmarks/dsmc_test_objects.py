@@ -23,8 +23,11 @@ chunk so that the stepping time splits into the kernel's and the window statisti
 (:func:`split_times`); the object collision's cost is then given for each part from the
 medians, solving ``time = a (disk-disk collisions) + b (object collisions)`` for the two runs.
 
+With ``--take-rows ROWS ...`` only the last K runs, once per value of ``dsmc.stepper.TAKE_ROWS``
+in turn in one process (:func:`take_rows_times`).
+
     python benchmarks/dsmc_test_objects.py [--objects 1 16 64 256 1024] [--duration 4e4] [--repeat 1]
-        [--keep-logs] [--json] [--split]
+        [--keep-logs] [--json] [--split] [--take-rows ROWS ...]
 """
 
 from __future__ import annotations
@@ -101,6 +104,23 @@ def split_pair(first: int, last: int, duration: float, repeat: int) -> list:
     return [split_times(k, duration * (scale if k == first else 1)) for _ in range(repeat) for k in (first, last)]
 
 
+def take_rows_times(objects: int, duration: float, take_rows, repeat: int) -> str:
+    """The stepping of K = ``objects`` split as :func:`split_times` for each window take of
+    ``take_rows`` logged collisions (``dsmc.stepper.TAKE_ROWS``; 1e12: once per chunk),
+    alternating in this process, ``repeat`` rounds (the order reversed every other); medians."""
+    import dsmc.stepper
+
+    split_times(objects, 50.0)
+    runs = {rows: [] for rows in take_rows}
+    for r in range(repeat):
+        for rows in take_rows if r % 2 == 0 else take_rows[::-1]:
+            dsmc.stepper.TAKE_ROWS = rows
+            runs[rows].append(split_times(objects, duration))
+    return "\n".join(f"take every {rows:g} rows: kernel {statistics.median(x['kernel'] for x in rs):.2f} s, "
+                     f"statistics {statistics.median(x['statistics'] for x in rs):.2f} s (medians of {len(rs)})"
+                     for rows, rs in runs.items())
+
+
 def split_report(runs: list) -> str:
     """The object collision's cost in each part, from the medians of :func:`split_pair`'s runs
     (every run's seconds printed)."""
@@ -141,12 +161,17 @@ def main(argv=None):
     ap.add_argument("--json", action="store_true", help="one JSON object per run per line")
     ap.add_argument("--keep-logs", action="store_true", help="keep the collision log and series (on disk)")
     ap.add_argument("--split", action="store_true", help="split the stepping time into kernel and statistics")
+    ap.add_argument("--take-rows", type=float, nargs="+", metavar="ROWS",
+                    help="only this: the last K's stepping for each window take (logged rows; 1e12: per chunk)")
     ap.add_argument("--split-pair", type=int, nargs=2, help=argparse.SUPPRESS)   # the child of --split
     ap.add_argument("--one", type=int, help=argparse.SUPPRESS)   # the child: one run of K objects
     ap.add_argument("--seed", type=int, default=1, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.one is not None:
         print(json.dumps(measure(args.one, args.duration, args.keep_logs, args.seed)))
+        return
+    if args.take_rows:
+        print(take_rows_times(args.objects[-1], args.duration, args.take_rows, args.repeat))
         return
     if args.split_pair is not None:
         print(json.dumps(split_pair(*args.split_pair, args.duration, args.repeat)))

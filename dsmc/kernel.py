@@ -74,7 +74,7 @@ import numpy as np
 from numba import njit
 
 from granratchet_md.geometry import impact_flux, sample_impact
-from granratchet_md.prefetch import prefetch_item, prefetch_row
+from granratchet_md.prefetch import prefetch_row
 from granratchet_md.records import (LOG_APPROACH, LOG_DISK, LOG_NX, LOG_NY, LOG_OBJECT, LOG_RECOLLISION,
                                     LOG_TIME, LOG_U, LOG_V_AFTER, LOG_V_BEFORE)
 from granratchet_md.rng import exponential, next_uint64, normal, uniform
@@ -249,7 +249,7 @@ def _disk_candidate(s, c, sums, g_max, weight):
 
 
 @njit(cache=True, _nrt=False, inline="always")
-def _object_candidate(s, c, sums, j, obj, V, w_max, weight):
+def _object_candidate(s, c, sums, j, V, w_max, weight):
     """Eq. "rules" between disk j (drawn uniformly) and an object of velocity V, accepted with probability
     Phi(w) / (W w_max) (``w_max``: this object's majorant; :func:`geometry.impact_flux`,
     w = v - V x); the contact normal is then drawn with density F(theta) max(0, -w.k_perp)
@@ -268,11 +268,7 @@ def _object_candidate(s, c, sums, j, obj, V, w_max, weight):
     if c.bath:
         vx, vy = ou(vx, vy, wj * inv_w, c.tb_m, rs)
     wx = vx - V
-    flux = 0.0                                      # Phi(w)/W <= |w| <= u: rejected
-    if u * u < wx * wx + vy * vy:
-        if c.prefetch:
-            prefetch_item(s.seen, j, obj >> 6)     # its recollision bit, read if accepted
-        flux = impact_flux(s.table, wx, vy)
+    flux = impact_flux(s.table, wx, vy) if u * u < wx * wx + vy * vy else 0.0   # Phi(w)/W <= |w| <= u: rejected
     violated = flux > w_max
     accepted = u < flux
     V_after, nx, ny, approach, u_gas = V, 0.0, 0.0, 0.0, 0.0
@@ -397,7 +393,7 @@ def _candidate(s, c, t, t_ref, sums, bounds, weight, counts, log, quanta):
     if c.prefetch:
         prefetch_row(s.gas, j)
     obj, V, m, w_max = _pick_object(s, c, (x - r_dd) * c.inv_rate_obj, bounds)
-    sums, hit = _object_candidate(s, c, sums, j, obj, V, w_max, weight)
+    sums, hit = _object_candidate(s, c, sums, j, V, w_max, weight)
     counts = Counts(counts.cand_dd, counts.coll_dd, counts.cand_obj + 1, counts.coll_obj + hit.accepted,
                     counts.viol_dd, counts.viol_obj + hit.violated)
     if hit.accepted:

@@ -20,8 +20,10 @@ from . import speed_tree
 
 #: logged object collisions between two takes of the window statistics inside a chunk
 #: (:meth:`Stepper.take_time`): 65536 rows are 5 MB, a log buffer that stays in the L3 cache
-#: (at K = 1024 the stepping takes ~20 % less time than with takes per chunk, 100 MB; takes of
-#: 4096 or 16384 rows are slower again: the statistics between them evict the kernel's arrays)
+#: (at K = 1024 the kernel takes 11-21 % less time than with takes per chunk, 80-100 MB; takes
+#: of 4096 or 16384 rows are slower again: the statistics between them evict the kernel's
+#: arrays; ``benchmarks/dsmc_test_objects.py --objects 1024 --duration 2e4 --repeat 4
+#: --take-rows 4096 16384 65536 1e12``)
 TAKE_ROWS = 65536
 #: candidates per chunk (a chunk is the unit of progress reports, Ctrl-C and checkpoints)
 CANDIDATES_PER_CHUNK = 2.0e7

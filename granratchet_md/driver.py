@@ -245,9 +245,10 @@ def drive(stepper, t_end: float, *, chunk_time: float, writers=(), checkpoint: C
             _write_timed(stepper, timed, target)
             if window is None:
                 stepper.advance(target)
-            for t in take_targets(stepper, target) if window is not None else ():
-                stepper.advance(t)
-                window.take(stepper)
+            else:
+                for t in take_targets(stepper, target):
+                    stepper.advance(t)
+                    window.take(stepper)
             note = ""
             if until is not None:
                 stopped, note = until(stepper)

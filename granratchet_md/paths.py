@@ -50,6 +50,12 @@ JUMP_KEY_OFFSET = np.int64(1 << 30)
 JUMP_KEY_SCALE = np.int64(1 << 31)
 
 
+@njit(cache=True, inline="always")
+def jump_key(bin_from, bin_to):
+    """The jump between two bins of the fine lattice as one integer (``JUMP_KEY_*``)."""
+    return (bin_from + JUMP_KEY_OFFSET) * JUMP_KEY_SCALE + bin_to + JUMP_KEY_OFFSET
+
+
 @njit(cache=True, _nrt=False)
 def scan_log(log, K):
     """One pass over a log's rows (:func:`records.log_rows`): ``(V_min, V_max, outside, recollisions)``,
@@ -140,7 +146,7 @@ def integrate_paths(grid, u_grid, u_variance, log, V_now, reaction, cut, fine_st
                 bad += 1
             bin_before = bin_now[k] if V_before == V else np.int64(math.floor(V_before / fine_step))
             bin_now[k] = np.int64(math.floor(V_after / fine_step))
-            jump_keys[j] = (bin_before + JUMP_KEY_OFFSET) * JUMP_KEY_SCALE + bin_now[k] + JUMP_KEY_OFFSET
+            jump_keys[j] = jump_key(bin_before, bin_now[k])
             every += 1
             if log[j, LOG_APPROACH] > cut:
                 right = log[j, LOG_NX] >= 0.0
@@ -190,14 +196,12 @@ def tally(keys, lo, size):
     sorted, and how often each occurs, for keys whose two bins lie in ``[lo, lo + size)``: one
     pass counting every pair of bins (``size^2`` counters) instead of a sort of the keys."""
     dense = np.zeros(size * size, np.int64)
-    low = np.int64(JUMP_KEY_SCALE - 1)
     for key in keys:
-        bin_from = (key >> np.int64(31)) - JUMP_KEY_OFFSET - lo
-        bin_to = (key & low) - JUMP_KEY_OFFSET - lo
+        bin_from = key // JUMP_KEY_SCALE - JUMP_KEY_OFFSET - lo
+        bin_to = key % JUMP_KEY_SCALE - JUMP_KEY_OFFSET - lo
         dense[bin_from * size + bin_to] += 1
     where = np.flatnonzero(dense)
-    bin_from, bin_to = where // size + lo, where % size + lo
-    return (bin_from + JUMP_KEY_OFFSET) * JUMP_KEY_SCALE + bin_to + JUMP_KEY_OFFSET, dense[where]
+    return jump_key(where // size + lo, where % size + lo), dense[where]
 
 
 def fine_index(V, fine_step: float) -> np.ndarray:

@@ -1,4 +1,4 @@
-"""Software prefetch for numba kernels: ask the CPU to start loading a row (or an item) of an array.
+"""Software prefetch for numba kernels: ask the CPU to start loading a row of a 2-D array.
 
 Random row accesses of large state arrays (DSMC pairs at N = 1e5 and up) wait for memory;
 issuing the load of the next candidate's rows one candidate early overlaps that wait with
@@ -13,16 +13,6 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 
-def _prefetch(builder, context, array_type, array, indices):
-    """Emit ``llvm.prefetch`` of the address of ``array[indices]`` (read, high locality, data)."""
-    ary = context.make_array(array_type)(context, builder, array)
-    ptr = cgutils.get_item_pointer(context, builder, array_type, ary, indices, wraparound=False)
-    i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
-    fnty = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
-    fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")
-    builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(3), i32(1)])
-
-
 @intrinsic
 def prefetch_row(typingctx, array, row):
     """Prefetch the start of ``array[row, :]`` (2-D array) or ``array[row]`` (1-D array) into all
@@ -31,25 +21,16 @@ def prefetch_row(typingctx, array, row):
         return None
 
     def codegen(context, builder, sig, args):
+        array_type = sig.args[0]
+        ary = context.make_array(array_type)(context, builder, args[0])
         index = context.cast(builder, args[1], sig.args[1], types.intp)
         zero = context.get_constant(types.intp, 0)
-        indices = [index, zero] if sig.args[0].ndim == 2 else [index]
-        _prefetch(builder, context, sig.args[0], args[0], indices)
+        indices = [index, zero] if array_type.ndim == 2 else [index]
+        ptr = cgutils.get_item_pointer(context, builder, array_type, ary, indices, wraparound=False)
+        i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
+        fnty = ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.prefetch.p0")
+        builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(3), i32(1)])  # read, high locality, data
         return context.get_dummy_value()
 
     return types.void(array, row), codegen
-
-
-@intrinsic
-def prefetch_item(typingctx, array, row, column):
-    """Prefetch ``array[row, column]`` of a 2-D array (harmless out of range, as :func:`prefetch_row`)."""
-    if not (isinstance(array, types.Array) and array.ndim == 2 and isinstance(row, types.Integer)
-            and isinstance(column, types.Integer)):
-        return None
-
-    def codegen(context, builder, sig, args):
-        indices = [context.cast(builder, v, t, types.intp) for v, t in zip(args[1:], sig.args[1:])]
-        _prefetch(builder, context, sig.args[0], args[0], indices)
-        return context.get_dummy_value()
-
-    return types.void(array, row, column), codegen
